@@ -1,0 +1,1 @@
+//! The final stage: datasets, setups, input combinations, tables, figures, report (issue 6; in progress).
