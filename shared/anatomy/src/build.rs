@@ -22,7 +22,7 @@ use std::collections::BTreeMap;
 use circulation::heart::{BedInletSpec, Chamber, CoronaryBedSpec, CoronaryLayerSpec, GenericBedSpec, HepaticBedSpec};
 use circulation::{End, Fluid, InvalidNetwork, Network, NetworkBuilder, SegmentSpec, WallLaw};
 
-use crate::subject::Subject;
+use crate::subject::{CoronaryLayerScaling, Subject};
 use crate::tables::{SegmentRow, Tables, VesselKind};
 
 /// Polynomial orders and element density (the paper: 3/2 for training, 4/3 for testing,
@@ -243,7 +243,7 @@ fn add_beds(
         let total = bed.r0_pa_s_m3 * scaling.resistance * subject.resistance_scale;
         BedInletSpec {
             impedance_pa_s_m3: z,
-            compliance_m3_pa: bed.c_art_m3_pa * scaling.compliance,
+            compliance_m3_pa: bed.c_art_m3_pa * scaling.arterial_compliance,
             resistance_pa_s_m3: (total - z).max(0.1 * total),
             initial_pressure_pa: initial,
         }
@@ -259,7 +259,7 @@ fn add_beds(
             inlets: beds.iter().map(|b| inlet(b, arterial)).collect(),
             venous_compliance_m3_pa: beds
                 .iter()
-                .map(|b| b.c_ven_m3_pa * subject.bed_scaling(&b.terminal).compliance)
+                .map(|b| b.c_ven_m3_pa * subject.bed_scaling(&b.terminal).venous_compliance)
                 .sum(),
             venous_impedance_pa_s_m3: impedance(vein, End::Inlet),
             venous_initial_pressure_pa: venous,
@@ -273,8 +273,11 @@ fn add_beds(
     match hepatic {
         Some(liver) => {
             let scaling = subject.bed_scaling(&liver.terminal);
-            let portal_compliance = liver.c_portal_m3_pa.unwrap_or(liver.c_ven_m3_pa) * scaling.compliance
-                + portal.iter().map(|b| b.c_ven_m3_pa * subject.bed_scaling(&b.terminal).compliance).sum::<f64>();
+            let portal_compliance = liver.c_portal_m3_pa.unwrap_or(liver.c_ven_m3_pa) * scaling.venous_compliance
+                + portal
+                    .iter()
+                    .map(|b| b.c_ven_m3_pa * subject.bed_scaling(&b.terminal).venous_compliance)
+                    .sum::<f64>();
             let mut inlets = vec![inlet(liver, p.initial_systemic_arterial_bed_pa)];
             inlets.extend(portal.iter().map(|b| inlet(b, p.initial_systemic_arterial_bed_pa)));
             let spec = HepaticBedSpec {
@@ -284,7 +287,7 @@ fn add_beds(
                 liver_resistance_pa_s_m3: liver.r_portal_pa_s_m3.unwrap_or(liver.r0_pa_s_m3 * 0.01)
                     * scaling.resistance
                     * subject.resistance_scale,
-                venous_compliance_m3_pa: liver.c_ven_m3_pa * scaling.compliance,
+                venous_compliance_m3_pa: liver.c_ven_m3_pa * scaling.venous_compliance,
                 venous_impedance_pa_s_m3: impedance(&liver.drains_to, End::Inlet),
                 venous_initial_pressure_pa: p.initial_systemic_venous_bed_pa,
                 zero_flow_pressure_pa: p.zero_flow_pa,
@@ -305,24 +308,25 @@ fn add_beds(
         };
         let scaling = subject.bed_scaling(artery);
         let r_layer = 3.0 * bed.r0_pa_s_m3 * scaling.resistance * subject.resistance_scale;
-        let c = bed.c_art_m3_pa * scaling.compliance;
-        let layer = |cavity_fraction: f64| CoronaryLayerSpec {
-            r1_pa_s_m3: 0.5 * r_layer,
+        let c = bed.c_art_m3_pa * scaling.arterial_compliance;
+        let layer = |cavity_fraction: f64, s: &CoronaryLayerScaling| CoronaryLayerSpec {
+            r1_pa_s_m3: 0.5 * r_layer * s.r1,
             rm_pa_s_m3: 0.125 * r_layer,
-            r2_pa_s_m3: 0.25 * r_layer,
+            r2_pa_s_m3: 0.25 * r_layer * s.r2,
             c1_m3_pa: 0.8 * c / 3.0 * 0.25,
             c2_m3_pa: 0.8 * c / 3.0 * 0.75,
-            v01_m3: 1.5 * ML,
-            v02_m3: 3.5 * ML,
+            v01_m3: 1.5 * ML * s.v01,
+            v02_m3: 3.5 * ML * s.v02,
             cavity_fraction,
             contraction_volume_m3: 0.0,
         };
+        let [endo, mid, epi] = &scaling.coronary_layers;
         let spec = CoronaryBedSpec {
             arterial_impedance_pa_s_m3: impedance(artery, End::Outlet),
             arterial_compliance_m3_pa: 0.2 * c,
             arterial_initial_pressure_pa: p.initial_systemic_arterial_bed_pa,
-            layers: [layer(5.0 / 6.0), layer(0.5), layer(1.0 / 6.0)],
-            venous_compliance_m3_pa: bed.c_ven_m3_pa * scaling.compliance,
+            layers: [layer(5.0 / 6.0, endo), layer(0.5, mid), layer(1.0 / 6.0, epi)],
+            venous_compliance_m3_pa: bed.c_ven_m3_pa * scaling.venous_compliance,
             venous_impedance_pa_s_m3: impedance(vein, End::Inlet),
             venous_initial_pressure_pa: p.initial_systemic_venous_bed_pa,
             ventricle: if artery == "right_coronary" { Chamber::RightVentricle } else { Chamber::LeftVentricle },

@@ -16,5 +16,5 @@ mod subject;
 mod tables;
 
 pub use build::{adult_circulation, network_segments, Discretization, LVOT, RVOT};
-pub use subject::{BedScaling, HeartParameters, Pressures, SegmentScaling, Subject, Valves};
+pub use subject::{BedScaling, CoronaryLayerScaling, HeartParameters, Pressures, SegmentScaling, Subject, Valves};
 pub use tables::{BedRow, JunctionRow, SegmentRow, Tables, VesselKind};

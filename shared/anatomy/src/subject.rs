@@ -38,16 +38,58 @@ impl Default for SegmentScaling {
     }
 }
 
-/// Multipliers of one bed's table values (all 1 at baseline).
+/// Multipliers of one bed's table values (all 1 at baseline): its reference resistance R0, its
+/// arterial and venous compliances, and (coronary beds only) each layer's R1, R2, V0,1 and V0,2.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BedScaling {
     pub resistance: f64,
-    pub compliance: f64,
+    pub arterial_compliance: f64,
+    pub venous_compliance: f64,
+    /// Subendocardial, midwall, subepicardial; ignored by the other bed kinds.
+    pub coronary_layers: [CoronaryLayerScaling; 3],
 }
 
 impl Default for BedScaling {
     fn default() -> Self {
-        BedScaling { resistance: 1.0, compliance: 1.0 }
+        BedScaling {
+            resistance: 1.0,
+            arterial_compliance: 1.0,
+            venous_compliance: 1.0,
+            coronary_layers: [CoronaryLayerScaling::default(); 3],
+        }
+    }
+}
+
+impl BedScaling {
+    /// Every multiplier, named as in the subject file (`coronary_layers.<i>.<name>`).
+    pub fn factors(&self) -> Vec<(String, f64)> {
+        let mut all = vec![
+            ("resistance".to_string(), self.resistance),
+            ("arterial_compliance".to_string(), self.arterial_compliance),
+            ("venous_compliance".to_string(), self.venous_compliance),
+        ];
+        for (i, layer) in self.coronary_layers.iter().enumerate() {
+            for (name, value) in [("r1", layer.r1), ("r2", layer.r2), ("v01", layer.v01), ("v02", layer.v02)] {
+                all.push((format!("coronary_layers.{i}.{name}"), value));
+            }
+        }
+        all
+    }
+}
+
+/// Multipliers of one coronary layer's R1, R2 and reference volumes V0,1, V0,2 (all 1 at
+/// baseline): the paper varies them by 10 %.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoronaryLayerScaling {
+    pub r1: f64,
+    pub r2: f64,
+    pub v01: f64,
+    pub v02: f64,
+}
+
+impl Default for CoronaryLayerScaling {
+    fn default() -> Self {
+        CoronaryLayerScaling { r1: 1.0, r2: 1.0, v01: 1.0, v02: 1.0 }
     }
 }
 
@@ -203,8 +245,10 @@ impl Subject {
             }
         }
         for (name, b) in &self.beds {
-            if !positive(b.resistance) || !positive(b.compliance) {
-                problems.push(format!("beds.{name}: every scaling must be positive and finite"));
+            for (factor, value) in b.factors() {
+                if !positive(value) {
+                    problems.push(format!("beds.{name}.{factor} must be positive and finite, got {value}"));
+                }
             }
         }
         if !positive(self.resistance_scale) {

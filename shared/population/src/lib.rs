@@ -27,7 +27,7 @@ mod sampler;
 mod spec;
 
 pub use sampler::{
-    sample_subject, CoronaryLayerScaling, SampledVariables, Sampler, SamplingError, VirtualSubject, MAX_ATTEMPTS,
+    sample_subject, SampledVariables, Sampler, SamplingError, VirtualSubject, MAX_ATTEMPTS,
     PINK_NOISE_HISTORY,
 };
 pub use spec::{PopulationSpec, RelativeNormal, Uniform};

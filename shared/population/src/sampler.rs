@@ -10,11 +10,13 @@
 //! [`Sampler::sample`] draws them:
 //!
 //! 1. subject level: a (lengths), the aortic and the other radius multipliers, α, β, γ, k2;
-//! 2. per segment, tables order then the outflow tracts: b_ℓ, the radius b, the c0 factor;
+//! 2. per segment, tables order then the constructed ones (`anatomy::network_segments`: outflow
+//!    tracts, coronary veins): b_ℓ, the radius b, the c0 factor;
 //! 3. heart: HR (redrawn while < 50/min), σ then the pink-noise durations, P then each beat's
 //!    E_max factor, each beat's τ factor c;
 //! 4. valves (mitral, aortic, tricuspid, pulmonary): A_max, A_min, l_eff, K_vo, K_vc;
-//! 5. beds, per terminal: compliance, resistance; then the coronary layers' R1, R2, V0,1, V0,2.
+//! 5. beds, per terminal: the arterial then the venous compliance, the resistance; then, for a
+//!    coronary bed, each layer's R1, R2, V0,1, V0,2 (subendocardial, midwall, subepicardial).
 //!
 //! Non-physical draws. A normal multiplier (or HR, σ) must be positive: a draw ≤ 0 is drawn
 //! again from the same stream, up to [`MAX_ATTEMPTS`] times, then
@@ -25,9 +27,8 @@
 //! below the mean at P = 15 %: mean 1.0017, SD 0.1477 instead of 1, 0.15), a beat sequence with
 //! a non-positive duration, and a valve's closed area at or above its open area.
 
-use std::collections::BTreeMap;
 
-use anatomy::{BedScaling, SegmentScaling, Subject, Tables, VesselKind, LVOT, RVOT};
+use anatomy::{BedScaling, CoronaryLayerScaling, SegmentScaling, Subject, Tables, VesselKind};
 use circulation::heart::{BeatSpec, ValveSpec};
 
 use crate::pink_noise::{pink_noise, rescaled};
@@ -89,16 +90,6 @@ impl std::fmt::Display for SamplingError {
 
 impl std::error::Error for SamplingError {}
 
-/// The factors on one coronary layer's R1, R2, V0,1, V0,2 (drawn and stored; `anatomy` does
-/// not apply them yet).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CoronaryLayerScaling {
-    pub r1: f64,
-    pub r2: f64,
-    pub v01: f64,
-    pub v02: f64,
-}
-
 /// The subject-level variables the database stores beside the subject.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SampledVariables {
@@ -117,8 +108,6 @@ pub struct SampledVariables {
     pub beat_duration_sd_s: f64,
     /// P: the beat-to-beat relative SD of E_max, in percent.
     pub contractility_percent: f64,
-    /// Per coronary bed (terminal name): subendocardial, midwall, subepicardial layer.
-    pub coronary_layers: BTreeMap<String, [CoronaryLayerScaling; 3]>,
 }
 
 /// A sampled subject and the variables it was drawn from.
@@ -177,10 +166,11 @@ impl Sampler {
         if !problems.is_empty() {
             return Err(SamplingError::InvalidSpec(problems));
         }
-        let mut segments: Vec<(String, VesselKind)> =
-            tables.segments.iter().map(|s| (s.name.clone(), s.kind)).collect();
-        segments.push((LVOT.to_string(), VesselKind::OutflowTract));
-        segments.push((RVOT.to_string(), VesselKind::OutflowTract));
+        let segments: Vec<(String, VesselKind)> = anatomy::network_segments(tables)
+            .map_err(SamplingError::Tables)?
+            .into_iter()
+            .map(|s| (s.name, s.kind))
+            .collect();
         Ok(Sampler {
             spec,
             segments,
@@ -234,7 +224,6 @@ impl Sampler {
             heart_rate_per_min: 0.0,
             beat_duration_sd_s: 0.0,
             contractility_percent: 0.0,
-            coronary_layers: BTreeMap::new(),
         };
         let mut subject = self.baseline.clone();
 
@@ -262,22 +251,25 @@ impl Sampler {
         // the mean of each bed's factor.
         for terminal in &self.beds {
             let key = name_key(terminal);
-            let compliance = positive(&mut stream(family::BED_COMPLIANCE, key), &spec.bed_compliance, || {
-                format!("bed_compliance of {terminal}")
-            })?;
+            let mut compliance = stream(family::BED_COMPLIANCE, key);
+            let arterial_compliance =
+                positive(&mut compliance, &spec.bed_compliance, || format!("bed_compliance (arterial) of {terminal}"))?;
+            let venous_compliance =
+                positive(&mut compliance, &spec.bed_compliance, || format!("bed_compliance (venous) of {terminal}"))?;
             let resistance = positive(&mut stream(family::BED_RESISTANCE, key), &spec.bed_resistance, || {
                 format!("bed_resistance of {terminal}")
             })?;
-            subject.beds.insert(terminal.clone(), BedScaling { resistance, compliance });
-        }
-        for terminal in &self.coronary_beds {
-            let mut s = stream(family::CORONARY_LAYERS, name_key(terminal));
-            let mut layer = || -> Result<CoronaryLayerScaling, SamplingError> {
-                let mut next = || positive(&mut s, &spec.coronary_layer, || format!("coronary_layer of {terminal}"));
-                Ok(CoronaryLayerScaling { r1: next()?, r2: next()?, v01: next()?, v02: next()? })
-            };
-            let layers = [layer()?, layer()?, layer()?];
-            variables.coronary_layers.insert(terminal.clone(), layers);
+            let mut scaling =
+                BedScaling { resistance, arterial_compliance, venous_compliance, ..BedScaling::default() };
+            if self.coronary_beds.contains(terminal) {
+                let mut s = stream(family::CORONARY_LAYERS, key);
+                for layer in &mut scaling.coronary_layers {
+                    let mut next =
+                        || positive(&mut s, &spec.coronary_layer, || format!("coronary_layer of {terminal}"));
+                    *layer = CoronaryLayerScaling { r1: next()?, r2: next()?, v01: next()?, v02: next()? };
+                }
+            }
+            subject.beds.insert(terminal.clone(), scaling);
         }
         Ok(VirtualSubject { subject, variables })
     }

@@ -106,8 +106,8 @@ pub struct PopulationSpec {
     pub valve: RelativeNormal,
 
     // Vascular beds.
-    /// Compliances: 𝒩(C̄, 5 %), as a multiplier, one per terminal (`anatomy::BedScaling` has
-    /// one compliance factor, applied to the bed's C_art and C_ven alike).
+    /// Compliances: 𝒩(C̄, 5 %), as a multiplier: two per terminal, one on the bed's C_art and
+    /// one on its C_ven.
     pub bed_compliance: RelativeNormal,
     /// Reference resistances: 𝒩(1.2 R̄0, 20 %), as a multiplier (mean 1.2) drawn independently
     /// per terminal, on top of the baseline's calibrated `resistance_scale`. Independent draws

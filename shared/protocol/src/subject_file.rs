@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::fmt;
 
-use anatomy::{BedScaling, HeartParameters, Pressures, SegmentScaling, Subject, Valves};
+use anatomy::{BedScaling, CoronaryLayerScaling, HeartParameters, Pressures, SegmentScaling, Subject, Valves};
 use circulation::heart::{ActivationShape, BeatSpec, ChamberSpec, PericardiumSpec, ValveSpec};
 use serde_json::{json, Map, Value};
 
@@ -56,6 +56,20 @@ fn valve_json(v: &ValveSpec) -> Value {
     })
 }
 
+/// A bed's multipliers; the coronary layers only where they differ from 1 (coronary beds).
+fn bed_json(b: &BedScaling) -> Value {
+    let mut m = Map::new();
+    m.insert("resistance".into(), json!(b.resistance));
+    m.insert("arterial_compliance".into(), json!(b.arterial_compliance));
+    m.insert("venous_compliance".into(), json!(b.venous_compliance));
+    if b.coronary_layers != [CoronaryLayerScaling::default(); 3] {
+        let layers: Vec<Value> =
+            b.coronary_layers.iter().map(|l| json!({ "r1": l.r1, "r2": l.r2, "v01": l.v01, "v02": l.v02 })).collect();
+        m.insert("coronary_layers".into(), Value::Array(layers));
+    }
+    Value::Object(m)
+}
+
 /// The subject as a JSON value.
 pub fn subject_to_json(subject: &Subject) -> Value {
     let heart = &subject.heart;
@@ -95,9 +109,7 @@ pub fn subject_to_json(subject: &Subject) -> Value {
         "segments": subject.segments.iter().map(|(name, s)| (name.clone(), json!({
             "length": s.length, "radius": s.radius, "stiffness": s.stiffness, "k2": s.k2,
         }))).collect::<Map<String, Value>>(),
-        "beds": subject.beds.iter().map(|(name, b)| (name.clone(), json!({
-            "resistance": b.resistance, "compliance": b.compliance,
-        }))).collect::<Map<String, Value>>(),
+        "beds": subject.beds.iter().map(|(name, b)| (name.clone(), bed_json(b))).collect::<Map<String, Value>>(),
         "resistance_scale": subject.resistance_scale,
         "pressures": {
             "systemic_arterial_reference_pa": p.systemic_arterial_reference_pa,
@@ -308,13 +320,32 @@ pub fn subject_from_json(text: &str) -> Result<Subject, SubjectFileError> {
         for (name, value) in map {
             let path = format!("beds.{name}");
             let m = r.object(Some(value), &path);
-            beds.insert(
-                name.clone(),
-                BedScaling {
-                    resistance: r.positive(m, "resistance", &path),
-                    compliance: r.positive(m, "compliance", &path),
-                },
-            );
+            let mut bed = BedScaling {
+                resistance: r.positive(m, "resistance", &path),
+                arterial_compliance: r.positive(m, "arterial_compliance", &path),
+                venous_compliance: r.positive(m, "venous_compliance", &path),
+                ..BedScaling::default()
+            };
+            match m.and_then(|m| m.get("coronary_layers")) {
+                None => {}
+                Some(Value::Array(layers)) if layers.len() == 3 => {
+                    for (i, layer) in layers.iter().enumerate() {
+                        let path = format!("{path}.coronary_layers.{i}");
+                        let l = r.object(Some(layer), &path);
+                        bed.coronary_layers[i] = CoronaryLayerScaling {
+                            r1: r.positive(l, "r1", &path),
+                            r2: r.positive(l, "r2", &path),
+                            v01: r.positive(l, "v01", &path),
+                            v02: r.positive(l, "v02", &path),
+                        };
+                    }
+                }
+                Some(other) => r.problems.push(format!(
+                    "{path}.coronary_layers: expected an array of three layers (subendocardial, midwall, subepicardial), got {}",
+                    kind(other)
+                )),
+            }
+            beds.insert(name.clone(), bed);
         }
     }
     let pressures_map = r.object(top.and_then(|t| t.get("pressures")), "pressures");
@@ -351,9 +382,19 @@ pub fn subject_from_json(text: &str) -> Result<Subject, SubjectFileError> {
                 r.problems.push(format!("segments.{name}: no such segment in the network"));
             }
         }
-        for name in subject.beds.keys() {
-            if !tables.beds.iter().any(|b| &b.terminal == name) {
-                r.problems.push(format!("beds.{name}: no bed has this terminal"));
+        for (name, scaling) in &subject.beds {
+            match tables.beds.iter().find(|b| &b.terminal == name) {
+                None => r.problems.push(format!("beds.{name}: no bed has this terminal")),
+                Some(bed)
+                    if !bed.bed_type.starts_with("coronary")
+                        && scaling.coronary_layers != [CoronaryLayerScaling::default(); 3] =>
+                {
+                    r.problems.push(format!(
+                        "beds.{name}.coronary_layers: {name} is a {} bed, not a coronary one",
+                        bed.bed_type
+                    ))
+                }
+                Some(_) => {}
             }
         }
     }
@@ -374,7 +415,13 @@ mod tests {
         subject
             .segments
             .insert("aortic_root".into(), SegmentScaling { length: 1.1, radius: 0.9, stiffness: 1.3, k2: 1.02 });
-        subject.beds.insert("right_renal".into(), BedScaling { resistance: 1.2, compliance: 0.95 });
+        subject.beds.insert(
+            "right_renal".into(),
+            BedScaling { resistance: 1.2, arterial_compliance: 0.95, venous_compliance: 1.05, ..BedScaling::default() },
+        );
+        let mut coronary = BedScaling::default();
+        coronary.coronary_layers[1] = CoronaryLayerScaling { r1: 1.1, r2: 0.9, v01: 1.05, v02: 0.95 };
+        subject.beds.insert("right_coronary".into(), coronary);
         let text = serde_json::to_string_pretty(&subject_to_json(&subject)).unwrap();
         assert_eq!(subject_from_json(&text).unwrap(), subject);
     }
@@ -415,5 +462,33 @@ mod tests {
         assert!(text.contains("segments.aortic_rot: no such segment"), "{text}");
         assert!(text.contains("at least two beats"), "{text}");
         assert!(subject_from_json("{ not json").unwrap_err().to_string().contains("not valid JSON"));
+    }
+
+    #[test]
+    fn coronary_layers_are_checked() {
+        let mut value = subject_to_json(&Subject::baseline());
+        let layer = json!({ "r1": 1.1, "r2": 1.0, "v01": 1.0, "v02": 1.0 });
+        let bad_layer = json!({ "r1": -1.0, "r2": 1.0, "v01": 1.0 });
+        value["beds"] = json!({
+            "right_renal": { "resistance": 1.0, "arterial_compliance": 1.0, "venous_compliance": 1.0,
+                             "coronary_layers": [layer, layer, layer] },
+            "right_coronary": { "resistance": 1.0, "arterial_compliance": 1.0, "venous_compliance": 1.0,
+                                "coronary_layers": [layer, bad_layer, layer] },
+            "left_circumflex": { "resistance": 1.0, "arterial_compliance": 1.0, "venous_compliance": 1.0,
+                                 "coronary_layers": [layer] },
+        });
+        let text = subject_from_json(&value.to_string()).unwrap_err().to_string();
+        for fragment in [
+            "beds.right_coronary.coronary_layers.1.r1: must be positive",
+            "beds.right_coronary.coronary_layers.1.v02: missing",
+            "beds.left_circumflex.coronary_layers: expected an array of three layers",
+        ] {
+            assert!(text.contains(fragment), "{fragment} not in\n{text}");
+        }
+        // The unknown-bed checks run only once the file itself reads cleanly.
+        value["beds"]["right_coronary"]["coronary_layers"] = json!([layer, layer, layer]);
+        value["beds"]["left_circumflex"].as_object_mut().unwrap().remove("coronary_layers");
+        let text = subject_from_json(&value.to_string()).unwrap_err().to_string();
+        assert!(text.contains("beds.right_renal.coronary_layers: right_renal is a"), "{text}");
     }
 }

@@ -97,11 +97,12 @@ fn draws() -> &'static Draws {
             }
 
             let bed = s.bed_scaling(&beds[index as usize % beds.len()]);
-            d.bed_compliance.push(bed.compliance);
+            d.bed_compliance.push(bed.arterial_compliance);
+            d.bed_compliance.push(bed.venous_compliance);
             d.bed_resistance.push(bed.resistance);
             if index < 1000 {
-                for layers in v.coronary_layers.values() {
-                    for layer in layers {
+                for terminal in ["left_anterior_descending", "left_circumflex", "right_coronary"] {
+                    for layer in &s.bed_scaling(terminal).coronary_layers {
                         d.coronary.extend([layer.r1, layer.r2, layer.v01, layer.v02]);
                     }
                 }
