@@ -5,8 +5,10 @@
 //! [`subject_to_json`] writes an [`anatomy::Subject`]; [`subject_from_json`] reads one back,
 //! checking everything and reporting every problem at once — missing keys, wrong types,
 //! non-finite or unphysical values — each with its path in the file (`heart.left_ventricle.
-//! max_elastance_pa_m3`). The job and result messages of the farm will join them here.
+//! max_elastance_pa_m3`). [`farm`] holds the farm's wire types (lease, job spec, job result and
+//! its validation, the read-only views) and the study file (TOML).
 
+pub mod farm;
 mod subject_file;
 
 pub use subject_file::{subject_from_json, subject_to_json, SubjectFileError, SUBJECT_FORMAT};

@@ -1,0 +1,220 @@
+//! The farm's wire types: every request and response body of `docs/farm-api.md` (the contract
+//! between `coordinator serve`, `worker --url` and the dashboard), and the study file.
+//!
+//! The lifecycle messages (lease, heartbeat, complete, fail, release) live here; the job result
+//! and its [`JobResult::validate`] in [`result`]; the read-only views in [`views`]; the study file
+//! (TOML) and its validation in [`study`]. Serde does the shape; `validate` does what serde
+//! cannot (finite numbers, equal lengths, the doc's bounds) and lists every problem with its
+//! JSON path, so a worker bug shows up as one clear 400 rather than a corrupt database row.
+
+pub mod result;
+pub mod study;
+pub mod views;
+
+use serde::{Deserialize, Serialize};
+
+pub use result::{
+    Acceptance, AcceptanceReason, Differences, JobResult, NoopResult, Provenance, SimulateResult, SiteTimings,
+    SiteWaveform, Targets, Timing, ValidationProblem, Waveforms, DIFFERENCE_NAMES, MAX_SAMPLES, MAX_SITES, MIN_SAMPLES,
+    SENSOR_SITES,
+};
+pub use study::{Discretization, PopulationOverride, StudyFile, StudyFileError};
+pub use views::{
+    AcceptanceSummary, AttemptView, Example, ExampleSite, Examples, FailureGroup, Histogram, Histograms, JobCounts,
+    JobInfo, JobView, StatusView, StudySummary, WorkerState, WorkerView, WorkersSummary,
+};
+
+/// The split a subject belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Split {
+    Train,
+    Test,
+}
+
+impl Split {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Split::Train => "train",
+            Split::Test => "test",
+        }
+    }
+
+    pub fn parse(text: &str) -> Option<Split> {
+        match text {
+            "train" => Some(Split::Train),
+            "test" => Some(Split::Test),
+            _ => None,
+        }
+    }
+}
+
+/// `POST /api/v1/lease`: one call per free worker slot.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeaseRequest {
+    pub worker_id: String,
+    pub host: String,
+    pub version: String,
+    pub slots: u32,
+}
+
+/// The answer to a lease request.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum LeaseResponse {
+    Leased {
+        job_id: i64,
+        lease_token: String,
+        lease_expires_in_s: f64,
+        heartbeat_interval_s: f64,
+        attempt: u32,
+        spec: JobSpec,
+    },
+    /// Nothing runnable now (queue empty or every queued job backing off).
+    Wait { retry_after_s: f64 },
+    /// No job is queued or leased: the study is finished.
+    Done,
+}
+
+/// What a leased job asks the worker to do.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum JobSpec {
+    Simulate(SimulateSpec),
+    Noop(NoopSpec),
+}
+
+/// One subject's simulation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulateSpec {
+    pub study: String,
+    pub subject_index: u64,
+    pub split: Split,
+    pub discretization: Discretization,
+    pub beats: u32,
+    /// An override of the discretization's Δt (smoke runs), else null.
+    pub time_step_s: Option<f64>,
+    /// The subject file (format `pulsefarm-subject/1`), read with [`crate::subject_from_json`].
+    pub subject: serde_json::Value,
+}
+
+/// The test-only job kind: no physics, for load and reliability tests.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoopSpec {
+    /// The length of the text the worker sends back.
+    pub payload_bytes: u64,
+    pub fail: Option<NoopFailure>,
+}
+
+/// How a noop job misbehaves, on purpose.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoopFailure {
+    /// The worker reports a retryable failure.
+    Retryable,
+    /// The worker reports a permanent failure.
+    Permanent,
+    /// The worker aborts its own process.
+    Crash,
+}
+
+impl NoopFailure {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            NoopFailure::Retryable => "retryable",
+            NoopFailure::Permanent => "permanent",
+            NoopFailure::Crash => "crash",
+        }
+    }
+}
+
+/// `POST /api/v1/jobs/{id}/heartbeat`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeartbeatRequest {
+    pub lease_token: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HeartbeatResponse {
+    pub lease_expires_in_s: f64,
+    /// The job was cancelled: stop it and release.
+    pub cancel: bool,
+}
+
+/// `POST /api/v1/jobs/{id}/complete`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompleteRequest {
+    pub lease_token: String,
+    pub result: JobResult,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum CompleteOutcome {
+    /// The first valid result: stored, the job succeeded.
+    Recorded,
+    /// The same token again: acknowledged, nothing written.
+    Replay,
+    /// Another token after success: recorded as a duplicate attempt, its checksum compared.
+    Duplicate { checksum_matches: bool },
+}
+
+/// `POST /api/v1/jobs/{id}/fail`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FailRequest {
+    pub lease_token: String,
+    /// Divergence or invalid parameters: never retried.
+    pub permanent: bool,
+    pub error: String,
+    #[serde(default)]
+    pub log_tail: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum FailOutcome {
+    RetryScheduled { not_before_in_s: f64 },
+    Failed,
+}
+
+/// `POST /api/v1/jobs/{id}/release`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReleaseRequest {
+    pub lease_token: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum ReleaseOutcome {
+    Released,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum CancelOutcome {
+    Cancelled,
+}
+
+/// Every 4xx/5xx body.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ApiErrorBody {
+    /// `unauthorized`, `not_found`, `invalid_request`, `payload_too_large`, `lease_lost`,
+    /// `worker_quarantined`, `conflict` or `internal`.
+    pub code: String,
+    pub message: String,
+}
+
+/// The byte limit of a request body (a result with its waveforms fits in a fraction of it).
+pub const MAX_BODY_BYTES: usize = 16 * 1024 * 1024;
+/// The byte limit of a failure's log tail.
+pub const MAX_LOG_TAIL_BYTES: usize = 8 * 1024;
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,328 @@
+//! The job result a worker posts to `complete`, and [`JobResult::validate`]: every problem
+//! serde cannot see (non-finite numbers, unequal waveform lengths, unknown sites, the doc's
+//! bounds), each with its JSON path, so nothing malformed reaches the database.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+/// The paper's PPG sensor sites, the keys of `timings` and `path_length_cm`.
+pub const SENSOR_SITES: [&str; 6] = ["LCA", "RCA", "LRad", "RRad", "RFem", "LFem"];
+/// The site differences of the paper's setups, the keys of `differences`.
+pub const DIFFERENCE_NAMES: [&str; 3] = ["LCA-Fem", "LCA-RCA", "LRad-RRad"];
+/// Bounds on a stored waveform: samples per site and number of sites.
+pub const MIN_SAMPLES: usize = 10;
+pub const MAX_SAMPLES: usize = 5000;
+pub const MAX_SITES: usize = 32;
+
+/// A finished job.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum JobResult {
+    Simulate(SimulateResult),
+    Noop(NoopResult),
+}
+
+/// The result of a noop job: text of the requested length.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoopResult {
+    pub provenance: Provenance,
+    pub payload: String,
+}
+
+/// One subject's database row and the waveforms of its analysed beat.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulateResult {
+    pub provenance: Provenance,
+    /// The haemodynamic summary of the last beat (`<name>` → number), as summary.json has it.
+    pub summary: BTreeMap<String, f64>,
+    /// PTT and PAT per sensor site (`LCA`, `RCA`, `LRad`, `RRad`, `RFem`, `LFem`).
+    pub timings: BTreeMap<String, SiteTimings>,
+    /// Differences between sites (`LCA-Fem`, `LCA-RCA`, `LRad-RRad`).
+    pub differences: BTreeMap<String, Differences>,
+    pub targets: Targets,
+    pub acceptance: Acceptance,
+    pub path_length_cm: BTreeMap<String, f64>,
+    pub hr_bpm: f64,
+    pub waveforms: Waveforms,
+}
+
+/// A timing in milliseconds, or the reason the fiducial could not be found (never guessed).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Timing {
+    Value(f64),
+    Missing { missing: String },
+}
+
+impl Timing {
+    pub fn value(&self) -> Option<f64> {
+        match self {
+            Timing::Value(v) => Some(*v),
+            Timing::Missing { .. } => None,
+        }
+    }
+}
+
+/// The timings of one sensor site; `dat_ms` is the PTT of the dicrotic notch.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SiteTimings {
+    pub ptt_ff_ms: Timing,
+    pub ptt_p_ms: Timing,
+    pub ptt_d_ms: Timing,
+    pub dat_ms: Timing,
+    pub pat_ff_ms: Timing,
+    pub pat_p_ms: Timing,
+    pub pat_d_ms: Timing,
+    pub pat_dat_ms: Timing,
+}
+
+impl SiteTimings {
+    /// (field name, timing), in the order of the struct.
+    pub fn fields(&self) -> [(&'static str, &Timing); 8] {
+        [
+            ("ptt_ff_ms", &self.ptt_ff_ms),
+            ("ptt_p_ms", &self.ptt_p_ms),
+            ("ptt_d_ms", &self.ptt_d_ms),
+            ("dat_ms", &self.dat_ms),
+            ("pat_ff_ms", &self.pat_ff_ms),
+            ("pat_p_ms", &self.pat_p_ms),
+            ("pat_d_ms", &self.pat_d_ms),
+            ("pat_dat_ms", &self.pat_dat_ms),
+        ]
+    }
+}
+
+/// The time a feature takes from the first site of a pair to the second.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Differences {
+    pub ff_ms: Timing,
+    pub p_ms: Timing,
+    pub d_ms: Timing,
+    pub dat_ms: Timing,
+}
+
+impl Differences {
+    pub fn fields(&self) -> [(&'static str, &Timing); 4] {
+        [("ff_ms", &self.ff_ms), ("p_ms", &self.p_ms), ("d_ms", &self.d_ms), ("dat_ms", &self.dat_ms)]
+    }
+}
+
+/// The paper's regression targets.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Targets {
+    pub apwv_m_s: f64,
+    pub dbp_mmhg: f64,
+    pub sbp_mmhg: f64,
+    pub sv_ml: f64,
+}
+
+/// The acceptance verdict: every failing criterion.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Acceptance {
+    pub accepted: bool,
+    pub reasons: Vec<AcceptanceReason>,
+    pub reflection_coefficient: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AcceptanceReason {
+    pub criterion: String,
+    pub detail: String,
+}
+
+/// Where and how a result was made.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Provenance {
+    /// `0.1.0 (git abc1234)`.
+    pub code_version: String,
+    pub host: String,
+    pub worker_id: String,
+    pub wall_time_s: f64,
+    /// `paper-train`, `paper-test` (or `noop` for the test-only kind).
+    pub discretization: String,
+    pub time_step_s: f64,
+    pub beats: u32,
+    pub elements: u64,
+}
+
+/// The analysed beat at the recorded sites, resampled to `sample_interval_s` for storage.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Waveforms {
+    pub sample_interval_s: f64,
+    pub samples: usize,
+    pub sites: Vec<SiteWaveform>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SiteWaveform {
+    /// A name from `simulate::SITES`.
+    pub name: String,
+    pub pressure_pa: Vec<f64>,
+    pub flow_m3_s: Vec<f64>,
+    pub area_m2: Vec<f64>,
+}
+
+/// One thing wrong with a result: where (a JSON path) and what.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ValidationProblem {
+    pub path: String,
+    pub problem: String,
+}
+
+impl std::fmt::Display for ValidationProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.path, self.problem)
+    }
+}
+
+/// Collects problems as a validation walks the result.
+#[derive(Default)]
+struct Problems(Vec<ValidationProblem>);
+
+impl Problems {
+    fn push(&mut self, path: impl Into<String>, problem: impl Into<String>) {
+        self.0.push(ValidationProblem { path: path.into(), problem: problem.into() });
+    }
+
+    fn finite(&mut self, path: impl FnOnce() -> String, value: f64) {
+        if !value.is_finite() {
+            self.push(path(), format!("{value} is not a finite number"));
+        }
+    }
+
+    fn timing(&mut self, path: String, timing: &Timing) {
+        match timing {
+            Timing::Value(v) => self.finite(|| path, *v),
+            Timing::Missing { missing } if missing.is_empty() => self.push(path, "an empty missing-reason code"),
+            Timing::Missing { .. } => {}
+        }
+    }
+
+    fn keys<V>(&mut self, path: &str, map: &BTreeMap<String, V>, allowed: &[&str]) {
+        for key in map.keys().filter(|k| !allowed.contains(&k.as_str())) {
+            self.push(format!("{path}.{key}"), format!("unknown key; expected one of {}", allowed.join(", ")));
+        }
+    }
+}
+
+impl JobResult {
+    pub fn provenance(&self) -> &Provenance {
+        match self {
+            JobResult::Simulate(result) => &result.provenance,
+            JobResult::Noop(result) => &result.provenance,
+        }
+    }
+
+    pub fn kind(&self) -> &'static str {
+        match self {
+            JobResult::Simulate(_) => "simulate",
+            JobResult::Noop(_) => "noop",
+        }
+    }
+
+    /// Every problem of the result, each with its JSON path under `result`; empty when valid.
+    pub fn validate(&self) -> Vec<ValidationProblem> {
+        let mut problems = Problems::default();
+        match self {
+            JobResult::Noop(result) => validate_provenance(&mut problems, &result.provenance),
+            JobResult::Simulate(result) => validate_simulate(&mut problems, result),
+        }
+        problems.0
+    }
+}
+
+fn validate_provenance(problems: &mut Problems, provenance: &Provenance) {
+    problems.finite(|| "result.provenance.wall_time_s".into(), provenance.wall_time_s);
+    problems.finite(|| "result.provenance.time_step_s".into(), provenance.time_step_s);
+    if provenance.wall_time_s < 0.0 {
+        problems.push("result.provenance.wall_time_s", "a negative wall time");
+    }
+    if provenance.worker_id.is_empty() {
+        problems.push("result.provenance.worker_id", "empty");
+    }
+}
+
+fn validate_simulate(problems: &mut Problems, result: &SimulateResult) {
+    validate_provenance(problems, &result.provenance);
+    for (name, value) in &result.summary {
+        problems.finite(|| format!("result.summary.{name}"), *value);
+    }
+    problems.keys("result.timings", &result.timings, &SENSOR_SITES);
+    for (site, timings) in &result.timings {
+        for (field, timing) in timings.fields() {
+            problems.timing(format!("result.timings.{site}.{field}"), timing);
+        }
+    }
+    problems.keys("result.differences", &result.differences, &DIFFERENCE_NAMES);
+    for (pair, differences) in &result.differences {
+        for (field, timing) in differences.fields() {
+            problems.timing(format!("result.differences.{pair}.{field}"), timing);
+        }
+    }
+    let targets = &result.targets;
+    for (name, value) in [
+        ("apwv_m_s", targets.apwv_m_s),
+        ("dbp_mmhg", targets.dbp_mmhg),
+        ("sbp_mmhg", targets.sbp_mmhg),
+        ("sv_ml", targets.sv_ml),
+    ] {
+        problems.finite(|| format!("result.targets.{name}"), value);
+    }
+    if let Some(coefficient) = result.acceptance.reflection_coefficient {
+        problems.finite(|| "result.acceptance.reflection_coefficient".into(), coefficient);
+    }
+    problems.keys("result.path_length_cm", &result.path_length_cm, &SENSOR_SITES);
+    for (site, length) in &result.path_length_cm {
+        problems.finite(|| format!("result.path_length_cm.{site}"), *length);
+    }
+    problems.finite(|| "result.hr_bpm".into(), result.hr_bpm);
+    validate_waveforms(problems, &result.waveforms);
+}
+
+fn validate_waveforms(problems: &mut Problems, waveforms: &Waveforms) {
+    let interval = waveforms.sample_interval_s;
+    if !(interval.is_finite() && interval > 0.0) {
+        problems.push("result.waveforms.sample_interval_s", format!("{interval} is not a positive finite interval"));
+    }
+    let samples = waveforms.samples;
+    if !(MIN_SAMPLES..=MAX_SAMPLES).contains(&samples) {
+        problems
+            .push("result.waveforms.samples", format!("{samples} samples; expected {MIN_SAMPLES} to {MAX_SAMPLES}"));
+    }
+    if waveforms.sites.is_empty() || waveforms.sites.len() > MAX_SITES {
+        problems.push("result.waveforms.sites", format!("{} sites; expected 1 to {MAX_SITES}", waveforms.sites.len()));
+    }
+    let known: Vec<&str> = simulate::SITES.iter().map(|site| site.name).collect();
+    for (i, site) in waveforms.sites.iter().enumerate() {
+        let path = format!("result.waveforms.sites[{i}]");
+        if !known.contains(&site.name.as_str()) {
+            problems
+                .push(format!("{path}.name"), format!("unknown site {:?}; expected one of simulate::SITES", site.name));
+        }
+        if waveforms.sites[..i].iter().any(|earlier| earlier.name == site.name) {
+            problems.push(format!("{path}.name"), format!("site {:?} appears twice", site.name));
+        }
+        for (quantity, values) in
+            [("pressure_pa", &site.pressure_pa), ("flow_m3_s", &site.flow_m3_s), ("area_m2", &site.area_m2)]
+        {
+            if values.len() != samples {
+                problems
+                    .push(format!("{path}.{quantity}"), format!("{} values; `samples` says {samples}", values.len()));
+            }
+            if let Some(j) = values.iter().position(|v| !v.is_finite()) {
+                problems.push(format!("{path}.{quantity}[{j}]"), format!("{} is not a finite number", values[j]));
+            }
+        }
+    }
+}

@@ -1,0 +1,254 @@
+//! Tests of the farm's wire types: JSON round trips in the doc's shapes, and validation that
+//! catches each bad case with its path.
+
+use super::*;
+
+fn provenance() -> Provenance {
+    Provenance {
+        code_version: "0.1.0 (git abc1234)".into(),
+        host: "node1".into(),
+        worker_id: "node1-42-0123abcd".into(),
+        wall_time_s: 12.5,
+        discretization: "paper-train".into(),
+        time_step_s: 1e-5,
+        beats: 11,
+        elements: 321,
+    }
+}
+
+fn site_timings(value: f64) -> SiteTimings {
+    let t = Timing::Value(value);
+    SiteTimings {
+        ptt_ff_ms: t.clone(),
+        ptt_p_ms: t.clone(),
+        ptt_d_ms: t.clone(),
+        dat_ms: Timing::Missing { missing: "no_notch".into() },
+        pat_ff_ms: t.clone(),
+        pat_p_ms: t.clone(),
+        pat_d_ms: t.clone(),
+        pat_dat_ms: t,
+    }
+}
+
+pub(crate) fn simulate_result(samples: usize) -> SimulateResult {
+    let series = |scale: f64| (0..samples).map(|i| scale * (1.0 + i as f64 / samples as f64)).collect::<Vec<_>>();
+    let difference = Timing::Value(40.0);
+    SimulateResult {
+        provenance: provenance(),
+        summary: [("aortic_root_pressure_max_mmhg".to_string(), 120.0)].into_iter().collect(),
+        timings: SENSOR_SITES.iter().map(|s| (s.to_string(), site_timings(80.0))).collect(),
+        differences: DIFFERENCE_NAMES
+            .iter()
+            .map(|d| {
+                let diff = Differences {
+                    ff_ms: difference.clone(),
+                    p_ms: difference.clone(),
+                    d_ms: difference.clone(),
+                    dat_ms: difference.clone(),
+                };
+                (d.to_string(), diff)
+            })
+            .collect(),
+        targets: Targets { apwv_m_s: 7.5, dbp_mmhg: 75.0, sbp_mmhg: 120.0, sv_ml: 70.0 },
+        acceptance: Acceptance {
+            accepted: false,
+            reasons: vec![AcceptanceReason { criterion: "sbp_range".into(), detail: "SBP 200 mmHg > 180".into() }],
+            reflection_coefficient: Some(0.1),
+        },
+        path_length_cm: SENSOR_SITES.iter().map(|s| (s.to_string(), 20.0)).collect(),
+        hr_bpm: 70.0,
+        waveforms: Waveforms {
+            sample_interval_s: 1e-3,
+            samples,
+            sites: vec![SiteWaveform {
+                name: "left_carotid".into(),
+                pressure_pa: series(1.2e4),
+                flow_m3_s: series(1e-5),
+                area_m2: series(3e-5),
+            }],
+        },
+    }
+}
+
+fn round_trip<T: serde::Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::Debug>(value: &T) {
+    let text = serde_json::to_string(value).unwrap();
+    let back: T = serde_json::from_str(&text).unwrap();
+    assert_eq!(&back, value, "{text}");
+}
+
+#[test]
+fn lifecycle_messages_round_trip_in_the_documented_shapes() {
+    let spec = JobSpec::Noop(NoopSpec { payload_bytes: 10, fail: Some(NoopFailure::Crash) });
+    let leased = LeaseResponse::Leased {
+        job_id: 17,
+        lease_token: "0123456789abcdef0123456789abcdef".into(),
+        lease_expires_in_s: 60.0,
+        heartbeat_interval_s: 15.0,
+        attempt: 1,
+        spec,
+    };
+    round_trip(&leased);
+    let json = serde_json::to_value(&leased).unwrap();
+    assert_eq!(json["status"], "leased");
+    assert_eq!(json["spec"]["kind"], "noop");
+    assert_eq!(json["spec"]["fail"], "crash");
+    assert_eq!(serde_json::to_value(LeaseResponse::Done).unwrap(), serde_json::json!({"status": "done"}));
+    round_trip(&LeaseResponse::Wait { retry_after_s: 5.0 });
+    let dup = CompleteOutcome::Duplicate { checksum_matches: true };
+    assert_eq!(
+        serde_json::to_value(&dup).unwrap(),
+        serde_json::json!({"outcome": "duplicate", "checksum_matches": true})
+    );
+    round_trip(&FailOutcome::RetryScheduled { not_before_in_s: 30.0 });
+    assert_eq!(serde_json::to_value(FailOutcome::Failed).unwrap(), serde_json::json!({"outcome": "failed"}));
+    assert_eq!(serde_json::to_value(ReleaseOutcome::Released).unwrap(), serde_json::json!({"outcome": "released"}));
+}
+
+#[test]
+fn simulate_spec_and_results_round_trip() {
+    let spec = JobSpec::Simulate(SimulateSpec {
+        study: "demo".into(),
+        subject_index: 3,
+        split: Split::Train,
+        discretization: Discretization::PaperTrain,
+        beats: 11,
+        time_step_s: None,
+        subject: serde_json::json!({"format": "pulsefarm-subject/1"}),
+    });
+    round_trip(&spec);
+    let json = serde_json::to_value(&spec).unwrap();
+    assert_eq!(json["discretization"], "paper-train");
+    assert_eq!(json["split"], "train");
+    let result = JobResult::Simulate(simulate_result(20));
+    round_trip(&result);
+    let json = serde_json::to_value(&result).unwrap();
+    assert_eq!(json["timings"]["LCA"]["dat_ms"], serde_json::json!({"missing": "no_notch"}));
+    assert_eq!(json["timings"]["LCA"]["ptt_ff_ms"], 80.0);
+    assert!(result.validate().is_empty(), "{:?}", result.validate());
+    let noop = JobResult::Noop(NoopResult { provenance: provenance(), payload: "xxxx".into() });
+    round_trip(&noop);
+    assert!(noop.validate().is_empty());
+}
+
+fn problems_of(result: SimulateResult) -> Vec<String> {
+    JobResult::Simulate(result).validate().iter().map(|p| p.to_string()).collect()
+}
+
+#[test]
+fn validation_names_each_bad_case_by_path() {
+    let mut bad = simulate_result(20);
+    bad.waveforms.sites[0].flow_m3_s[3] = f64::NAN;
+    bad.waveforms.sites[0].area_m2.pop();
+    bad.hr_bpm = f64::INFINITY;
+    bad.targets.sv_ml = f64::NEG_INFINITY;
+    bad.timings.get_mut("LCA").unwrap().ptt_p_ms = Timing::Value(f64::NAN);
+    bad.timings.insert("Nose".into(), site_timings(1.0));
+    bad.summary.insert("x".into(), f64::NAN);
+    let problems = problems_of(bad);
+    for expected in [
+        "result.waveforms.sites[0].flow_m3_s[3]: NaN is not a finite number",
+        "result.waveforms.sites[0].area_m2: 19 values; `samples` says 20",
+        "result.hr_bpm: inf is not a finite number",
+        "result.targets.sv_ml: -inf is not a finite number",
+        "result.timings.LCA.ptt_p_ms: NaN is not a finite number",
+        "result.summary.x: NaN is not a finite number",
+    ] {
+        assert!(problems.iter().any(|p| p == expected), "missing {expected:?} in {problems:#?}");
+    }
+    assert!(problems.iter().any(|p| p.starts_with("result.timings.Nose: unknown key")), "{problems:#?}");
+}
+
+#[test]
+fn validation_enforces_the_documented_bounds() {
+    let too_short = problems_of(simulate_result(5));
+    assert!(too_short.iter().any(|p| p.starts_with("result.waveforms.samples: 5 samples")), "{too_short:?}");
+    let too_long = problems_of(simulate_result(MAX_SAMPLES + 1));
+    assert!(too_long.iter().any(|p| p.starts_with("result.waveforms.samples: 5001 samples")), "{too_long:?}");
+    let mut unknown = simulate_result(20);
+    unknown.waveforms.sites[0].name = "left_ear".into();
+    unknown.waveforms.sites.push(unknown.waveforms.sites[0].clone());
+    let problems = problems_of(unknown);
+    assert!(problems.iter().any(|p| p.starts_with("result.waveforms.sites[0].name: unknown site")), "{problems:?}");
+    assert!(problems.iter().any(|p| p.contains("appears twice")), "{problems:?}");
+    let mut many = simulate_result(20);
+    many.waveforms.sites = vec![many.waveforms.sites[0].clone(); MAX_SITES + 1];
+    assert!(problems_of(many).iter().any(|p| p.starts_with("result.waveforms.sites: 33 sites")));
+    let mut interval = simulate_result(20);
+    interval.waveforms.sample_interval_s = 0.0;
+    assert!(problems_of(interval).iter().any(|p| p.starts_with("result.waveforms.sample_interval_s")));
+}
+
+#[test]
+fn unknown_fields_and_kinds_are_refused_by_the_reader() {
+    let extra = r#"{"lease_token": "x", "permanent": false, "error": "e", "extra": 1}"#;
+    assert!(serde_json::from_str::<FailRequest>(extra).is_err());
+    let kind = r#"{"kind": "quantum", "provenance": {}}"#;
+    assert!(serde_json::from_str::<JobResult>(kind).is_err());
+    // JSON has no literal for non-finite numbers, and an overflowing one is refused.
+    assert!(
+        serde_json::from_str::<Targets>(r#"{"apwv_m_s": 1e999, "dbp_mmhg": 1, "sbp_mmhg": 1, "sv_ml": 1}"#).is_err()
+    );
+}
+
+const DEMO: &str = r#"
+name = "demo"
+seed = 2019
+train_subjects = 20
+test_subjects = 5
+beats = 11
+train_discretization = "paper-train"
+test_discretization = "paper-test"
+[population]
+heart_rate_per_min = { mean = 75.0, percent = 35.0 }
+aortic_stiffening = { low = 1.0, high = 2.0 }
+minimum_heart_rate_per_min = 40.0
+"#;
+
+#[test]
+fn study_file_reads_defaults_and_round_trips() {
+    let study = StudyFile::from_toml(DEMO).unwrap();
+    assert_eq!(study.max_attempts, 3);
+    assert_eq!(study.total_subjects(), 25);
+    assert_eq!(
+        study.population["heart_rate_per_min"],
+        PopulationOverride::RelativeNormal { mean: 75.0, percent: 35.0 }
+    );
+    assert_eq!(study.population["aortic_stiffening"], PopulationOverride::Uniform { low: 1.0, high: 2.0 });
+    assert_eq!(study.population["minimum_heart_rate_per_min"], PopulationOverride::Number(40.0));
+    assert_eq!(StudyFile::from_toml(&study.to_toml()).unwrap(), study);
+    round_trip(&study);
+}
+
+#[test]
+fn study_file_lists_every_problem() {
+    let bad = DEMO
+        .replace("\"demo\"", "\"bad name!\"")
+        .replace("beats = 11", "beats = 1")
+        .replace("seed = 2019", "seed = 1\nmax_attempts = 0\ntime_step_s = -1.0");
+    let Err(StudyFileError::Invalid(problems)) = StudyFile::from_toml(&bad) else { panic!("accepted {bad}") };
+    assert_eq!(problems.len(), 4, "{problems:#?}");
+    for field in ["name:", "beats:", "max_attempts:", "time_step_s:"] {
+        assert!(problems.iter().any(|p| p.starts_with(field)), "{field} in {problems:#?}");
+    }
+    let none =
+        DEMO.replace("train_subjects = 20", "train_subjects = 0").replace("test_subjects = 5", "test_subjects = 0");
+    assert!(matches!(StudyFile::from_toml(&none), Err(StudyFileError::Invalid(p)) if p[0].contains("no subjects")));
+    let typo = DEMO.replace("beats = 11", "beat = 11");
+    let Err(StudyFileError::Parse(message)) = StudyFile::from_toml(&typo) else { panic!() };
+    assert!(message.contains("beat"), "{message}");
+}
+
+#[test]
+fn differing_fields_are_named() {
+    let stored = StudyFile::from_toml(DEMO).unwrap();
+    let mut other = stored.clone();
+    assert!(stored.differing_fields(&other).is_empty());
+    other.seed = 1;
+    other.test_discretization = Discretization::PaperTrain;
+    other.population.remove("aortic_stiffening");
+    other.population.insert("valve".into(), PopulationOverride::RelativeNormal { mean: 1.0, percent: 5.0 });
+    assert_eq!(
+        stored.differing_fields(&other),
+        ["seed", "test_discretization", "population.aortic_stiffening", "population.valve"]
+    );
+}
