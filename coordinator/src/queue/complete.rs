@@ -1,0 +1,229 @@
+//! Completing: the first valid result wins (the results table is keyed by job id). The same
+//! token again is a replay (acknowledged, nothing written); another token after success is a
+//! duplicate (recorded on its attempt, its checksum compared); a late result from an expired
+//! lease still counts if it is first, since the simulation is deterministic.
+
+use protocol::farm::{CompleteOutcome, JobResult};
+use serde_json::Value;
+use sha2::{Digest, Sha256};
+use sqlx::{Sqlite, Transaction};
+
+use super::{waveform_codec, Clock, Millis, QueueError, Store};
+
+/// A validated result, serialised once outside the write lock.
+pub struct PreparedResult {
+    result_json: String,
+    checksum: String,
+    accepted: Option<bool>,
+    rejections: Vec<String>,
+    waveforms: Option<EncodedWaveforms>,
+    provenance: protocol::farm::Provenance,
+}
+
+struct EncodedWaveforms {
+    sample_interval_s: f64,
+    samples: usize,
+    site_names: String,
+    data: Vec<u8>,
+}
+
+/// SHA-256 of the result without its provenance (host and wall time differ between runs of the
+/// same subject; nothing else may).
+fn checksum(json: &Value) -> String {
+    let mut without = json.clone();
+    if let Some(object) = without.as_object_mut() {
+        object.remove("provenance");
+    }
+    Sha256::digest(without.to_string().as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl PreparedResult {
+    /// Serialises and compresses a result that passed [`JobResult::validate`].
+    pub fn new(result: &JobResult) -> PreparedResult {
+        let mut json = serde_json::to_value(result).expect("a validated result serialises");
+        let checksum = checksum(&json);
+        if let Some(object) = json.as_object_mut() {
+            object.remove("waveforms");
+        }
+        let (accepted, rejections, waveforms) = match result {
+            JobResult::Noop(_) => (None, Vec::new(), None),
+            JobResult::Simulate(simulate) => {
+                let waveforms = &simulate.waveforms;
+                let names: Vec<&str> = waveforms.sites.iter().map(|s| s.name.as_str()).collect();
+                let encoded = EncodedWaveforms {
+                    sample_interval_s: waveforms.sample_interval_s,
+                    samples: waveforms.samples,
+                    site_names: serde_json::to_string(&names).expect("names serialise"),
+                    data: waveform_codec::encode(waveforms),
+                };
+                let mut criteria: Vec<String> =
+                    simulate.acceptance.reasons.iter().map(|r| r.criterion.clone()).collect();
+                criteria.sort();
+                criteria.dedup();
+                (Some(simulate.acceptance.accepted), criteria, Some(encoded))
+            }
+        };
+        PreparedResult {
+            result_json: json.to_string(),
+            checksum,
+            accepted,
+            rejections,
+            waveforms,
+            provenance: result.provenance().clone(),
+        }
+    }
+
+    /// The size of the compressed waveforms in bytes (0 for a noop result).
+    pub fn waveform_bytes(&self) -> usize {
+        self.waveforms.as_ref().map_or(0, |w| w.data.len())
+    }
+}
+
+/// Records the result of `job_id` posted with `token`.
+pub async fn complete(
+    store: &Store,
+    job_id: i64,
+    token: &str,
+    result: &PreparedResult,
+    clock: &impl Clock,
+) -> Result<CompleteOutcome, QueueError> {
+    let mut tx = store.begin_write().await?;
+    let now = clock.now();
+    let attempt: Option<(i64, String)> =
+        sqlx::query_as("SELECT id, worker_id FROM attempts WHERE job_id = ? AND token = ?")
+            .bind(job_id)
+            .bind(token)
+            .fetch_optional(&mut *tx)
+            .await?;
+    let Some((attempt_id, worker_id)) = attempt else {
+        return Err(QueueError::LeaseLost { job_id });
+    };
+    let recorded: Option<(String, String)> = sqlx::query_as("SELECT token, checksum FROM results WHERE job_id = ?")
+        .bind(job_id)
+        .fetch_optional(&mut *tx)
+        .await?;
+    let outcome = match recorded {
+        Some((recorded_token, _)) if recorded_token == token => CompleteOutcome::Replay,
+        Some((_, recorded_checksum)) => {
+            sqlx::query(
+                "UPDATE attempts SET outcome = 'duplicate', checksum = ?, ended_ms = COALESCE(ended_ms, ?) WHERE id = ?",
+            )
+            .bind(&result.checksum)
+            .bind(now.0)
+            .bind(attempt_id)
+            .execute(&mut *tx)
+            .await?;
+            CompleteOutcome::Duplicate { checksum_matches: recorded_checksum == result.checksum }
+        }
+        None => {
+            record_first(&mut tx, job_id, attempt_id, token, result, now).await?;
+            credit_worker(&mut tx, &worker_id).await?;
+            CompleteOutcome::Recorded
+        }
+    };
+    tx.commit().await?;
+    Ok(outcome)
+}
+
+async fn record_first(
+    tx: &mut Transaction<'static, Sqlite>,
+    job_id: i64,
+    attempt_id: i64,
+    token: &str,
+    result: &PreparedResult,
+    now: Millis,
+) -> Result<(), QueueError> {
+    let state: String =
+        sqlx::query_scalar("SELECT state FROM jobs WHERE id = ?").bind(job_id).fetch_one(&mut **tx).await?;
+    if state == "cancelled" {
+        return Err(QueueError::LeaseLost { job_id });
+    }
+    // A live lease held by another token is superseded by this (earlier, expired) lease's result.
+    sqlx::query(
+        "UPDATE attempts SET outcome = 'superseded', ended_ms = ? \
+         WHERE job_id = ? AND outcome = 'running' AND token != ?",
+    )
+    .bind(now.0)
+    .bind(job_id)
+    .bind(token)
+    .execute(&mut **tx)
+    .await?;
+    sqlx::query("UPDATE attempts SET outcome = 'succeeded', ended_ms = COALESCE(ended_ms, ?) WHERE id = ?")
+        .bind(now.0)
+        .bind(attempt_id)
+        .execute(&mut **tx)
+        .await?;
+    sqlx::query(
+        "UPDATE jobs SET state = 'succeeded', lease_token = NULL, lease_expires_ms = NULL, lease_worker = NULL, \
+         updated_ms = ?1, finished_ms = ?1, last_error = NULL WHERE id = ?2",
+    )
+    .bind(now.0)
+    .bind(job_id)
+    .execute(&mut **tx)
+    .await?;
+    insert_result(tx, job_id, token, result, now).await
+}
+
+async fn insert_result(
+    tx: &mut Transaction<'static, Sqlite>,
+    job_id: i64,
+    token: &str,
+    result: &PreparedResult,
+    now: Millis,
+) -> Result<(), QueueError> {
+    let p = &result.provenance;
+    sqlx::query(
+        "INSERT INTO results (job_id, token, checksum, result_json, accepted, code_version, host, worker_id, \
+         wall_time_s, discretization, time_step_s, beats, elements, received_ms) \
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+    )
+    .bind(job_id)
+    .bind(token)
+    .bind(&result.checksum)
+    .bind(&result.result_json)
+    .bind(result.accepted)
+    .bind(&p.code_version)
+    .bind(&p.host)
+    .bind(&p.worker_id)
+    .bind(p.wall_time_s)
+    .bind(&p.discretization)
+    .bind(p.time_step_s)
+    .bind(p.beats as i64)
+    .bind(p.elements as i64)
+    .bind(now.0)
+    .execute(&mut **tx)
+    .await?;
+    for criterion in &result.rejections {
+        sqlx::query("INSERT INTO result_rejections (job_id, criterion) VALUES (?, ?)")
+            .bind(job_id)
+            .bind(criterion)
+            .execute(&mut **tx)
+            .await?;
+    }
+    if let Some(w) = &result.waveforms {
+        sqlx::query(
+            "INSERT INTO waveforms (job_id, encoding, sample_interval_s, samples, site_names_json, data) \
+             VALUES (?, ?, ?, ?, ?, ?)",
+        )
+        .bind(job_id)
+        .bind(waveform_codec::ENCODING)
+        .bind(w.sample_interval_s)
+        .bind(w.samples as i64)
+        .bind(&w.site_names)
+        .bind(&w.data)
+        .execute(&mut **tx)
+        .await?;
+    }
+    Ok(())
+}
+
+async fn credit_worker(tx: &mut Transaction<'static, Sqlite>, worker_id: &str) -> Result<(), QueueError> {
+    sqlx::query(
+        "UPDATE workers SET succeeded = succeeded + 1, consecutive_failures = 0, last_failed_job = NULL \
+         WHERE worker_id = ?",
+    )
+    .bind(worker_id)
+    .execute(&mut **tx)
+    .await?;
+    Ok(())
+}

@@ -1,0 +1,162 @@
+//! Leasing: one atomic claim per free worker slot (`UPDATE … WHERE id = (SELECT … LIMIT 1)
+//! RETURNING …`, since SQLite is built without `UPDATE … LIMIT`), a fresh 128-bit token, the
+//! attempt counted and recorded as `running`.
+
+use protocol::farm::{JobSpec, LeaseRequest, LeaseResponse};
+use sqlx::{Sqlite, Transaction};
+
+use super::{new_token, Clock, Fault, Millis, QueueError, Store};
+
+/// How long a worker waits before asking again when nothing is runnable.
+const WAIT_CAP_S: f64 = 5.0;
+
+/// Leases the next runnable job to `request.worker_id`, or says to wait or that the study is done.
+pub async fn lease(store: &Store, request: &LeaseRequest, clock: &impl Clock) -> Result<LeaseResponse, QueueError> {
+    if store.settings.fault == Fault::RacyClaim {
+        return racy_lease(store, request, clock).await;
+    }
+    let mut tx = store.begin_write().await?;
+    let now = clock.now();
+    if upsert_worker(&mut tx, request, now).await? {
+        tx.commit().await?;
+        return Err(QueueError::WorkerQuarantined { worker_id: request.worker_id.clone() });
+    }
+    let token = new_token();
+    let expires = now.plus_seconds(store.settings.lease_ttl_s);
+    let claimed: Option<(i64, i64, String)> = sqlx::query_as(
+        "UPDATE jobs SET state = 'leased', attempts = attempts + 1, lease_token = ?1, lease_expires_ms = ?2, \
+         lease_worker = ?3, updated_ms = ?4 \
+         WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND not_before_ms <= ?4 AND attempts < max_attempts \
+                     ORDER BY id LIMIT 1) \
+         RETURNING id, attempts, spec_json",
+    )
+    .bind(&token)
+    .bind(expires.0)
+    .bind(&request.worker_id)
+    .bind(now.0)
+    .fetch_optional(&mut *tx)
+    .await?;
+    let response = match claimed {
+        Some((job_id, attempt, spec)) => {
+            record_attempt(&mut tx, job_id, attempt, &token, &request.worker_id, now).await?;
+            leased(store, job_id, attempt, token, &spec)?
+        }
+        None => nothing_runnable(&mut tx, now).await?,
+    };
+    tx.commit().await?;
+    Ok(response)
+}
+
+fn leased(store: &Store, job_id: i64, attempt: i64, token: String, spec: &str) -> Result<LeaseResponse, QueueError> {
+    let spec: JobSpec =
+        serde_json::from_str(spec).map_err(|e| QueueError::Corrupt(format!("the spec of job {job_id}: {e}")))?;
+    Ok(LeaseResponse::Leased {
+        job_id,
+        lease_token: token,
+        lease_expires_in_s: store.settings.lease_ttl_s,
+        heartbeat_interval_s: store.settings.heartbeat_interval_s,
+        attempt: attempt as u32,
+        spec,
+    })
+}
+
+/// Registers or refreshes the worker; true when it is quarantined.
+async fn upsert_worker(
+    tx: &mut Transaction<'static, Sqlite>,
+    request: &LeaseRequest,
+    now: Millis,
+) -> Result<bool, QueueError> {
+    let quarantined: Option<i64> = sqlx::query_scalar(
+        "INSERT INTO workers (worker_id, host, version, slots, first_seen_ms, last_seen_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?5) \
+         ON CONFLICT (worker_id) DO UPDATE SET host = ?2, version = ?3, slots = ?4, last_seen_ms = ?5 \
+         RETURNING quarantined_ms",
+    )
+    .bind(&request.worker_id)
+    .bind(&request.host)
+    .bind(&request.version)
+    .bind(request.slots as i64)
+    .bind(now.0)
+    .fetch_one(&mut **tx)
+    .await?;
+    Ok(quarantined.is_some())
+}
+
+async fn record_attempt(
+    tx: &mut Transaction<'static, Sqlite>,
+    job_id: i64,
+    attempt: i64,
+    token: &str,
+    worker_id: &str,
+    now: Millis,
+) -> Result<(), QueueError> {
+    sqlx::query(
+        "INSERT INTO attempts (job_id, attempt, token, worker_id, outcome, started_ms) VALUES (?, ?, ?, ?, 'running', ?)",
+    )
+    .bind(job_id)
+    .bind(attempt)
+    .bind(token)
+    .bind(worker_id)
+    .bind(now.0)
+    .execute(&mut **tx)
+    .await?;
+    Ok(())
+}
+
+/// `wait` while anything is queued or leased (with the time until the next backoff ends), else
+/// `done`.
+async fn nothing_runnable(tx: &mut Transaction<'static, Sqlite>, now: Millis) -> Result<LeaseResponse, QueueError> {
+    let (open, next_ms): (i64, Option<i64>) = sqlx::query_as(
+        "SELECT COUNT(*), MIN(CASE WHEN state = 'queued' THEN not_before_ms END) FROM jobs \
+         WHERE state IN ('queued', 'leased')",
+    )
+    .fetch_one(&mut **tx)
+    .await?;
+    if open == 0 {
+        return Ok(LeaseResponse::Done);
+    }
+    let until_next = next_ms.map_or(WAIT_CAP_S, |next| now.seconds_until(Millis(next)));
+    Ok(LeaseResponse::Wait { retry_after_s: until_next.clamp(1.0, WAIT_CAP_S) })
+}
+
+/// The deliberately broken claim of `--test-fault racy-claim`: the next job is read in one
+/// transaction and leased in another, without checking it is still queued, so two workers can
+/// hold the same job at once.
+async fn racy_lease(store: &Store, request: &LeaseRequest, clock: &impl Clock) -> Result<LeaseResponse, QueueError> {
+    let now = clock.now();
+    let mut tx = store.begin_write().await?;
+    let quarantined = upsert_worker(&mut tx, request, now).await?;
+    let candidate: Option<i64> = sqlx::query_scalar(
+        "SELECT id FROM jobs WHERE state = 'queued' AND not_before_ms <= ? AND attempts < max_attempts ORDER BY id LIMIT 1",
+    )
+    .bind(now.0)
+    .fetch_optional(&mut *tx)
+    .await?;
+    if quarantined {
+        tx.commit().await?;
+        return Err(QueueError::WorkerQuarantined { worker_id: request.worker_id.clone() });
+    }
+    let Some(job_id) = candidate else {
+        let response = nothing_runnable(&mut tx, now).await?;
+        tx.commit().await?;
+        return Ok(response);
+    };
+    tx.commit().await?;
+    // The window in which another lease reads the same candidate.
+    tokio::time::sleep(std::time::Duration::from_millis(2)).await;
+    let token = new_token();
+    let mut tx = store.begin_write().await?;
+    let (attempt, spec): (i64, String) = sqlx::query_as(
+        "UPDATE jobs SET state = 'leased', attempts = attempts + 1, lease_token = ?, lease_expires_ms = ?, \
+         lease_worker = ?, updated_ms = ? WHERE id = ? RETURNING attempts, spec_json",
+    )
+    .bind(&token)
+    .bind(now.plus_seconds(store.settings.lease_ttl_s).0)
+    .bind(&request.worker_id)
+    .bind(now.0)
+    .bind(job_id)
+    .fetch_one(&mut *tx)
+    .await?;
+    record_attempt(&mut tx, job_id, attempt, &token, &request.worker_id, now).await?;
+    tx.commit().await?;
+    leased(store, job_id, attempt, token, &spec)
+}

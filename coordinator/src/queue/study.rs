@@ -1,0 +1,296 @@
+//! Creating the study: every subject sampled with `population::Sampler` and stored with its job
+//! (the stored parameters are the truth). Idempotent: the same study again is a no-op; a
+//! different one is refused, naming the fields that differ.
+
+use population::{PopulationSpec, RelativeNormal, SampledVariables, Sampler, Uniform};
+use protocol::farm::{JobSpec, NoopFailure, NoopSpec, PopulationOverride, SimulateSpec, Split, StudyFile};
+use serde_json::{json, Value};
+use sha2::{Digest, Sha256};
+use sqlx::{Sqlite, Transaction};
+
+use super::{Clock, Millis, QueueError, Store};
+
+/// The test-only noop study of `coordinator serve --test-jobs N`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TestStudy {
+    pub jobs: u64,
+    pub payload_bytes: u64,
+    pub max_attempts: u32,
+    /// Subject indices whose noop job misbehaves, and how.
+    pub failures: Vec<(u64, NoopFailure)>,
+}
+
+/// What a database holds.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StudyKind {
+    Simulate(StudyFile),
+    Noop(TestStudy),
+}
+
+/// Whether creation wrote anything.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Created {
+    New { jobs: u64 },
+    AlreadyThere,
+}
+
+fn test_study_json(study: &TestStudy) -> Value {
+    let failures: Vec<Value> =
+        study.failures.iter().map(|(index, failure)| json!({"subject": index, "fail": failure.as_str()})).collect();
+    json!({"name": "test-jobs", "jobs": study.jobs, "payload_bytes": study.payload_bytes,
+           "max_attempts": study.max_attempts, "failures": failures})
+}
+
+fn hash(text: &str) -> String {
+    Sha256::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The population spec with the study's overrides and beat count applied.
+pub fn population_spec(study: &StudyFile) -> Result<PopulationSpec, QueueError> {
+    let mut spec = PopulationSpec { beats: study.beats as usize, ..PopulationSpec::default() };
+    let mut problems = Vec::new();
+    for (field, value) in &study.population {
+        if let Err(problem) = apply_override(&mut spec, field, *value) {
+            problems.push(format!("population.{field}: {problem}"));
+        }
+    }
+    problems.extend(spec.problems().into_iter().map(|p| format!("population: {p}")));
+    if problems.is_empty() {
+        Ok(spec)
+    } else {
+        Err(QueueError::Study(format!("the study's population is invalid: {}", problems.join("; "))))
+    }
+}
+
+fn apply_override(spec: &mut PopulationSpec, field: &str, value: PopulationOverride) -> Result<(), String> {
+    let normal = |value| match value {
+        PopulationOverride::RelativeNormal { mean, percent } => Ok(RelativeNormal { mean, percent }),
+        _ => Err("expected { mean = …, percent = … } (a relative normal)".to_string()),
+    };
+    let uniform = |value| match value {
+        PopulationOverride::Uniform { low, high } => Ok(Uniform { low, high }),
+        _ => Err("expected { low = …, high = … } (a uniform)".to_string()),
+    };
+    match field {
+        "length_common" => spec.length_common = normal(value)?,
+        "length_segment" => spec.length_segment = normal(value)?,
+        "aortic_diameter_common" => spec.aortic_diameter_common = normal(value)?,
+        "diameter_common" => spec.diameter_common = normal(value)?,
+        "diameter_segment" => spec.diameter_segment = normal(value)?,
+        "arterial_stiffness" => spec.arterial_stiffness = normal(value)?,
+        "aortic_stiffening" => spec.aortic_stiffening = uniform(value)?,
+        "other_stiffness" => spec.other_stiffness = normal(value)?,
+        "wave_speed_segment" => spec.wave_speed_segment = normal(value)?,
+        "heart_rate_per_min" => spec.heart_rate_per_min = normal(value)?,
+        "beat_duration_sd_s" => spec.beat_duration_sd_s = normal(value)?,
+        "contractility_percent" => spec.contractility_percent = uniform(value)?,
+        "activation_time" => spec.activation_time = normal(value)?,
+        "valve" => spec.valve = normal(value)?,
+        "bed_compliance" => spec.bed_compliance = normal(value)?,
+        "bed_resistance" => spec.bed_resistance = normal(value)?,
+        "coronary_layer" => spec.coronary_layer = normal(value)?,
+        "minimum_heart_rate_per_min" => match value {
+            PopulationOverride::Number(n) => spec.minimum_heart_rate_per_min = n,
+            _ => return Err("expected a number".into()),
+        },
+        _ => return Err("not a field of population::PopulationSpec".into()),
+    }
+    Ok(())
+}
+
+/// The subject-level variables as the export's parameter columns.
+pub fn variables_json(variables: &SampledVariables) -> Value {
+    json!({
+        "length_common": variables.length_common,
+        "aortic_diameter_common": variables.aortic_diameter_common,
+        "diameter_common": variables.diameter_common,
+        "arterial_stiffness": variables.arterial_stiffness,
+        "aortic_stiffening": variables.aortic_stiffening,
+        "other_stiffness": variables.other_stiffness,
+        "k2": variables.k2,
+        "heart_rate_per_min": variables.heart_rate_per_min,
+        "beat_duration_sd_s": variables.beat_duration_sd_s,
+        "contractility_percent": variables.contractility_percent,
+    })
+}
+
+/// Creates the study of a study file, or checks that the stored one is the same.
+pub async fn create_study(store: &Store, study: &StudyFile, clock: &impl Clock) -> Result<Created, QueueError> {
+    let config = serde_json::to_string(study).map_err(|e| QueueError::Study(e.to_string()))?;
+    let mut tx = store.begin_write().await?;
+    if let Some(stored) = stored_study(&mut tx).await? {
+        return match stored {
+            StudyKind::Simulate(stored) if stored == *study => Ok(Created::AlreadyThere),
+            StudyKind::Simulate(stored) => Err(QueueError::Study(format!(
+                "the database holds study {:?}, which differs from the study file in: {}",
+                stored.name,
+                stored.differing_fields(study).join(", ")
+            ))),
+            StudyKind::Noop(_) => {
+                Err(QueueError::Study("the database holds a noop test study, not a study file".into()))
+            }
+        };
+    }
+    let spec = population_spec(study)?;
+    let sampler = Sampler::new(spec).map_err(|e| QueueError::Study(format!("the population: {e}")))?;
+    let now = clock.now();
+    insert_study(&mut tx, &study.name, "simulate", &config, now).await?;
+    for index in 0..study.total_subjects() {
+        let drawn = sampler
+            .sample(study.seed, index)
+            .map_err(|e| QueueError::Study(format!("subject {index} of seed {}: {e}", study.seed)))?;
+        let split = if index < study.train_subjects { Split::Train } else { Split::Test };
+        let discretization = match split {
+            Split::Train => study.train_discretization,
+            Split::Test => study.test_discretization,
+        };
+        let spec = JobSpec::Simulate(SimulateSpec {
+            study: study.name.clone(),
+            subject_index: index,
+            split,
+            discretization,
+            beats: study.beats,
+            time_step_s: study.time_step_s,
+            subject: protocol::subject_to_json(&drawn.subject),
+        });
+        let job = NewJob { index, split, kind: "simulate", spec: &spec, variables: variables_json(&drawn.variables) };
+        insert_job(&mut tx, &job, study.max_attempts, now).await?;
+    }
+    tx.commit().await?;
+    Ok(Created::New { jobs: study.total_subjects() })
+}
+
+/// Creates the noop test study, or checks that the stored one is the same.
+pub async fn create_test_study(store: &Store, study: &TestStudy, clock: &impl Clock) -> Result<Created, QueueError> {
+    let config = test_study_json(study);
+    let mut tx = store.begin_write().await?;
+    if let Some((kind, stored)) = stored_config(&mut tx).await? {
+        if kind != "noop" {
+            return Err(QueueError::Study("the database holds a simulate study, not a noop test study".into()));
+        }
+        let differing: Vec<&str> = ["jobs", "payload_bytes", "max_attempts", "failures"]
+            .into_iter()
+            .filter(|key| stored.get(*key) != config.get(*key))
+            .collect();
+        return if differing.is_empty() {
+            Ok(Created::AlreadyThere)
+        } else {
+            Err(QueueError::Study(format!("the database's noop test study differs in: {}", differing.join(", "))))
+        };
+    }
+    let now = clock.now();
+    insert_study(&mut tx, "test-jobs", "noop", &config.to_string(), now).await?;
+    for index in 0..study.jobs {
+        let fail = study.failures.iter().find(|(i, _)| *i == index).map(|(_, f)| *f);
+        let spec = JobSpec::Noop(NoopSpec { payload_bytes: study.payload_bytes, fail });
+        let job = NewJob { index, split: Split::Train, kind: "noop", spec: &spec, variables: json!({}) };
+        insert_job(&mut tx, &job, study.max_attempts, now).await?;
+    }
+    tx.commit().await?;
+    Ok(Created::New { jobs: study.jobs })
+}
+
+/// The stored study, if any.
+pub async fn load_study(store: &Store) -> Result<Option<StudyKind>, QueueError> {
+    let mut connection = store.reader.acquire().await?;
+    let row: Option<(String, String)> =
+        sqlx::query_as("SELECT kind, config_json FROM study WHERE id = 1").fetch_optional(&mut *connection).await?;
+    row.map(|(kind, config)| parse_study(&kind, &config)).transpose()
+}
+
+async fn stored_config(tx: &mut Transaction<'static, Sqlite>) -> Result<Option<(String, Value)>, QueueError> {
+    let row: Option<(String, String)> =
+        sqlx::query_as("SELECT kind, config_json FROM study WHERE id = 1").fetch_optional(&mut **tx).await?;
+    match row {
+        None => Ok(None),
+        Some((kind, config)) => {
+            let value = serde_json::from_str(&config).map_err(|e| QueueError::Corrupt(format!("study config: {e}")))?;
+            Ok(Some((kind, value)))
+        }
+    }
+}
+
+async fn stored_study(tx: &mut Transaction<'static, Sqlite>) -> Result<Option<StudyKind>, QueueError> {
+    let row: Option<(String, String)> =
+        sqlx::query_as("SELECT kind, config_json FROM study WHERE id = 1").fetch_optional(&mut **tx).await?;
+    row.map(|(kind, config)| parse_study(&kind, &config)).transpose()
+}
+
+fn parse_study(kind: &str, config: &str) -> Result<StudyKind, QueueError> {
+    let corrupt = |e: serde_json::Error| QueueError::Corrupt(format!("study config: {e}"));
+    if kind == "simulate" {
+        return Ok(StudyKind::Simulate(serde_json::from_str(config).map_err(corrupt)?));
+    }
+    let value: Value = serde_json::from_str(config).map_err(corrupt)?;
+    let number = |key: &str| value.get(key).and_then(Value::as_u64).unwrap_or(0);
+    let failures = value["failures"]
+        .as_array()
+        .map(|entries| entries.iter().filter_map(parse_failure).collect())
+        .unwrap_or_default();
+    Ok(StudyKind::Noop(TestStudy {
+        jobs: number("jobs"),
+        payload_bytes: number("payload_bytes"),
+        max_attempts: number("max_attempts") as u32,
+        failures,
+    }))
+}
+
+fn parse_failure(entry: &Value) -> Option<(u64, NoopFailure)> {
+    let failure = match entry["fail"].as_str()? {
+        "retryable" => NoopFailure::Retryable,
+        "permanent" => NoopFailure::Permanent,
+        "crash" => NoopFailure::Crash,
+        _ => return None,
+    };
+    Some((entry["subject"].as_u64()?, failure))
+}
+
+async fn insert_study(
+    tx: &mut Transaction<'static, Sqlite>,
+    name: &str,
+    kind: &str,
+    config: &str,
+    now: Millis,
+) -> Result<(), QueueError> {
+    sqlx::query("INSERT INTO study (id, name, kind, config_json, config_hash, created_ms) VALUES (1, ?, ?, ?, ?, ?)")
+        .bind(name)
+        .bind(kind)
+        .bind(config)
+        .bind(hash(config))
+        .bind(now.0)
+        .execute(&mut **tx)
+        .await?;
+    Ok(())
+}
+
+struct NewJob<'a> {
+    index: u64,
+    split: Split,
+    kind: &'static str,
+    spec: &'a JobSpec,
+    variables: Value,
+}
+
+async fn insert_job(
+    tx: &mut Transaction<'static, Sqlite>,
+    job: &NewJob<'_>,
+    max_attempts: u32,
+    now: Millis,
+) -> Result<(), QueueError> {
+    let spec = serde_json::to_string(job.spec).map_err(|e| QueueError::Study(e.to_string()))?;
+    sqlx::query(
+        "INSERT INTO jobs (subject_index, split, kind, spec_json, variables_json, state, max_attempts, created_ms, \
+         updated_ms) VALUES (?, ?, ?, ?, ?, 'queued', ?, ?, ?)",
+    )
+    .bind(job.index as i64)
+    .bind(job.split.as_str())
+    .bind(job.kind)
+    .bind(spec)
+    .bind(job.variables.to_string())
+    .bind(max_attempts as i64)
+    .bind(now.0)
+    .bind(now.0)
+    .execute(&mut **tx)
+    .await?;
+    Ok(())
+}

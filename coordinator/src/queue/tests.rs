@@ -1,0 +1,249 @@
+//! Unit tests of the queue operations on a real SQLite file, with explicit instants.
+
+use protocol::farm::{
+    CompleteOutcome, FailOutcome, FailRequest, JobResult, JobSpec, LeaseRequest, LeaseResponse, NoopFailure,
+    NoopResult, Provenance,
+};
+
+use super::*;
+
+pub(crate) struct TestQueue {
+    pub store: Store,
+    _dir: tempfile::TempDir,
+}
+
+pub(crate) async fn noop_queue(jobs: u64, settings: QueueSettings, failures: Vec<(u64, NoopFailure)>) -> TestQueue {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("farm.sqlite"), settings).await.unwrap();
+    let study = TestStudy { jobs, payload_bytes: 4, max_attempts: 3, failures };
+    assert_eq!(create_test_study(&store, &study, &Millis(0)).await.unwrap(), Created::New { jobs });
+    TestQueue { store, _dir: dir }
+}
+
+fn request(worker: &str) -> LeaseRequest {
+    LeaseRequest { worker_id: worker.into(), host: "h".into(), version: "0.1.0".into(), slots: 1 }
+}
+
+pub(crate) fn noop_result(worker: &str) -> JobResult {
+    JobResult::Noop(NoopResult {
+        provenance: Provenance {
+            code_version: "0.1.0".into(),
+            host: "h".into(),
+            worker_id: worker.into(),
+            wall_time_s: 0.0,
+            discretization: "noop".into(),
+            time_step_s: 0.0,
+            beats: 0,
+            elements: 0,
+        },
+        payload: "xxxx".into(),
+    })
+}
+
+async fn lease_one(store: &Store, worker: &str, now: i64) -> (i64, String, u32) {
+    match lease(store, &request(worker), &Millis(now)).await.unwrap() {
+        LeaseResponse::Leased { job_id, lease_token, attempt, spec, .. } => {
+            assert!(matches!(spec, JobSpec::Noop(_)));
+            assert_eq!(lease_token.len(), 32);
+            (job_id, lease_token, attempt)
+        }
+        other => panic!("expected a lease, got {other:?}"),
+    }
+}
+
+fn failure(token: &str, permanent: bool) -> FailRequest {
+    FailRequest { lease_token: token.into(), permanent, error: "boom\nsecond line".into(), log_tail: "log".into() }
+}
+
+async fn violations(store: &Store, finished: bool) -> Vec<String> {
+    check_invariants(store, finished).await.unwrap().iter().map(|v| v.to_string()).collect()
+}
+
+#[tokio::test]
+async fn lease_complete_and_done_with_replay_and_duplicate() {
+    let q = noop_queue(1, QueueSettings::default(), vec![]).await;
+    let (job, token, attempt) = lease_one(&q.store, "w1", 1000).await;
+    assert_eq!(attempt, 1);
+    assert!(matches!(lease(&q.store, &request("w2"), &Millis(1000)).await.unwrap(), LeaseResponse::Wait { .. }));
+    let result = PreparedResult::new(&noop_result("w1"));
+    assert_eq!(complete(&q.store, job, &token, &result, &Millis(2000)).await.unwrap(), CompleteOutcome::Recorded);
+    assert_eq!(complete(&q.store, job, &token, &result, &Millis(3000)).await.unwrap(), CompleteOutcome::Replay);
+    assert!(matches!(
+        complete(&q.store, job, &new_token(), &result, &Millis(3000)).await,
+        Err(QueueError::LeaseLost { .. })
+    ));
+    assert_eq!(lease(&q.store, &request("w2"), &Millis(4000)).await.unwrap(), LeaseResponse::Done);
+    assert!(violations(&q.store, true).await.is_empty());
+}
+
+#[tokio::test]
+async fn heartbeat_is_fenced_and_late_results_count_if_first() {
+    let q = noop_queue(1, QueueSettings::default(), vec![]).await;
+    let (job, old, _) = lease_one(&q.store, "w1", 0).await;
+    assert!(!heartbeat(&q.store, job, &old, &Millis(30_000)).await.unwrap().cancel);
+    assert!(matches!(heartbeat(&q.store, job, &new_token(), &Millis(30_000)).await, Err(QueueError::LeaseLost { .. })));
+    // The lease runs to 90 s after the heartbeat; past it, the reaper requeues the job.
+    assert_eq!(reap(&q.store, &Millis(89_000)).await.unwrap(), Reaped::default());
+    assert_eq!(reap(&q.store, &Millis(90_000)).await.unwrap().requeued, 1);
+    assert!(matches!(heartbeat(&q.store, job, &old, &Millis(91_000)).await, Err(QueueError::LeaseLost { .. })));
+    let (again, new, attempt) = lease_one(&q.store, "w2", 92_000).await;
+    assert_eq!((again, attempt), (job, 2));
+    // The paused first worker posts late: first result wins, the live lease is superseded.
+    let result = PreparedResult::new(&noop_result("w1"));
+    assert_eq!(complete(&q.store, job, &old, &result, &Millis(93_000)).await.unwrap(), CompleteOutcome::Recorded);
+    assert!(matches!(heartbeat(&q.store, job, &new, &Millis(94_000)).await, Err(QueueError::LeaseLost { .. })));
+    let outcome = complete(&q.store, job, &new, &PreparedResult::new(&noop_result("w2")), &Millis(95_000)).await;
+    assert_eq!(outcome.unwrap(), CompleteOutcome::Duplicate { checksum_matches: true });
+    assert!(violations(&q.store, true).await.is_empty(), "{:?}", violations(&q.store, true).await);
+    let outcomes: Vec<String> =
+        views::job(&q.store, job, Millis(96_000)).await.unwrap().attempts.into_iter().map(|a| a.outcome).collect();
+    assert_eq!(outcomes, ["succeeded", "duplicate"]);
+}
+
+#[tokio::test]
+async fn retryable_failures_back_off_then_fail_after_max_attempts() {
+    let settings = QueueSettings { retry_backoff_s: 30.0, ..QueueSettings::default() };
+    let q = noop_queue(1, settings, vec![(0, NoopFailure::Retryable)]).await;
+    let (job, token, _) = lease_one(&q.store, "w1", 0).await;
+    let FailOutcome::RetryScheduled { not_before_in_s } =
+        fail(&q.store, job, &failure(&token, false), &Millis(1000)).await.unwrap()
+    else {
+        panic!()
+    };
+    assert!((22.5..=37.5).contains(&not_before_in_s), "{not_before_in_s}");
+    assert!(matches!(lease(&q.store, &request("w1"), &Millis(2000)).await.unwrap(), LeaseResponse::Wait { .. }));
+    let (_, token, _) = lease_one(&q.store, "w1", 40_000).await;
+    let FailOutcome::RetryScheduled { not_before_in_s } =
+        fail(&q.store, job, &failure(&token, false), &Millis(41_000)).await.unwrap()
+    else {
+        panic!()
+    };
+    assert!((45.0..=75.0).contains(&not_before_in_s), "{not_before_in_s}");
+    let (_, token, attempt) = lease_one(&q.store, "w1", 200_000).await;
+    assert_eq!(attempt, 3);
+    assert_eq!(fail(&q.store, job, &failure(&token, false), &Millis(201_000)).await.unwrap(), FailOutcome::Failed);
+    assert_eq!(lease(&q.store, &request("w1"), &Millis(202_000)).await.unwrap(), LeaseResponse::Done);
+    let view = views::job(&q.store, job, Millis(0)).await.unwrap();
+    assert_eq!(view.job.state, "failed");
+    assert_eq!(view.attempts[0].error.as_deref(), Some("boom"));
+    let groups = views::failures(&q.store).await.unwrap();
+    assert_eq!((groups[0].error.as_str(), groups[0].count, groups[0].job_ids.as_slice()), ("boom", 3, &[job][..]));
+    assert!(violations(&q.store, true).await.is_empty());
+}
+
+#[tokio::test]
+async fn permanent_failures_are_never_retried() {
+    let q = noop_queue(2, QueueSettings::default(), vec![(0, NoopFailure::Permanent)]).await;
+    let (job, token, _) = lease_one(&q.store, "w1", 0).await;
+    assert_eq!(fail(&q.store, job, &failure(&token, true), &Millis(10)).await.unwrap(), FailOutcome::Failed);
+    assert!(matches!(
+        fail(&q.store, job, &failure(&token, true), &Millis(11)).await,
+        Err(QueueError::LeaseLost { .. })
+    ));
+    let (other, _, _) = lease_one(&q.store, "w1", 20).await;
+    assert_ne!(other, job);
+    assert!(violations(&q.store, false).await.is_empty());
+}
+
+#[tokio::test]
+async fn release_returns_the_job_without_using_an_attempt() {
+    let q = noop_queue(1, QueueSettings::default(), vec![]).await;
+    let (job, token, _) = lease_one(&q.store, "w1", 0).await;
+    release(&q.store, job, &token, &Millis(5)).await.unwrap();
+    assert!(matches!(release(&q.store, job, &token, &Millis(6)).await, Err(QueueError::LeaseLost { .. })));
+    let (_, _, attempt) = lease_one(&q.store, "w2", 7).await;
+    assert_eq!(attempt, 1);
+    assert!(violations(&q.store, false).await.is_empty());
+}
+
+#[tokio::test]
+async fn expiring_every_attempt_ends_failed_not_in_a_loop() {
+    let q = noop_queue(1, QueueSettings::default(), vec![(0, NoopFailure::Crash)]).await;
+    for round in 0..3 {
+        lease_one(&q.store, "w", round * 100_000).await;
+        reap(&q.store, &Millis(round * 100_000 + 60_000)).await.unwrap();
+    }
+    assert_eq!(views::job_counts(&q.store).await.unwrap().failed, 1);
+    assert_eq!(lease(&q.store, &request("w"), &Millis(400_000)).await.unwrap(), LeaseResponse::Done);
+    assert!(violations(&q.store, true).await.is_empty());
+}
+
+#[tokio::test]
+async fn start_up_grace_extends_open_leases() {
+    let q = noop_queue(1, QueueSettings::default(), vec![]).await;
+    let (job, token, _) = lease_one(&q.store, "w", 0).await;
+    assert_eq!(grant_grace(&q.store, &Millis(500_000)).await.unwrap(), 1);
+    assert_eq!(reap(&q.store, &Millis(500_000)).await.unwrap(), Reaped::default());
+    heartbeat(&q.store, job, &token, &Millis(550_000)).await.unwrap();
+}
+
+#[tokio::test]
+async fn cancellation_travels_on_heartbeats() {
+    let q = noop_queue(2, QueueSettings::default(), vec![]).await;
+    let (job, token, _) = lease_one(&q.store, "w", 0).await;
+    cancel(&q.store, job, &Millis(1)).await.unwrap();
+    assert!(heartbeat(&q.store, job, &token, &Millis(2)).await.unwrap().cancel);
+    release(&q.store, job, &token, &Millis(3)).await.unwrap();
+    cancel(&q.store, 2, &Millis(4)).await.unwrap();
+    let counts = views::job_counts(&q.store).await.unwrap();
+    assert_eq!(counts.cancelled, 2);
+    assert!(matches!(cancel(&q.store, 99, &Millis(5)).await, Err(QueueError::NoSuchJob(99))));
+    assert!(violations(&q.store, true).await.is_empty());
+}
+
+#[tokio::test]
+async fn a_worker_failing_on_different_jobs_is_quarantined() {
+    let settings = QueueSettings { retry_backoff_s: 30.0, quarantine_after: 3, ..QueueSettings::default() };
+    let q = noop_queue(5, settings, vec![]).await;
+    for i in 0..3 {
+        let (job, token, _) = lease_one(&q.store, "bad", i * 10).await;
+        fail(&q.store, job, &failure(&token, false), &Millis(i * 10 + 1)).await.unwrap();
+    }
+    let refused = lease(&q.store, &request("bad"), &Millis(100)).await;
+    assert!(matches!(refused, Err(QueueError::WorkerQuarantined { .. })), "{refused:?}");
+    lease_one(&q.store, "good", 101).await;
+    assert_eq!(views::status(&q.store, Millis(102)).await.unwrap().workers.quarantined, 1);
+}
+
+#[tokio::test]
+async fn the_checker_catches_the_racy_claim() {
+    let settings = QueueSettings { fault: Fault::RacyClaim, ..QueueSettings::default() };
+    let q = noop_queue(1, settings, vec![]).await;
+    let (first, second) = (request("a"), request("b"));
+    let (a, b) = tokio::join!(lease(&q.store, &first, &Millis(0)), lease(&q.store, &second, &Millis(0)));
+    assert!(matches!((a.unwrap(), b.unwrap()), (LeaseResponse::Leased { .. }, LeaseResponse::Leased { .. })));
+    let found = violations(&q.store, false).await;
+    assert!(found.iter().any(|v| v.contains("while the previous one")), "{found:?}");
+}
+
+#[tokio::test]
+async fn the_checker_catches_an_unfenced_heartbeat() {
+    let settings = QueueSettings { fault: Fault::UnfencedHeartbeat, ..QueueSettings::default() };
+    let q = noop_queue(1, settings, vec![]).await;
+    let (job, token, _) = lease_one(&q.store, "w", 0).await;
+    reap(&q.store, &Millis(60_000)).await.unwrap();
+    heartbeat(&q.store, job, &token, &Millis(70_000)).await.unwrap();
+    let found = violations(&q.store, false).await;
+    assert!(found.iter().any(|v| v.contains("heartbeat was accepted")), "{found:?}");
+}
+
+#[tokio::test]
+async fn creating_the_test_study_again_is_idempotent_and_a_different_one_refused() {
+    let q = noop_queue(3, QueueSettings::default(), vec![]).await;
+    let same = TestStudy { jobs: 3, payload_bytes: 4, max_attempts: 3, failures: vec![] };
+    assert_eq!(create_test_study(&q.store, &same, &Millis(1)).await.unwrap(), Created::AlreadyThere);
+    let other = TestStudy { jobs: 4, ..same };
+    let Err(QueueError::Study(message)) = create_test_study(&q.store, &other, &Millis(1)).await else { panic!() };
+    assert!(message.contains("jobs"), "{message}");
+}
+
+#[test]
+fn backoff_doubles_and_is_capped() {
+    for failures in 1..=3 {
+        let expected = 30.0 * 2f64.powi(failures - 1);
+        let backoff = retry_backoff_s(30.0, failures as u32);
+        assert!((0.75 * expected..=1.25 * expected).contains(&backoff), "{failures}: {backoff}");
+    }
+    assert_eq!(retry_backoff_s(30.0, 20), MAX_BACKOFF_S);
+    assert_eq!(retry_backoff_s(0.0, 3), 0.0);
+}
