@@ -8,7 +8,11 @@
 # The toolchain the project is built and tested with (rust-version in Cargo.toml is the floor).
 FROM rust:1.95-slim-bookworm AS builder
 WORKDIR /src
-# SQLite is compiled in (bundled); the C toolchain of the rust image builds it.
+# git: worker/build.rs records the revision in every result's provenance (hence .git is in the
+# build context). SQLite is compiled in (bundled) by the image's C toolchain.
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends git \
+    && rm -rf /var/lib/apt/lists/*
 COPY . .
 RUN --mount=type=cache,target=/usr/local/cargo/registry \
     --mount=type=cache,target=/src/target \
