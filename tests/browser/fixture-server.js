@@ -12,6 +12,8 @@ const VIEWS = new Set(["status", "workers", "failures", "histograms", "examples"
 class FixtureServer {
   constructor(set) {
     this.set = set;
+    // A view answered with HTTP 500, to show the page a coordinator that is up but failing.
+    this.failingView = null;
     this.port = 0;
     this.server = null;
     this.sockets = new Set();
@@ -27,6 +29,10 @@ class FixtureServer {
     if (!VIEWS.has(view)) {
       response.writeHead(404, { "Content-Type": "application/json" });
       return response.end(JSON.stringify({ code: "not_found", message: "no route " + url.pathname }));
+    }
+    if (view === this.failingView) {
+      response.writeHead(500, { "Content-Type": "application/json" });
+      return response.end(JSON.stringify({ code: "internal", message: "internal error (details are in the log)" }));
     }
     response.writeHead(200, { "Content-Type": "application/json" });
     response.end(fs.readFileSync(path.join(__dirname, "fixtures", this.set, view + ".json")));

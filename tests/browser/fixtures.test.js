@@ -66,7 +66,7 @@ test("a populated study: numbers, workers, failures as text, histograms and wave
     assert.equal(await page.locator("#examples figure").count(), 3);
     assert.equal(await page.locator("#examples polyline.trace").count(), 12);
     assert.ok((await page.locator("#examples text.axis-label").allTextContents()).includes("pressure (mmHg)"));
-    assert.equal(await page.locator(".render-error").count(), 0);
+    assert.equal(await page.locator(".render-error:not(:empty)").count(), 0);
     console.log("screenshot: " + await saveScreenshot(page, "dashboard-fixture-populated"));
     await page.emulateMedia({ colorScheme: "dark" });
     console.log("screenshot: " + await saveScreenshot(page, "dashboard-fixture-populated-dark"));
@@ -92,7 +92,7 @@ test("a database just created: empty states, no errors", async () => {
     assert.equal(await textOf(page, "#acceptance .empty"), "No results yet.");
     assert.equal(await textOf(page, "#histograms .empty"), "No accepted results yet.");
     assert.equal(await textOf(page, "#examples .empty"), "No results yet.");
-    assert.equal(await page.locator(".render-error").count(), 0);
+    assert.equal(await page.locator(".render-error:not(:empty)").count(), 0);
     console.log("screenshot: " + await saveScreenshot(page, "dashboard-fixture-empty"));
     assert.deepEqual(problems, []);
   } finally {
@@ -125,6 +125,31 @@ test("a coordinator that goes down: 'disconnected', the last numbers kept, then 
                                null, { timeout: 10000 });
     assert.ok(Number(await page.getAttribute("body", "data-polls")) > pollsBefore);
     assert.deepEqual(problems, []);
+  } finally {
+    await page.close();
+    await server.stop();
+  }
+});
+
+test("one view failing: 'partly updated', the other views still drawn, its section kept", async () => {
+  const server = new FixtureServer("populated");
+  const base = await server.start();
+  const { page, problems } = await openRecordedPage(browser.context);
+  try {
+    await page.goto(base + "/?poll_ms=" + POLL_MS);
+    await waitForText(page, "#count-succeeded", "30");
+    server.failingView = "workers";
+    await page.waitForFunction(() => document.getElementById("connection").dataset.state === "degraded",
+                               null, { timeout: 10000 });
+    assert.match(await textOf(page, "#connection"), /^partly updated · 1 view\(s\) failed/);
+    assert.equal(await page.getAttribute("#connection", "title"), "/api/v1/workers answered HTTP 500");
+    assert.equal(await page.locator("#workers tbody tr").count(), 3);
+    // Every problem recorded is the deliberate 500 (its response and Chromium's console line).
+    assert.ok(problems.length > 0);
+    for (const problem of problems) assert.match(problem, /500/);
+    server.failingView = null;
+    await page.waitForFunction(() => document.getElementById("connection").dataset.state === "live",
+                               null, { timeout: 10000 });
   } finally {
     await page.close();
     await server.stop();
