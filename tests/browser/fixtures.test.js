@@ -55,6 +55,8 @@ test("a populated study: numbers, workers, failures as text, histograms and wave
     assert.equal(await page.locator("details.failure-group[open]").count(), 1);
 
     // Acceptance by criterion, eight histograms with unit labels, three examples.
+    await page.locator("#histograms figure").nth(7).waitFor();
+    await page.locator("#examples figure").nth(2).waitFor();
     assert.equal(await textOf(page, "#accepted-count"), "24");
     assert.equal(await page.locator("#acceptance tbody tr").count(), 2);
     assert.equal(await page.locator("#histograms figure svg").count(), 8);
@@ -109,6 +111,7 @@ test("a coordinator that goes down: 'disconnected', the last numbers kept, then 
   try {
     await page.goto(base + "/?poll_ms=" + POLL_MS);
     await waitForText(page, "#count-succeeded", "30");
+    await page.locator("#histograms figure").nth(7).waitFor();
     recorded.setOutage(true);
     await server.stop();
     await page.waitForFunction(() => document.getElementById("connection").dataset.state === "disconnected",
