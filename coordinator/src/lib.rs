@@ -4,6 +4,19 @@
 //! connection, migrations from `migrations/`) and one function per operation — create the study,
 //! lease, heartbeat, complete, fail, release, cancel, reap — each taking a [`queue::Clock`] read
 //! after the write lock is held, so tests pass a fixed instant and never sleep; the read-only
-//! views and the invariant checker read beside it.
+//! views and the invariant checker read beside it. [`api`] is the HTTP API of
+//! `docs/farm-api.md`: [`app`] builds the router over an [`AppState`]. [`serve`] runs it: the
+//! single-instance lock, the token file, the reaper task and graceful shutdown. [`export`]
+//! writes the dataset (one row per subject, the layout the final stage reads) and the waveforms.
+//!
+//! The coordinator never runs physics: it samples parameter sets and stores what workers send.
 
+pub mod api;
 pub mod queue;
+
+pub use api::{app, AppState};
+
+/// One line on standard error with a UTC timestamp (the coordinator's log).
+pub fn log(message: &str) {
+    eprintln!("{} coordinator: {message}", humantime::format_rfc3339_seconds(std::time::SystemTime::now()));
+}

@@ -5,7 +5,7 @@ use protocol::farm::CancelOutcome;
 
 use super::{Clock, QueueError, Store};
 
-pub async fn cancel(store: &Store, job_id: i64, clock: &impl Clock) -> Result<CancelOutcome, QueueError> {
+pub async fn cancel(store: &Store, job_id: i64, clock: &dyn Clock) -> Result<CancelOutcome, QueueError> {
     let mut tx = store.begin_write().await?;
     let now = clock.now();
     let state: Option<String> =

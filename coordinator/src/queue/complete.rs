@@ -18,6 +18,7 @@ pub struct PreparedResult {
     rejections: Vec<String>,
     waveforms: Option<EncodedWaveforms>,
     provenance: protocol::farm::Provenance,
+    kind: &'static str,
 }
 
 struct EncodedWaveforms {
@@ -70,6 +71,7 @@ impl PreparedResult {
             rejections,
             waveforms,
             provenance: result.provenance().clone(),
+            kind: result.kind(),
         }
     }
 
@@ -85,7 +87,7 @@ pub async fn complete(
     job_id: i64,
     token: &str,
     result: &PreparedResult,
-    clock: &impl Clock,
+    clock: &dyn Clock,
 ) -> Result<CompleteOutcome, QueueError> {
     let mut tx = store.begin_write().await?;
     let now = clock.now();
@@ -133,10 +135,13 @@ async fn record_first(
     result: &PreparedResult,
     now: Millis,
 ) -> Result<(), QueueError> {
-    let state: String =
-        sqlx::query_scalar("SELECT state FROM jobs WHERE id = ?").bind(job_id).fetch_one(&mut **tx).await?;
+    let (state, kind): (String, String) =
+        sqlx::query_as("SELECT state, kind FROM jobs WHERE id = ?").bind(job_id).fetch_one(&mut **tx).await?;
     if state == "cancelled" {
         return Err(QueueError::LeaseLost { job_id });
+    }
+    if kind != result.kind {
+        return Err(QueueError::WrongKind(format!("result.kind: a {} result for {kind} job {job_id}", result.kind)));
     }
     // A live lease held by another token is superseded by this (earlier, expired) lease's result.
     sqlx::query(

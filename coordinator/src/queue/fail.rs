@@ -25,7 +25,7 @@ pub async fn fail(
     store: &Store,
     job_id: i64,
     request: &FailRequest,
-    clock: &impl Clock,
+    clock: &dyn Clock,
 ) -> Result<FailOutcome, QueueError> {
     let mut tx = store.begin_write().await?;
     let now = clock.now();

@@ -11,7 +11,7 @@ pub async fn heartbeat(
     store: &Store,
     job_id: i64,
     token: &str,
-    clock: &impl Clock,
+    clock: &dyn Clock,
 ) -> Result<HeartbeatResponse, QueueError> {
     let mut tx = store.begin_write().await?;
     let now = clock.now();

@@ -11,7 +11,7 @@ use super::{new_token, Clock, Fault, Millis, QueueError, Store};
 const WAIT_CAP_S: f64 = 5.0;
 
 /// Leases the next runnable job to `request.worker_id`, or says to wait or that the study is done.
-pub async fn lease(store: &Store, request: &LeaseRequest, clock: &impl Clock) -> Result<LeaseResponse, QueueError> {
+pub async fn lease(store: &Store, request: &LeaseRequest, clock: &dyn Clock) -> Result<LeaseResponse, QueueError> {
     if store.settings.fault == Fault::RacyClaim {
         return racy_lease(store, request, clock).await;
     }
@@ -121,7 +121,7 @@ async fn nothing_runnable(tx: &mut Transaction<'static, Sqlite>, now: Millis) ->
 /// The deliberately broken claim of `--test-fault racy-claim`: the next job is read in one
 /// transaction and leased in another, without checking it is still queued, so two workers can
 /// hold the same job at once.
-async fn racy_lease(store: &Store, request: &LeaseRequest, clock: &impl Clock) -> Result<LeaseResponse, QueueError> {
+async fn racy_lease(store: &Store, request: &LeaseRequest, clock: &dyn Clock) -> Result<LeaseResponse, QueueError> {
     let now = clock.now();
     let mut tx = store.begin_write().await?;
     let quarantined = upsert_worker(&mut tx, request, now).await?;

@@ -136,6 +136,8 @@ pub enum QueueError {
     /// The request conflicts with the job's state (cancelling a finished job, a result for a
     /// cancelled job).
     Conflict(String),
+    /// A result of another kind than its job's.
+    WrongKind(String),
     /// The study file or the stored study is wrong.
     Study(String),
     /// The database failed.
@@ -152,7 +154,9 @@ impl std::fmt::Display for QueueError {
             QueueError::WorkerQuarantined { worker_id } => {
                 write!(f, "worker {worker_id} is quarantined after consecutive failures on different jobs")
             }
-            QueueError::Conflict(message) | QueueError::Study(message) => write!(f, "{message}"),
+            QueueError::Conflict(message) | QueueError::Study(message) | QueueError::WrongKind(message) => {
+                write!(f, "{message}")
+            }
             QueueError::Database(e) => write!(f, "the database: {e}"),
             QueueError::Corrupt(message) => write!(f, "stored data does not read back: {message}"),
         }

@@ -17,7 +17,7 @@ pub struct Reaped {
 }
 
 /// Reclaims every lease that expired at or before now.
-pub async fn reap(store: &Store, clock: &impl Clock) -> Result<Reaped, QueueError> {
+pub async fn reap(store: &Store, clock: &dyn Clock) -> Result<Reaped, QueueError> {
     let mut tx = store.begin_write().await?;
     let now = clock.now();
     let expired: Vec<(i64, String, i64)> = sqlx::query_as(
@@ -60,7 +60,7 @@ pub async fn reap(store: &Store, clock: &impl Clock) -> Result<Reaped, QueueErro
 }
 
 /// Gives every open lease one TTL of grace from now (at start-up, before the first reap).
-pub async fn grant_grace(store: &Store, clock: &impl Clock) -> Result<u64, QueueError> {
+pub async fn grant_grace(store: &Store, clock: &dyn Clock) -> Result<u64, QueueError> {
     let mut tx = store.begin_write().await?;
     let now = clock.now();
     let grace = now.plus_seconds(store.settings.lease_ttl_s);

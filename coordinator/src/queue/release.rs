@@ -6,12 +6,7 @@ use protocol::farm::ReleaseOutcome;
 use super::{Clock, QueueError, Store};
 
 /// Releases the live lease `token` of `job_id`.
-pub async fn release(
-    store: &Store,
-    job_id: i64,
-    token: &str,
-    clock: &impl Clock,
-) -> Result<ReleaseOutcome, QueueError> {
+pub async fn release(store: &Store, job_id: i64, token: &str, clock: &dyn Clock) -> Result<ReleaseOutcome, QueueError> {
     let mut tx = store.begin_write().await?;
     let now = clock.now();
     let released = sqlx::query(

@@ -115,7 +115,7 @@ pub fn variables_json(variables: &SampledVariables) -> Value {
 }
 
 /// Creates the study of a study file, or checks that the stored one is the same.
-pub async fn create_study(store: &Store, study: &StudyFile, clock: &impl Clock) -> Result<Created, QueueError> {
+pub async fn create_study(store: &Store, study: &StudyFile, clock: &dyn Clock) -> Result<Created, QueueError> {
     let config = serde_json::to_string(study).map_err(|e| QueueError::Study(e.to_string()))?;
     let mut tx = store.begin_write().await?;
     if let Some(stored) = stored_study(&mut tx).await? {
@@ -161,7 +161,7 @@ pub async fn create_study(store: &Store, study: &StudyFile, clock: &impl Clock) 
 }
 
 /// Creates the noop test study, or checks that the stored one is the same.
-pub async fn create_test_study(store: &Store, study: &TestStudy, clock: &impl Clock) -> Result<Created, QueueError> {
+pub async fn create_test_study(store: &Store, study: &TestStudy, clock: &dyn Clock) -> Result<Created, QueueError> {
     let config = test_study_json(study);
     let mut tx = store.begin_write().await?;
     if let Some((kind, stored)) = stored_config(&mut tx).await? {

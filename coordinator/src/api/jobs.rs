@@ -1,0 +1,106 @@
+//! The worker endpoints on one job (heartbeat, complete, fail, release) and the admin cancel.
+
+use axum::body::Bytes;
+use axum::extract::rejection::{BytesRejection, PathRejection};
+use axum::extract::{Path, State};
+use axum::routing::post;
+use axum::{Json, Router};
+use protocol::farm::{
+    CancelOutcome, CompleteOutcome, CompleteRequest, FailOutcome, FailRequest, HeartbeatRequest, HeartbeatResponse,
+    ReleaseOutcome, ReleaseRequest, MAX_LOG_TAIL_BYTES,
+};
+
+use super::{body, ApiError, AppState};
+use crate::queue::{self, PreparedResult};
+
+/// At most this many problems are listed in a 400 answer to a bad result.
+const LISTED_PROBLEMS: usize = 20;
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/api/v1/jobs/{id}/heartbeat", post(heartbeat))
+        .route("/api/v1/jobs/{id}/complete", post(complete))
+        .route("/api/v1/jobs/{id}/fail", post(fail))
+        .route("/api/v1/jobs/{id}/release", post(release))
+        .route("/api/v1/jobs/{id}/cancel", post(cancel))
+}
+
+type JobPath = Result<Path<i64>, PathRejection>;
+type Body = Result<Bytes, BytesRejection>;
+
+async fn heartbeat(
+    State(state): State<AppState>,
+    path: JobPath,
+    bytes: Body,
+) -> Result<Json<HeartbeatResponse>, ApiError> {
+    let job_id = body::job_id(path)?;
+    let request: HeartbeatRequest = body::json(&body::bytes(bytes)?)?;
+    let answer = queue::heartbeat(&state.store, job_id, &request.lease_token, state.clock.as_ref()).await;
+    state.metrics.count("pulsefarm_heartbeats_total", if answer.is_ok() { "accepted" } else { "refused" });
+    Ok(Json(answer?))
+}
+
+/// Parses, validates and compresses a result (CPU work, off the async threads).
+fn prepare(bytes: &[u8]) -> Result<(String, PreparedResult), ApiError> {
+    let request: CompleteRequest = body::json(bytes)?;
+    let problems = request.result.validate();
+    if !problems.is_empty() {
+        let listed: Vec<String> = problems.iter().take(LISTED_PROBLEMS).map(|p| p.to_string()).collect();
+        let more = problems.len().saturating_sub(LISTED_PROBLEMS);
+        let more = if more > 0 { format!(" (and {more} more)") } else { String::new() };
+        return Err(ApiError::InvalidRequest(format!("the result is invalid: {}{more}", listed.join("; "))));
+    }
+    Ok((request.lease_token, PreparedResult::new(&request.result)))
+}
+
+async fn complete(
+    State(state): State<AppState>,
+    path: JobPath,
+    bytes: Body,
+) -> Result<Json<CompleteOutcome>, ApiError> {
+    let job_id = body::job_id(path)?;
+    let bytes = body::bytes(bytes)?;
+    let prepared = tokio::task::spawn_blocking(move || prepare(&bytes))
+        .await
+        .map_err(|e| ApiError::Internal(format!("the result's preparation stopped: {e}")))?;
+    let (token, prepared) = prepared.inspect_err(|e| state.metrics.count_error(e.code()))?;
+    let outcome = queue::complete(&state.store, job_id, &token, &prepared, state.clock.as_ref()).await;
+    let label = match &outcome {
+        Ok(CompleteOutcome::Recorded) => "recorded",
+        Ok(CompleteOutcome::Replay) => "replay",
+        Ok(CompleteOutcome::Duplicate { checksum_matches: true }) => "duplicate",
+        Ok(CompleteOutcome::Duplicate { checksum_matches: false }) => "duplicate_mismatch",
+        Err(_) => "refused",
+    };
+    state.metrics.count("pulsefarm_completions_total", label);
+    Ok(Json(outcome?))
+}
+
+async fn fail(State(state): State<AppState>, path: JobPath, bytes: Body) -> Result<Json<FailOutcome>, ApiError> {
+    let job_id = body::job_id(path)?;
+    let request: FailRequest = body::json(&body::bytes(bytes)?)?;
+    if request.log_tail.len() > 4 * MAX_LOG_TAIL_BYTES {
+        return Err(ApiError::InvalidRequest(format!("log_tail: more than {} bytes", 4 * MAX_LOG_TAIL_BYTES)));
+    }
+    let outcome = queue::fail(&state.store, job_id, &request, state.clock.as_ref()).await;
+    let label = match &outcome {
+        Ok(FailOutcome::RetryScheduled { .. }) => "retry_scheduled",
+        Ok(FailOutcome::Failed) => "failed",
+        Err(_) => "refused",
+    };
+    state.metrics.count("pulsefarm_failures_total", label);
+    Ok(Json(outcome?))
+}
+
+async fn release(State(state): State<AppState>, path: JobPath, bytes: Body) -> Result<Json<ReleaseOutcome>, ApiError> {
+    let job_id = body::job_id(path)?;
+    let request: ReleaseRequest = body::json(&body::bytes(bytes)?)?;
+    let outcome = queue::release(&state.store, job_id, &request.lease_token, state.clock.as_ref()).await;
+    state.metrics.count("pulsefarm_releases_total", if outcome.is_ok() { "released" } else { "refused" });
+    Ok(Json(outcome?))
+}
+
+async fn cancel(State(state): State<AppState>, path: JobPath) -> Result<Json<CancelOutcome>, ApiError> {
+    let job_id = body::job_id(path)?;
+    Ok(Json(queue::cancel(&state.store, job_id, state.clock.as_ref()).await?))
+}

@@ -1,0 +1,296 @@
+//! The HTTP API through `tower::ServiceExt::oneshot` on a real SQLite file: each lifecycle path,
+//! wrong tokens, malformed, oversized and non-finite results (4xx, nothing stored).
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicI64, Ordering};
+use std::sync::Arc;
+
+use axum::body::Body;
+use axum::http::{Request, StatusCode};
+use coordinator::queue::{create_study, create_test_study, Clock, Millis, QueueSettings, Store, TestStudy};
+use coordinator::{app, AppState};
+use http_body_util::BodyExt;
+use protocol::farm::*;
+use serde_json::{json, Value};
+use tower::ServiceExt;
+
+const TOKEN: &str = "0123456789abcdef0123456789abcdef";
+
+/// A clock the test moves by hand.
+#[derive(Default)]
+struct ManualClock(AtomicI64);
+
+impl Clock for ManualClock {
+    fn now(&self) -> Millis {
+        Millis(self.0.load(Ordering::SeqCst))
+    }
+}
+
+struct Farm {
+    router: axum::Router,
+    clock: Arc<ManualClock>,
+    store: Store,
+    _dir: tempfile::TempDir,
+}
+
+impl Farm {
+    async fn open(settings: QueueSettings) -> (Farm, Store) {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(&dir.path().join("farm.sqlite"), settings).await.unwrap();
+        let clock = Arc::new(ManualClock(AtomicI64::new(1_000_000)));
+        let router = app(AppState::new(store.clone(), TOKEN.into(), clock.clone()));
+        (Farm { router, clock, store: store.clone(), _dir: dir }, store)
+    }
+
+    async fn noop(jobs: u64) -> Farm {
+        let (farm, store) = Farm::open(QueueSettings::default()).await;
+        let study = TestStudy { jobs, payload_bytes: 3, max_attempts: 3, failures: vec![] };
+        create_test_study(&store, &study, &Millis(0)).await.unwrap();
+        farm
+    }
+
+    async fn call(&self, method: &str, uri: &str, token: Option<&str>, body: Option<Vec<u8>>) -> (StatusCode, Value) {
+        let mut request = Request::builder().method(method).uri(uri).header("content-type", "application/json");
+        if let Some(token) = token {
+            request = request.header("authorization", format!("Bearer {token}"));
+        }
+        let request = request.body(body.map_or_else(Body::empty, Body::from)).unwrap();
+        let response = self.router.clone().oneshot(request).await.unwrap();
+        let status = response.status();
+        let bytes = response.into_body().collect().await.unwrap().to_bytes();
+        let value =
+            serde_json::from_slice(&bytes).unwrap_or_else(|_| Value::String(String::from_utf8_lossy(&bytes).into()));
+        (status, value)
+    }
+
+    async fn post(&self, uri: &str, body: Value) -> (StatusCode, Value) {
+        self.call("POST", uri, Some(TOKEN), Some(body.to_string().into_bytes())).await
+    }
+
+    async fn get(&self, uri: &str) -> (StatusCode, Value) {
+        self.call("GET", uri, None, None).await
+    }
+
+    async fn lease(&self, worker: &str) -> (i64, String, Value) {
+        let (status, body) =
+            self.post("/api/v1/lease", json!({"worker_id": worker, "host": "h", "version": "0.1.0", "slots": 1})).await;
+        assert_eq!(status, StatusCode::OK, "{body}");
+        assert_eq!(body["status"], "leased", "{body}");
+        (body["job_id"].as_i64().unwrap(), body["lease_token"].as_str().unwrap().to_string(), body)
+    }
+
+    fn advance(&self, seconds: i64) {
+        self.clock.0.fetch_add(seconds * 1000, Ordering::SeqCst);
+    }
+}
+
+fn provenance(worker: &str) -> Value {
+    json!({"code_version": "0.1.0", "host": "h", "worker_id": worker, "wall_time_s": 0.5,
+           "discretization": "noop", "time_step_s": 0.0, "beats": 0, "elements": 0})
+}
+
+fn noop_result(worker: &str) -> Value {
+    json!({"kind": "noop", "provenance": provenance(worker), "payload": "abc"})
+}
+
+#[tokio::test]
+async fn a_job_goes_from_lease_to_done_with_replays_acknowledged() {
+    let farm = Farm::noop(1).await;
+    let (job, token, lease) = farm.lease("w1").await;
+    assert_eq!(lease["spec"], json!({"kind": "noop", "payload_bytes": 3, "fail": null}));
+    assert_eq!(lease["heartbeat_interval_s"], 15.0);
+    let (status, beat) = farm.post(&format!("/api/v1/jobs/{job}/heartbeat"), json!({"lease_token": token})).await;
+    assert_eq!((status, beat), (StatusCode::OK, json!({"lease_expires_in_s": 60.0, "cancel": false})));
+    let complete = json!({"lease_token": token, "result": noop_result("w1")});
+    let (status, outcome) = farm.post(&format!("/api/v1/jobs/{job}/complete"), complete.clone()).await;
+    assert_eq!((status, outcome), (StatusCode::OK, json!({"outcome": "recorded"})));
+    let (_, outcome) = farm.post(&format!("/api/v1/jobs/{job}/complete"), complete).await;
+    assert_eq!(outcome, json!({"outcome": "replay"}));
+    let (_, done) =
+        farm.post("/api/v1/lease", json!({"worker_id": "w2", "host": "h", "version": "0.1.0", "slots": 1})).await;
+    assert_eq!(done, json!({"status": "done"}));
+    let (_, status) = farm.get("/api/v1/status").await;
+    assert_eq!(status["counts"]["succeeded"], 1);
+    assert_eq!(status["eta_s"], 0.0);
+    let (_, view) = farm.get(&format!("/api/v1/jobs/{job}")).await;
+    assert_eq!(view["job"]["state"], "succeeded");
+    assert_eq!(view["attempts"][0]["outcome"], "succeeded");
+    assert_eq!(view["result"]["payload"], "abc");
+    let (_, workers) = farm.get("/api/v1/workers").await;
+    assert_eq!(workers[0]["worker_id"], "w1");
+    assert_eq!(workers[0]["succeeded"], 1);
+    let (status, metrics) = farm.call("GET", "/metrics", None, None).await;
+    assert_eq!(status, StatusCode::OK);
+    let metrics = metrics.as_str().unwrap().to_string();
+    assert!(metrics.contains("pulsefarm_jobs{state=\"succeeded\"} 1"), "{metrics}");
+    assert!(metrics.contains("pulsefarm_completions_total{outcome=\"replay\"} 1"), "{metrics}");
+    assert!(coordinator::queue::check_invariants(&farm.store, true).await.unwrap().is_empty());
+}
+
+#[tokio::test]
+async fn wrong_or_missing_tokens_are_401_and_views_need_none() {
+    let farm = Farm::noop(1).await;
+    let lease = json!({"worker_id": "w", "host": "h", "version": "0", "slots": 1}).to_string().into_bytes();
+    for token in [None, Some("fedcba9876543210fedcba9876543210"), Some("short")] {
+        let (status, body) = farm.call("POST", "/api/v1/lease", token, Some(lease.clone())).await;
+        assert_eq!(status, StatusCode::UNAUTHORIZED);
+        assert_eq!(body["code"], "unauthorized");
+    }
+    let (status, _) = farm.call("POST", "/api/v1/jobs/1/cancel", Some("nope"), None).await;
+    assert_eq!(status, StatusCode::UNAUTHORIZED);
+    for uri in [
+        "/api/v1/status",
+        "/api/v1/workers",
+        "/api/v1/failures",
+        "/api/v1/histograms",
+        "/api/v1/examples?n=2",
+        "/healthz",
+        "/readyz",
+    ] {
+        assert_eq!(farm.get(uri).await.0, StatusCode::OK, "{uri}");
+    }
+    let (status, page) = farm.call("GET", "/", None, None).await;
+    assert_eq!(status, StatusCode::OK);
+    assert!(page.as_str().unwrap().contains("<html") || page.as_str().unwrap().contains("<!DOCTYPE"));
+    let (status, body) = farm.get("/api/v1/nothing").await;
+    assert_eq!((status, body["code"].as_str()), (StatusCode::NOT_FOUND, Some("not_found")));
+    assert_eq!(farm.get("/api/v1/jobs/999").await.0, StatusCode::NOT_FOUND);
+}
+
+#[tokio::test]
+async fn lost_leases_are_409_and_failures_retry_then_release_keeps_the_attempt() {
+    let farm = Farm::noop(2).await;
+    let (job, token, _) = farm.lease("w").await;
+    let (status, body) =
+        farm.post(&format!("/api/v1/jobs/{job}/heartbeat"), json!({"lease_token": "f".repeat(32)})).await;
+    assert_eq!((status, body["code"].as_str()), (StatusCode::CONFLICT, Some("lease_lost")));
+    let fail = json!({"lease_token": token, "permanent": false, "error": "flaky disk", "log_tail": "tail"});
+    let (status, body) = farm.post(&format!("/api/v1/jobs/{job}/fail"), fail.clone()).await;
+    assert_eq!((status, body["outcome"].as_str()), (StatusCode::OK, Some("retry_scheduled")));
+    assert!(body["not_before_in_s"].as_f64().unwrap() > 20.0);
+    assert_eq!(farm.post(&format!("/api/v1/jobs/{job}/fail"), fail).await.0, StatusCode::CONFLICT);
+    let (other, token, _) = farm.lease("w").await;
+    assert_ne!(other, job);
+    let (_, body) = farm.post(&format!("/api/v1/jobs/{other}/release"), json!({"lease_token": token})).await;
+    assert_eq!(body, json!({"outcome": "released"}));
+    let (_, view) = farm.get(&format!("/api/v1/jobs/{other}")).await;
+    assert_eq!((view["job"]["state"].as_str(), view["job"]["attempts"].as_u64()), (Some("queued"), Some(0)));
+    let (_, failures) = farm.get("/api/v1/failures").await;
+    assert_eq!(failures[0]["error"], "flaky disk");
+    assert_eq!(failures[0]["log_tail"], "tail");
+    farm.advance(120);
+    let (_, status) = farm.get("/api/v1/status").await;
+    assert_eq!(status["counts"]["queued"], 2);
+}
+
+#[tokio::test]
+async fn cancel_reaches_the_worker_on_its_heartbeat() {
+    let farm = Farm::noop(1).await;
+    let (job, token, _) = farm.lease("w").await;
+    let (status, body) = farm.call("POST", &format!("/api/v1/jobs/{job}/cancel"), Some(TOKEN), None).await;
+    assert_eq!((status, body), (StatusCode::OK, json!({"outcome": "cancelled"})));
+    let (_, beat) = farm.post(&format!("/api/v1/jobs/{job}/heartbeat"), json!({"lease_token": token})).await;
+    assert_eq!(beat["cancel"], true);
+    farm.post(&format!("/api/v1/jobs/{job}/release"), json!({"lease_token": token})).await;
+    let (status, body) = farm.call("POST", &format!("/api/v1/jobs/{job}/cancel"), Some(TOKEN), None).await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    let (_, done) =
+        farm.post("/api/v1/lease", json!({"worker_id": "w", "host": "h", "version": "0", "slots": 1})).await;
+    assert_eq!(done["status"], "done");
+}
+
+#[tokio::test]
+async fn malformed_and_oversized_bodies_are_4xx_and_nothing_is_stored() {
+    let farm = Farm::noop(1).await;
+    let (job, token, _) = farm.lease("w").await;
+    let uri = format!("/api/v1/jobs/{job}/complete");
+    let (status, body) = farm.call("POST", &uri, Some(TOKEN), Some(b"{not json".to_vec())).await;
+    assert_eq!((status, body["code"].as_str()), (StatusCode::BAD_REQUEST, Some("invalid_request")));
+    let wrong_shape =
+        json!({"lease_token": token, "result": {"kind": "noop", "provenance": provenance("w"), "payload": 5}});
+    let (status, body) = farm.post(&uri, wrong_shape).await;
+    assert_eq!(status, StatusCode::BAD_REQUEST);
+    assert!(body["message"].as_str().unwrap().contains("result"), "{body}");
+    let overflowing = format!(
+        r#"{{"lease_token": "{token}", "result": {{"kind": "noop", "provenance": {{"code_version": "0", "host": "h", "worker_id": "w", "wall_time_s": 1e999, "discretization": "noop", "time_step_s": 0, "beats": 0, "elements": 0}}, "payload": ""}}}}"#
+    );
+    let (status, body) = farm.call("POST", &uri, Some(TOKEN), Some(overflowing.into_bytes())).await;
+    assert_eq!(status, StatusCode::BAD_REQUEST, "{body}");
+    let huge = vec![b' '; MAX_BODY_BYTES + 1];
+    let (status, body) = farm.call("POST", &uri, Some(TOKEN), Some(huge)).await;
+    assert_eq!((status, body["code"].as_str()), (StatusCode::PAYLOAD_TOO_LARGE, Some("payload_too_large")));
+    let bad_id = farm.post("/api/v1/jobs/seven/heartbeat", json!({"lease_token": token})).await;
+    assert_eq!(bad_id.0, StatusCode::BAD_REQUEST);
+    let (_, view) = farm.get(&format!("/api/v1/jobs/{job}")).await;
+    assert_eq!((view["job"]["state"].as_str(), &view["result"]), (Some("leased"), &Value::Null));
+}
+
+fn simulate_result(samples: usize, site_lengths: [usize; 2]) -> Value {
+    let series =
+        |n: usize, scale: f64| (0..n).map(|i| scale * (1.0 + (i as f64 * 0.1).sin() * 0.2)).collect::<Vec<f64>>();
+    let timing = json!({"ptt_ff_ms": 80.0, "ptt_p_ms": 150.0, "ptt_d_ms": 100.0, "dat_ms": {"missing": "no_notch"},
+                        "pat_ff_ms": 120.0, "pat_p_ms": 190.0, "pat_d_ms": 140.0, "pat_dat_ms": {"missing": "no_notch"}});
+    let timings: BTreeMap<&str, Value> = SENSOR_SITES.iter().map(|s| (*s, timing.clone())).collect();
+    let difference = json!({"ff_ms": 45.0, "p_ms": 50.0, "d_ms": 47.0, "dat_ms": {"missing": "no_notch"}});
+    let differences: BTreeMap<&str, Value> = DIFFERENCE_NAMES.iter().map(|d| (*d, difference.clone())).collect();
+    let sites: Vec<Value> = ["left_carotid", "right_radial"]
+        .iter()
+        .zip(site_lengths)
+        .map(|(name, n)| json!({"name": name, "pressure_pa": series(n, 1.2e4), "flow_m3_s": series(n, 1e-5), "area_m2": series(n, 3e-5)}))
+        .collect();
+    json!({"kind": "simulate", "provenance": provenance("w"), "summary": {"aortic_mbp_mmhg": 93.0},
+           "timings": timings, "differences": differences,
+           "targets": {"apwv_m_s": 7.1, "dbp_mmhg": 78.0, "sbp_mmhg": 121.0, "sv_ml": 70.0},
+           "acceptance": {"accepted": false, "reasons": [{"criterion": "pp_amplification", "detail": "too low"}],
+                          "reflection_coefficient": 0.05},
+           "path_length_cm": {"LCA": 17.0}, "hr_bpm": 72.0,
+           "waveforms": {"sample_interval_s": 0.001, "samples": samples, "sites": sites}})
+}
+
+const STUDY: &str = r#"
+name = "tiny"
+seed = 7
+train_subjects = 1
+test_subjects = 1
+beats = 3
+train_discretization = "paper-train"
+test_discretization = "paper-test"
+"#;
+
+#[tokio::test]
+async fn a_simulate_result_is_validated_stored_and_served_with_its_waveforms() {
+    let (farm, store) = Farm::open(QueueSettings::default()).await;
+    create_study(&store, &StudyFile::from_toml(STUDY).unwrap(), &Millis(0)).await.unwrap();
+    let (job, token, lease) = farm.lease("w").await;
+    assert_eq!(lease["spec"]["kind"], "simulate");
+    assert_eq!(lease["spec"]["subject"]["format"], protocol::SUBJECT_FORMAT);
+    assert!(protocol::subject_from_json(&lease["spec"]["subject"].to_string()).is_ok());
+    let uri = format!("/api/v1/jobs/{job}/complete");
+    let (status, body) = farm.post(&uri, json!({"lease_token": token, "result": noop_result("w")})).await;
+    assert_eq!(status, StatusCode::BAD_REQUEST, "{body}");
+    let (status, body) =
+        farm.post(&uri, json!({"lease_token": token, "result": simulate_result(800, [800, 799])})).await;
+    assert_eq!(status, StatusCode::BAD_REQUEST);
+    let message = body["message"].as_str().unwrap();
+    assert!(message.contains("result.waveforms.sites[1].pressure_pa: 799 values"), "{message}");
+    let (status, body) =
+        farm.post(&uri, json!({"lease_token": token, "result": simulate_result(800, [800, 800])})).await;
+    assert_eq!((status, body), (StatusCode::OK, json!({"outcome": "recorded"})));
+    let (_, waveforms) = farm.get(&format!("/api/v1/jobs/{job}/waveforms")).await;
+    assert_eq!(waveforms["samples"], 800);
+    let stored = waveforms["sites"][1]["pressure_pa"][10].as_f64().unwrap();
+    let sent = 1.2e4 * (1.0 + (1.0f64).sin() * 0.2);
+    assert!((stored - sent).abs() < 1e-3, "{stored} vs {sent}");
+    let (_, view) = farm.get(&format!("/api/v1/jobs/{job}")).await;
+    assert!(view["result"].get("waveforms").is_none());
+    assert_eq!(view["result"]["targets"]["sbp_mmhg"], 121.0);
+    let (_, status) = farm.get("/api/v1/status").await;
+    assert_eq!(
+        status["acceptance"],
+        json!({"results": 1, "accepted": 0, "rejected_by_criterion": {"pp_amplification": 1}})
+    );
+    let (_, examples) = farm.get("/api/v1/examples?n=3").await;
+    assert_eq!(examples["examples"][0]["sites"][0]["name"], "left_carotid");
+    let (_, histograms) = farm.get("/api/v1/histograms").await;
+    assert_eq!(histograms["accepted"], 0);
+}
