@@ -4,8 +4,11 @@
 //! per recorded site (`t_s,p_pa,q_m3_s,a_m2` over the final cycle) and `metrics.json`.
 //! `worker simulate --subject baseline --out DIR` runs a whole-circulation subject and writes
 //! `summary.json` and the last beat's waveforms.
+//! `worker --url URL --token-file F` (or `worker run --url …`) is the farm worker: it leases
+//! jobs from a coordinator until the study is done (see `farm`).
 
 mod database_row;
+mod farm;
 mod progress;
 mod simulate;
 mod verify;
@@ -16,13 +19,19 @@ use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
 #[command(name = "worker", version, about = "pulsefarm worker: simulations and solver verification")]
+#[command(args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    /// Without a subcommand: the farm worker.
+    #[command(flatten)]
+    farm: farm::FarmArgs,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// The farm worker (the same as `worker --url …`): lease jobs from a coordinator until done.
+    Run(farm::FarmArgs),
     /// Run a verification case of the 1D solver and write its waveforms and metrics.
     Verify(verify::VerifyArgs),
     /// Simulate one virtual subject (11 beats of the whole circulation) and summarise its last beat.
@@ -37,9 +46,11 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Verify(args) => verify::run(args),
-        Command::Simulate(args) => simulate::run(args),
-        Command::Subject { name } => simulate::load_subject(&name).map(|subject| {
+        None => return farm::run(cli.farm),
+        Some(Command::Run(args)) => return farm::run(args),
+        Some(Command::Verify(args)) => verify::run(args),
+        Some(Command::Simulate(args)) => simulate::run(args),
+        Some(Command::Subject { name }) => simulate::load_subject(&name).map(|subject| {
             let value = protocol::subject_to_json(&subject);
             println!("{}", serde_json::to_string_pretty(&value).expect("a subject serialises"));
             ExitCode::SUCCESS

@@ -8,6 +8,7 @@ use std::time::Instant;
 use anatomy::Subject;
 use circulation::heart::BeatSpec;
 use clap::{Args, ValueEnum};
+use protocol::farm::Discretization;
 use simulate::{run_subject, RunSettings, SubjectRun};
 
 use crate::progress::ProgressBar;
@@ -42,22 +43,13 @@ pub struct SimulateArgs {
 pub fn run(args: SimulateArgs) -> Result<ExitCode, String> {
     let mut subject = load_subject(&args.subject)?;
     if let Some(beats) = args.beats {
-        if beats < 2 {
-            return Err(format!("--beats must be at least 2 (the last beat is recorded, the one before checks periodicity), got {beats}"));
-        }
-        let template = *subject.beats.last().unwrap_or(&BeatSpec::regular(0.8));
-        subject.beats.resize(beats, template);
+        subject = with_beats(subject, beats)?;
     }
-    let mut settings = match args.discretization {
-        DiscretizationChoice::PaperTrain => RunSettings::paper_train(),
-        DiscretizationChoice::PaperTest => RunSettings::paper_test(),
+    let discretization = match args.discretization {
+        DiscretizationChoice::PaperTrain => Discretization::PaperTrain,
+        DiscretizationChoice::PaperTest => Discretization::PaperTest,
     };
-    if let Some(dt) = args.time_step {
-        if !(dt.is_finite() && dt > 0.0 && dt <= settings.sample_interval_s) {
-            return Err(format!("--time-step must be positive and at most {} s, got {dt}", settings.sample_interval_s));
-        }
-        settings.time_step_s = dt;
-    }
+    let settings = run_settings(discretization, args.time_step)?;
     fs::create_dir_all(&args.out).map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     let started = Instant::now();
     let mut bar = ProgressBar::new(&format!("subject {}", args.subject));
@@ -76,7 +68,7 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode, String> {
     json.insert("time_step_s".into(), serde_json::json!(settings.time_step_s));
     json.insert("beats".into(), serde_json::json!(subject.beats.len()));
     let tables = anatomy::Tables::load().map_err(|e| format!("the network tables: {e}"))?;
-    json.extend(crate::database_row::database_row(&run, &subject, &tables)?);
+    json.extend(crate::database_row::database_row(&run, &subject, &tables)?.to_json());
     let text = serde_json::to_string_pretty(&serde_json::Value::Object(json)).map_err(|e| e.to_string())?;
     let path = args.out.join("summary.json");
     fs::write(&path, text + "\n").map_err(|e| format!("cannot write {}: {e}", path.display()))?;
@@ -86,6 +78,33 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode, String> {
     println!("{:>26} = {wall_time:.1}", "wall_time_s");
     println!("wrote {}", args.out.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// The subject with `beats` beats: extra beats repeat its last one, fewer drop the tail.
+pub fn with_beats(mut subject: Subject, beats: usize) -> Result<Subject, String> {
+    if beats < 2 {
+        return Err(format!(
+            "--beats must be at least 2 (the last beat is recorded, the one before checks periodicity), got {beats}"
+        ));
+    }
+    let template = *subject.beats.last().unwrap_or(&BeatSpec::regular(0.8));
+    subject.beats.resize(beats, template);
+    Ok(subject)
+}
+
+/// The discretization's settings, with its time step overridden if asked.
+pub fn run_settings(discretization: Discretization, time_step_s: Option<f64>) -> Result<RunSettings, String> {
+    let mut settings = match discretization {
+        Discretization::PaperTrain => RunSettings::paper_train(),
+        Discretization::PaperTest => RunSettings::paper_test(),
+    };
+    if let Some(dt) = time_step_s {
+        if !(dt.is_finite() && dt > 0.0 && dt <= settings.sample_interval_s) {
+            return Err(format!("--time-step must be positive and at most {} s, got {dt}", settings.sample_interval_s));
+        }
+        settings.time_step_s = dt;
+    }
+    Ok(settings)
 }
 
 /// `baseline`, or a subject file.

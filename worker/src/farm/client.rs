@@ -1,0 +1,219 @@
+//! The coordinator's HTTP API as the worker sees it (docs/farm-api.md), with every answer
+//! sorted into what the worker must do about it.
+//!
+//! Plain HTTP: the worker is built without TLS, for loopback and cluster-internal networks where
+//! the bearer token is the authentication; put a TLS-terminating proxy in front of the
+//! coordinator if the network between them is not trusted.
+
+use std::fmt;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use protocol::farm::{
+    ApiErrorBody, CompleteOutcome, FailOutcome, FailRequest, HeartbeatRequest, HeartbeatResponse, LeaseRequest,
+    LeaseResponse, ReleaseOutcome, ReleaseRequest,
+};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+use serde_json::{json, Value};
+
+/// How a request to the coordinator went wrong, sorted by what the worker does next.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ApiError {
+    /// No answer, a timeout, or a 5xx: try again later (within the unreachable budget).
+    Unreachable(String),
+    /// 401: the token is wrong; the worker exits 78.
+    Unauthorized(String),
+    /// 403: this worker is quarantined; it exits 78.
+    Quarantined(String),
+    /// 409 `lease_lost`: the token is not the job's live lease; stop the job.
+    LeaseLost(String),
+    /// Any other 4xx: the coordinator refuses the request itself; resending cannot help.
+    Rejected { status: u16, code: String, message: String },
+}
+
+impl fmt::Display for ApiError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ApiError::Unreachable(why) => write!(f, "the coordinator is unreachable: {why}"),
+            ApiError::Unauthorized(why) => write!(f, "the coordinator refused the token (401): {why}"),
+            ApiError::Quarantined(why) => write!(f, "this worker is quarantined (403): {why}"),
+            ApiError::LeaseLost(why) => write!(f, "the lease is lost (409): {why}"),
+            ApiError::Rejected { status, code, message } => {
+                write!(f, "the coordinator refused ({status} {code}): {message}")
+            }
+        }
+    }
+}
+
+/// Since when the coordinator has not answered at all; any HTTP answer, even a 4xx, counts as
+/// reached.
+#[derive(Clone, Debug, Default)]
+pub struct Reachability {
+    failing_since: Arc<Mutex<Option<Instant>>>,
+}
+
+impl Reachability {
+    fn record(&self, reached: bool) {
+        let mut since = self.failing_since.lock().unwrap_or_else(|p| p.into_inner());
+        match (reached, *since) {
+            (true, _) => *since = None,
+            (false, None) => *since = Some(Instant::now()),
+            (false, Some(_)) => {}
+        }
+    }
+
+    /// How long every request has failed; zero while the coordinator answers.
+    pub fn unreachable_for(&self) -> Duration {
+        self.failing_since.lock().unwrap_or_else(|p| p.into_inner()).map_or(Duration::ZERO, |t| t.elapsed())
+    }
+}
+
+/// A connection to one coordinator, shared by every job task.
+#[derive(Clone, Debug)]
+pub struct Coordinator {
+    http: reqwest::Client,
+    base_url: String,
+    token: String,
+    pub reachability: Reachability,
+}
+
+impl Coordinator {
+    pub fn new(base_url: &str, token: &str) -> Result<Coordinator, String> {
+        let http = reqwest::Client::builder()
+            .connect_timeout(Duration::from_secs(5))
+            .timeout(Duration::from_secs(60))
+            .build()
+            .map_err(|e| format!("cannot set up the HTTP client: {e}"))?;
+        Ok(Coordinator {
+            http,
+            base_url: base_url.trim_end_matches('/').to_string(),
+            token: token.to_string(),
+            reachability: Reachability::default(),
+        })
+    }
+
+    pub async fn lease(&self, request: &LeaseRequest) -> Result<LeaseResponse, ApiError> {
+        self.post("/api/v1/lease", request).await
+    }
+
+    pub async fn heartbeat(&self, job_id: i64, lease_token: &str) -> Result<HeartbeatResponse, ApiError> {
+        let body = HeartbeatRequest { lease_token: lease_token.to_string() };
+        self.post(&format!("/api/v1/jobs/{job_id}/heartbeat"), &body).await
+    }
+
+    /// `result` is the spooled JSON of a `JobResult`, sent as it was written.
+    pub async fn complete(&self, job_id: i64, lease_token: &str, result: &Value) -> Result<CompleteOutcome, ApiError> {
+        let body = json!({ "lease_token": lease_token, "result": result });
+        self.post(&format!("/api/v1/jobs/{job_id}/complete"), &body).await
+    }
+
+    pub async fn fail(&self, job_id: i64, request: &FailRequest) -> Result<FailOutcome, ApiError> {
+        self.post(&format!("/api/v1/jobs/{job_id}/fail"), request).await
+    }
+
+    pub async fn release(&self, job_id: i64, lease_token: &str) -> Result<ReleaseOutcome, ApiError> {
+        let body = ReleaseRequest { lease_token: lease_token.to_string() };
+        self.post(&format!("/api/v1/jobs/{job_id}/release"), &body).await
+    }
+
+    async fn post<B: Serialize, R: DeserializeOwned>(&self, path: &str, body: &B) -> Result<R, ApiError> {
+        let url = format!("{}{path}", self.base_url);
+        let sent = self.http.post(&url).bearer_auth(&self.token).json(body).send().await;
+        let response = match sent {
+            Ok(response) => response,
+            Err(e) => {
+                self.reachability.record(false);
+                return Err(ApiError::Unreachable(format!("POST {path}: {}", error_chain(&e))));
+            }
+        };
+        let status = response.status();
+        let bytes = response.bytes().await.map_err(|e| {
+            self.reachability.record(false);
+            ApiError::Unreachable(format!("POST {path}: reading the answer: {}", error_chain(&e)))
+        })?;
+        self.reachability.record(!status.is_server_error());
+        if status.is_success() {
+            return serde_json::from_slice(&bytes).map_err(|e| ApiError::Rejected {
+                status: status.as_u16(),
+                code: "unexpected_answer".into(),
+                message: format!("POST {path}: the answer is not what docs/farm-api.md says: {e}"),
+            });
+        }
+        Err(classify_error(path, status.as_u16(), &bytes))
+    }
+}
+
+/// Sorts a non-2xx answer by its status and `code`.
+pub fn classify_error(path: &str, status: u16, body: &[u8]) -> ApiError {
+    let parsed: Option<ApiErrorBody> = serde_json::from_slice(body).ok();
+    let (code, message) = match parsed {
+        Some(body) => (body.code, body.message),
+        None => ("unknown".to_string(), String::from_utf8_lossy(&body[..body.len().min(300)]).into_owned()),
+    };
+    let message = format!("POST {path}: {message}");
+    match status {
+        401 => ApiError::Unauthorized(message),
+        403 => ApiError::Quarantined(message),
+        409 if code == "lease_lost" => ApiError::LeaseLost(message),
+        // A proxy in front of the coordinator may answer 408/429 while it is overloaded.
+        408 | 429 => ApiError::Unreachable(format!("{status} {code}: {message}")),
+        s if s >= 500 => ApiError::Unreachable(format!("{status} {code}: {message}")),
+        _ => ApiError::Rejected { status, code, message },
+    }
+}
+
+/// An error with its causes ("error sending request: … connection refused").
+fn error_chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        text.push_str(": ");
+        text.push_str(&cause.to_string());
+        source = cause.source();
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn body(code: &str, message: &str) -> Vec<u8> {
+        json!({ "code": code, "message": message }).to_string().into_bytes()
+    }
+
+    #[test]
+    fn answers_are_sorted_by_status_and_code() {
+        let path = "/api/v1/lease";
+        assert!(matches!(classify_error(path, 401, &body("unauthorized", "no")), ApiError::Unauthorized(_)));
+        assert!(matches!(classify_error(path, 403, &body("worker_quarantined", "q")), ApiError::Quarantined(_)));
+        assert!(matches!(classify_error(path, 409, &body("lease_lost", "gone")), ApiError::LeaseLost(_)));
+        assert!(matches!(classify_error(path, 503, b"bad gateway"), ApiError::Unreachable(_)));
+        assert_eq!(
+            classify_error(path, 409, &body("conflict", "other")),
+            ApiError::Rejected { status: 409, code: "conflict".into(), message: "POST /api/v1/lease: other".into() }
+        );
+        let rejected = classify_error(path, 413, b"<html>too large</html>");
+        assert_eq!(
+            rejected,
+            ApiError::Rejected {
+                status: 413,
+                code: "unknown".into(),
+                message: "POST /api/v1/lease: <html>too large</html>".into()
+            }
+        );
+    }
+
+    #[test]
+    fn reachability_counts_from_the_first_failure_and_resets_on_an_answer() {
+        let reachability = Reachability::default();
+        assert_eq!(reachability.unreachable_for(), Duration::ZERO);
+        reachability.record(false);
+        std::thread::sleep(Duration::from_millis(20));
+        reachability.record(false);
+        assert!(reachability.unreachable_for() >= Duration::from_millis(20));
+        reachability.record(true);
+        assert_eq!(reachability.unreachable_for(), Duration::ZERO);
+    }
+}

@@ -1,0 +1,259 @@
+//! One lease, start to finish: compute (heartbeating meanwhile), spool, upload; or fail, or
+//! release. Every coordinator answer is handled here by what it means for this job.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use protocol::farm::{CompleteOutcome, FailRequest, JobSpec, NoopFailure};
+use serde_json::Value;
+use tokio::sync::OwnedSemaphorePermit;
+
+use super::backoff::Backoff;
+use super::client::ApiError;
+use super::compute::{CancelFlag, TaskEnd};
+use super::log::JobLog;
+use super::session::{reached, sleep_unless, ExitReason, Farm, Stop};
+use super::spool::SpooledResult;
+use super::work::{noop_result, simulate_job, WorkOutcome};
+
+/// A granted lease.
+#[derive(Clone, Debug)]
+pub struct Lease {
+    pub job_id: i64,
+    pub lease_token: String,
+    pub lease_expires_in_s: f64,
+    pub heartbeat_interval_s: f64,
+    pub attempt: u32,
+    pub spec: JobSpec,
+}
+
+pub async fn run_lease(farm: Arc<Farm>, lease: Lease, slot: OwnedSemaphorePermit) {
+    let log = JobLog::default();
+    let kind = match &lease.spec {
+        JobSpec::Simulate(spec) => format!("simulate subject {} ({})", spec.subject_index, spec.split.as_str()),
+        JobSpec::Noop(_) => "noop".to_string(),
+    };
+    log.line(&format!(
+        "leased job {} attempt {}: {kind}; lease {:.0} s, heartbeat every {:.1} s",
+        lease.job_id, lease.attempt, lease.lease_expires_in_s, lease.heartbeat_interval_s
+    ));
+    let outcome = match &lease.spec {
+        JobSpec::Noop(spec) => match spec.fail {
+            Some(NoopFailure::Crash) => {
+                log.line(&format!("job {}: a noop told to crash its worker; aborting", lease.job_id));
+                std::process::abort();
+            }
+            Some(NoopFailure::Retryable) => {
+                WorkOutcome::Failed { permanent: false, error: "noop job told to fail (retryable)".into() }
+            }
+            Some(NoopFailure::Permanent) => {
+                WorkOutcome::Failed { permanent: true, error: "noop job told to fail (permanent)".into() }
+            }
+            None => noop_result(spec, &farm.identity),
+        },
+        JobSpec::Simulate(_) => match compute_with_heartbeats(&farm, &lease, &log).await {
+            Some(outcome) => outcome,
+            None => return,
+        },
+    };
+    // The compute slot is free once the work is done; uploading does not hold it.
+    drop(slot);
+    match outcome {
+        WorkOutcome::Finished(result) => {
+            let value = serde_json::to_value(&*result).expect("a job result serialises");
+            let entry = match farm.spool.write(lease.job_id as u64, &lease.lease_token, &value) {
+                Ok(entry) => Some(entry),
+                Err(e) => {
+                    log.line(&format!("job {}: {e}; uploading without a spool copy", lease.job_id));
+                    None
+                }
+            };
+            upload_result(&farm, lease.job_id, &lease.lease_token, &value, entry.as_ref(), &log).await;
+        }
+        WorkOutcome::Failed { permanent, error } => {
+            log.line(&format!(
+                "job {} failed ({}): {error}",
+                lease.job_id,
+                if permanent { "permanent" } else { "retryable" }
+            ));
+            report_failure(&farm, &lease, permanent, &error, &log).await;
+        }
+    }
+}
+
+/// Runs the simulation on the pool and heartbeats until it ends. `None`: the job was stopped
+/// (lease lost, cancelled, drain) and there is nothing to report.
+async fn compute_with_heartbeats(farm: &Arc<Farm>, lease: &Lease, log: &JobLog) -> Option<WorkOutcome> {
+    let JobSpec::Simulate(spec) = lease.spec.clone() else { return None };
+    let cancel = CancelFlag::default();
+    let mut answer = {
+        let (identity, log, cancel) = (farm.identity.clone(), log.clone(), cancel.clone());
+        farm.pool.submit(move || simulate_job(&spec, &identity, &log, &cancel))
+    };
+    let interval = Duration::from_secs_f64(lease.heartbeat_interval_s.clamp(0.05, 3600.0));
+    let mut heartbeat = tokio::time::interval_at(tokio::time::Instant::now() + interval, interval);
+    let mut stop = farm.subscribe();
+    let id = lease.job_id;
+    loop {
+        tokio::select! {
+            end = &mut answer => return Some(match end {
+                Ok(TaskEnd::Finished(outcome)) => outcome,
+                Ok(TaskEnd::Panicked(message)) => WorkOutcome::Failed { permanent: false, error: format!("the worker panicked: {message}") },
+                Ok(TaskEnd::Cancelled) | Err(_) => WorkOutcome::Failed { permanent: false, error: "the compute task vanished".into() },
+            }),
+            _ = heartbeat.tick() => match farm.coordinator.heartbeat(id, &lease.lease_token).await {
+                Ok(reply) if reply.cancel => {
+                    log.line(&format!("job {id}: cancelled by the coordinator; stopping and releasing"));
+                    cancel.cancel();
+                    let _ = answer.await;
+                    release(farm, lease, log).await;
+                    return None;
+                }
+                Ok(_) => {}
+                Err(ApiError::LeaseLost(message)) => {
+                    log.line(&format!("job {id}: lease lost, stopping; the result will not be used ({message})"));
+                    cancel.cancel();
+                    let _ = answer.await;
+                    return None;
+                }
+                Err(ApiError::Unauthorized(message) | ApiError::Quarantined(message)) => {
+                    log.line(&format!("job {id}: heartbeat refused: {message}"));
+                    farm.stop(Stop::Exit, ExitReason::BadConfiguration);
+                }
+                // The lease runs on; the coordinator decides when it has expired.
+                Err(error) => log.line(&format!("job {id}: heartbeat failed: {error}")),
+            },
+            _ = reached(&mut stop, Stop::Draining) => {
+                cancel.cancel();
+                let _ = answer.await;
+                if farm.stopping() == Stop::Draining {
+                    log.line(&format!("job {id}: draining; simulation stopped, releasing"));
+                    release(farm, lease, log).await;
+                }
+                return None;
+            }
+        }
+    }
+}
+
+/// Sends a finished result until the coordinator acknowledges it (any 2xx outcome), then drops
+/// its spool file. A 4xx other than 401 is a bug in this worker or the coordinator: reported as
+/// a permanent failure with the message, the spool file set aside, never resent.
+pub async fn upload_result(
+    farm: &Farm,
+    job_id: i64,
+    lease_token: &str,
+    result: &Value,
+    entry: Option<&SpooledResult>,
+    log: &JobLog,
+) {
+    let mut backoff = Backoff::for_coordinator();
+    loop {
+        match farm.coordinator.complete(job_id, lease_token, result).await {
+            Ok(outcome) => {
+                let said = match outcome {
+                    CompleteOutcome::Recorded => "recorded".to_string(),
+                    CompleteOutcome::Replay => "already recorded (replay)".to_string(),
+                    CompleteOutcome::Duplicate { checksum_matches } => {
+                        format!("a duplicate of an earlier result (checksum matches: {checksum_matches})")
+                    }
+                };
+                log.line(&format!("job {job_id} complete: {said}"));
+                if let Some(Err(e)) = entry.map(|entry| farm.spool.remove(entry)) {
+                    log.line(&format!("job {job_id}: {e}"));
+                }
+                return;
+            }
+            Err(ApiError::Unauthorized(message) | ApiError::Quarantined(message)) => {
+                log.line(&format!("job {job_id}: result refused, kept in the spool: {message}"));
+                farm.stop(Stop::Exit, ExitReason::BadConfiguration);
+                return;
+            }
+            Err(ApiError::Unreachable(message)) => {
+                if farm.stopping() >= Stop::Exit {
+                    return;
+                }
+                let delay = backoff.next_delay();
+                log.line(&format!("job {job_id}: upload failed, resending in {:.1} s: {message}", delay.as_secs_f64()));
+                sleep_unless(farm, delay, Stop::Exit).await;
+            }
+            Err(refused @ (ApiError::LeaseLost(_) | ApiError::Rejected { .. })) => {
+                log.line(&format!("job {job_id}: result refused for good: {refused}"));
+                if matches!(refused, ApiError::Rejected { .. }) {
+                    let error = format!("the coordinator rejected the result: {refused}");
+                    let request = fail_request(lease_token, true, &error, log);
+                    send_failure(farm, job_id, &request, log).await;
+                }
+                if let Some(entry) = entry {
+                    match farm.spool.reject(entry, refused.to_string()) {
+                        Ok(problem) => {
+                            log.line(&format!("job {job_id}: spool file kept as {}", problem.set_aside.display()))
+                        }
+                        Err(e) => log.line(&format!("job {job_id}: {e}")),
+                    }
+                }
+                return;
+            }
+        }
+    }
+}
+
+fn fail_request(lease_token: &str, permanent: bool, error: &str, log: &JobLog) -> FailRequest {
+    let error = error.lines().next().unwrap_or_default().chars().take(1000).collect();
+    FailRequest { lease_token: lease_token.to_string(), permanent, error, log_tail: log.tail() }
+}
+
+async fn report_failure(farm: &Farm, lease: &Lease, permanent: bool, error: &str, log: &JobLog) {
+    let request = fail_request(&lease.lease_token, permanent, error, log);
+    send_failure(farm, lease.job_id, &request, log).await;
+}
+
+/// Sends a failure report until the coordinator answers it.
+async fn send_failure(farm: &Farm, job_id: i64, request: &FailRequest, log: &JobLog) {
+    let mut backoff = Backoff::for_coordinator();
+    loop {
+        match farm.coordinator.fail(job_id, request).await {
+            Ok(outcome) => {
+                log.line(&format!("job {job_id}: failure reported, {outcome:?}"));
+                return;
+            }
+            Err(ApiError::Unreachable(message)) if farm.stopping() < Stop::Exit => {
+                let delay = backoff.next_delay();
+                log.line(&format!(
+                    "job {job_id}: failure report failed, resending in {:.1} s: {message}",
+                    delay.as_secs_f64()
+                ));
+                sleep_unless(farm, delay, Stop::Exit).await;
+            }
+            Err(error) => {
+                log.line(&format!("job {job_id}: failure report not taken: {error}"));
+                if matches!(error, ApiError::Unauthorized(_) | ApiError::Quarantined(_)) {
+                    farm.stop(Stop::Exit, ExitReason::BadConfiguration);
+                }
+                return;
+            }
+        }
+    }
+}
+
+/// Hands the job back without using an attempt; a few quick tries, then the lease expires.
+async fn release(farm: &Farm, lease: &Lease, log: &JobLog) {
+    let id = lease.job_id;
+    let mut backoff = Backoff::new(Duration::from_millis(100), Duration::from_secs(1));
+    for _ in 0..3 {
+        match farm.coordinator.release(id, &lease.lease_token).await {
+            Ok(_) => {
+                log.line(&format!("job {id} released"));
+                return;
+            }
+            Err(ApiError::Unreachable(message)) => {
+                log.line(&format!("job {id}: release failed: {message}"));
+                sleep_unless(farm, backoff.next_delay(), Stop::Exit).await;
+            }
+            Err(error) => {
+                log.line(&format!("job {id}: release not taken: {error}"));
+                return;
+            }
+        }
+    }
+}
