@@ -26,8 +26,6 @@ pub enum LearnError {
     DegenerateBootstrap { reason: String },
     /// A model file that does not describe a usable model.
     InvalidModelFile { problem: String },
-    /// Temporary while the crate is being written (removed before it is finished).
-    NotImplementedYet,
 }
 
 impl fmt::Display for LearnError {
@@ -58,7 +56,6 @@ impl fmt::Display for LearnError {
             }
             LearnError::DegenerateBootstrap { reason } => write!(f, "BCa interval undefined: {reason}"),
             LearnError::InvalidModelFile { problem } => write!(f, "invalid model file: {problem}"),
-            LearnError::NotImplementedYet => write!(f, "not implemented yet"),
         }
     }
 }

@@ -1,7 +1,16 @@
 //! The fitted Gaussian process: options, hyperparameters, [`fit`] (initial values, active set,
 //! optimisation, exact-prediction factor) and prediction.
 
-use crate::{Inputs, LearnError, ModelFile};
+use crate::kernel::{linear_basis, MaternArd};
+use crate::likelihood::{
+    checked_variables, hyperparameters_from_variables, not_positive_definite, variables_from_hyperparameters,
+    EvaluationFailure, LikelihoodProblem,
+};
+use crate::linalg::{cholesky_lower, column, product, solve_lower, solve_lower_transpose};
+use crate::optimiser::{minimise, Objective, Settings};
+use crate::random::sample_without_replacement;
+use crate::{Inputs, LearnError};
+use faer::{Mat, Par};
 use serde::{Deserialize, Serialize};
 
 /// How [`fit`] runs; the defaults are `fitrgp`'s.
@@ -14,7 +23,7 @@ pub struct FitOptions {
     pub exact_prediction_limit: usize,
     /// Seed of the active-set draw (portable generator: the same set on every machine).
     pub seed: u64,
-    /// Most quasi-Newton iterations.
+    /// Most quasi-Newton iterations (fminunc's default, 400).
     pub max_iterations: usize,
     /// Start the optimiser here instead of at fitrgp's initial values (a bootstrap refit can
     /// start from the point estimate's hyperparameters).
@@ -29,7 +38,7 @@ impl Default for FitOptions {
             active_set_size: 2000,
             exact_prediction_limit: 10_000,
             seed: 0,
-            max_iterations: 1000,
+            max_iterations: 400,
             warm_start: None,
             threads: 1,
         }
@@ -45,7 +54,7 @@ pub struct Hyperparameters {
 }
 
 /// How the optimisation went.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitSummary {
     /// Rows the hyperparameters were estimated on.
     pub active_set_rows: usize,
@@ -69,30 +78,331 @@ pub struct Prediction {
 /// A fitted model: θ̂, σ̂, σ_LB, β̂ and what exact prediction on the training rows needs.
 #[derive(Clone, Debug)]
 pub struct GaussianProcess {
+    pub(crate) hyperparameters: Hyperparameters,
+    pub(crate) noise_lower_bound: f64,
+    pub(crate) beta: Vec<f64>,
+    pub(crate) negative_log_likelihood: f64,
+    pub(crate) summary: FitSummary,
+    pub(crate) training_inputs: Inputs,
+    pub(crate) training_targets: Vec<f64>,
+    /// α = V⁻¹(y − Hβ̂) on all training rows.
+    pub(crate) alpha: Vec<f64>,
+    /// Lower Cholesky factor of V on all training rows (predictive variances).
+    pub(crate) factor: Mat<f64>,
+    pub(crate) par: Par,
+}
+
+/// Fits the Gaussian process to inputs `x` (rows × d) and targets `y` (one per row): fitrgp's
+/// initial values from all rows, hyperparameters and β̂ on the active set, then the factor for
+/// exact prediction on all rows with those θ̂, σ̂ and β̂ (β is not re-estimated).
+pub fn fit(x: &Inputs, y: &[f64], options: &FitOptions) -> Result<GaussianProcess, LearnError> {
+    check_fit_arguments(x, y, options)?;
+    let initial = InitialValues::of(x, y)?;
+    let par = parallelism(options.threads);
+    let active_rows = sample_without_replacement(x.rows(), options.active_set_size.min(x.rows()), options.seed);
+    let (active_x, active_y) = if active_rows.len() == x.rows() {
+        (x.clone(), y.to_vec())
+    } else {
+        (x.select_rows(&active_rows), active_rows.iter().map(|&i| y[i]).collect())
+    };
+    let problem = LikelihoodProblem::new(&active_x, &active_y, initial.noise_lower_bound, par);
+    let start_hyperparameters = options.warm_start.clone().unwrap_or(initial.hyperparameters);
+    let start = variables_from_hyperparameters(
+        &clamp_noise(start_hyperparameters, initial.noise_lower_bound),
+        initial.noise_lower_bound,
+    );
+    let estimate = estimate_hyperparameters(&problem, start, options.max_iterations)?;
+    let summary = FitSummary { active_set_rows: active_rows.len(), ..estimate.summary };
+    GaussianProcess::condition(
+        x.clone(),
+        y.to_vec(),
+        hyperparameters_from_variables(&estimate.point, initial.noise_lower_bound),
+        initial.noise_lower_bound,
+        estimate.beta,
+        estimate.value,
+        summary,
+        par,
+    )
+}
+
+fn check_fit_arguments(x: &Inputs, y: &[f64], options: &FitOptions) -> Result<(), LearnError> {
+    if y.len() != x.rows() {
+        return Err(LearnError::ShapeMismatch {
+            what: "fit: targets (one per input row)",
+            expected: x.rows(),
+            found: y.len(),
+        });
+    }
+    if let Some(row) = y.iter().position(|v| !v.is_finite()) {
+        return Err(LearnError::NonFinite { what: "fit: targets", row, column: 0 });
+    }
+    // β has 1 + d entries; the active set needs more rows than that for a residual to remain.
+    let needed = x.columns() + 2;
+    if x.rows() < needed {
+        return Err(LearnError::TooFewRows { what: "fit: training rows", rows: x.rows(), needed });
+    }
+    if options.active_set_size < needed {
+        return Err(LearnError::InvalidOption {
+            what: "fit: active_set_size",
+            reason: format!(
+                "{} is below the {needed} rows a fit with {} inputs needs",
+                options.active_set_size,
+                x.columns()
+            ),
+        });
+    }
+    if x.rows() > options.exact_prediction_limit {
+        return Err(LearnError::TooManyRowsForExactPrediction {
+            rows: x.rows(),
+            limit: options.exact_prediction_limit,
+        });
+    }
+    if let Some(warm) = &options.warm_start {
+        check_warm_start(warm, x.columns())?;
+    }
+    Ok(())
+}
+
+fn check_warm_start(warm: &Hyperparameters, columns: usize) -> Result<(), LearnError> {
+    if warm.length_scales.len() != columns {
+        return Err(LearnError::ShapeMismatch {
+            what: "fit: warm-start length scales",
+            expected: columns,
+            found: warm.length_scales.len(),
+        });
+    }
+    let all = warm.length_scales.iter().chain([&warm.signal_sd, &warm.noise_sd]);
+    if all.into_iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+        return Err(LearnError::InvalidOption {
+            what: "fit: warm start",
+            reason: "hyperparameters must be finite and positive".into(),
+        });
+    }
+    Ok(())
+}
+
+/// A start σ at or below σ_LB has no γ; it moves to just above the bound.
+fn clamp_noise(mut h: Hyperparameters, noise_lower_bound: f64) -> Hyperparameters {
+    h.noise_sd = h.noise_sd.max(noise_lower_bound * (1.0 + 1e-3));
+    h
+}
+
+fn parallelism(threads: usize) -> Par {
+    if threads <= 1 {
+        Par::Seq
+    } else {
+        Par::rayon(threads)
+    }
+}
+
+/// fitrgp's initial values and noise bound, from all training rows (standard deviations with
+/// the n − 1 denominator, as MATLAB's `std`).
+struct InitialValues {
     hyperparameters: Hyperparameters,
     noise_lower_bound: f64,
+}
+
+impl InitialValues {
+    fn of(x: &Inputs, y: &[f64]) -> Result<InitialValues, LearnError> {
+        let mut length_scales = Vec::with_capacity(x.columns());
+        for j in 0..x.columns() {
+            let sd = sample_standard_deviation(&x.column(j));
+            if sd == 0.0 {
+                return Err(LearnError::ConstantValues { what: "fit: inputs", column: Some(j) });
+            }
+            length_scales.push(sd.max(1e-3));
+        }
+        let target_sd = sample_standard_deviation(y);
+        if target_sd == 0.0 {
+            return Err(LearnError::ConstantValues { what: "fit: targets", column: None });
+        }
+        let start_sd = (target_sd / std::f64::consts::SQRT_2).max(1e-3);
+        Ok(InitialValues {
+            hyperparameters: Hyperparameters { length_scales, signal_sd: start_sd, noise_sd: start_sd },
+            noise_lower_bound: (1e-2 * target_sd).max(1e-3),
+        })
+    }
+}
+
+fn sample_standard_deviation(values: &[f64]) -> f64 {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+}
+
+/// The optimiser's view of the likelihood: a failed factorisation has no value (+∞).
+struct NegativeLogLikelihood<'p, 'a> {
+    problem: &'p LikelihoodProblem<'a>,
+}
+
+impl Objective for NegativeLogLikelihood<'_, '_> {
+    fn value_and_gradient(&mut self, point: &[f64]) -> Option<(f64, Vec<f64>)> {
+        self.problem.evaluate(point, true).ok().map(|e| (e.value, e.gradient))
+    }
+}
+
+struct Estimate {
+    point: Vec<f64>,
+    value: f64,
     beta: Vec<f64>,
-    negative_log_likelihood: f64,
     summary: FitSummary,
 }
 
-/// Fits the Gaussian process to inputs `x` (rows × d) and targets `y` (one per row).
-pub fn fit(x: &Inputs, y: &[f64], options: &FitOptions) -> Result<GaussianProcess, LearnError> {
-    let _ = (x, y, options);
-    Err(LearnError::NotImplementedYet)
+fn estimate_hyperparameters(
+    problem: &LikelihoodProblem<'_>,
+    start: Vec<f64>,
+    max_iterations: usize,
+) -> Result<Estimate, LearnError> {
+    let first = problem.evaluate(&start, true).map_err(|failure| LearnError::OptimisationFailed {
+        reason: format!("no likelihood at the initial values ({})", describe(failure)),
+    })?;
+    let settings = Settings { max_iterations, gradient_tolerance: 1e-6, step_tolerance: 1e-6 };
+    let minimum = minimise(&mut NegativeLogLikelihood { problem }, start, (first.value, first.gradient), settings);
+    // β̂ at the optimum (the optimiser carries only value and gradient).
+    let at_minimum = problem.evaluate(&minimum.point, false).map_err(|failure| LearnError::OptimisationFailed {
+        reason: format!("no likelihood at the optimum ({})", describe(failure)),
+    })?;
+    Ok(Estimate {
+        summary: FitSummary {
+            active_set_rows: 0,
+            iterations: minimum.iterations,
+            evaluations: minimum.evaluations + 1,
+            converged: minimum.converged,
+            gradient_norm: minimum.gradient.iter().fold(0.0, |m, g| m.max(g.abs())),
+        },
+        point: minimum.point,
+        value: at_minimum.value,
+        beta: at_minimum.beta,
+    })
+}
+
+fn describe(failure: EvaluationFailure) -> String {
+    match failure {
+        EvaluationFailure::Covariance { pivot } => format!("covariance not positive definite at pivot {pivot}"),
+        EvaluationFailure::NormalMatrix { pivot } => format!("GLS matrix HᵀV⁻¹H singular at pivot {pivot}"),
+    }
 }
 
 impl GaussianProcess {
-    /// Mean and standard deviation of a new observation at each row of `x`.
-    pub fn predict(&self, x: &Inputs) -> Result<Vec<Prediction>, LearnError> {
-        let _ = x;
-        Err(LearnError::NotImplementedYet)
+    /// The model conditioned on all training rows: one Cholesky of V and α = V⁻¹(y − Hβ̂).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn condition(
+        training_inputs: Inputs,
+        training_targets: Vec<f64>,
+        hyperparameters: Hyperparameters,
+        noise_lower_bound: f64,
+        beta: Vec<f64>,
+        negative_log_likelihood: f64,
+        summary: FitSummary,
+        par: Par,
+    ) -> Result<GaussianProcess, LearnError> {
+        let kernel = MaternArd::new(&hyperparameters.length_scales, hyperparameters.signal_sd);
+        let covariance = kernel.training_covariance(&training_inputs, hyperparameters.noise_sd.powi(2));
+        let factor = cholesky_lower(covariance, par)
+            .map_err(|pivot| LearnError::NotPositiveDefinite { what: "training covariance (all rows)", pivot })?;
+        let mean = product(&linear_basis(&training_inputs), false, &column(&beta), par);
+        let mut alpha = Mat::from_fn(training_targets.len(), 1, |i, _| training_targets[i] - mean[(i, 0)]);
+        solve_lower(&factor, &mut alpha, par);
+        solve_lower_transpose(&factor, &mut alpha, par);
+        let alpha = (0..alpha.nrows()).map(|i| alpha[(i, 0)]).collect();
+        Ok(GaussianProcess {
+            hyperparameters,
+            noise_lower_bound,
+            beta,
+            negative_log_likelihood,
+            summary,
+            training_inputs,
+            training_targets,
+            alpha,
+            factor,
+            par,
+        })
     }
 
-    /// The predictive means only (no O(n²) per row variance: what the bootstrap needs).
+    /// The model at given hyperparameters, conditioned on all rows of `x` with β̂ by GLS on them
+    /// (no optimisation): for checking against hand calculations and other implementations.
+    pub fn with_hyperparameters(
+        x: &Inputs,
+        y: &[f64],
+        hyperparameters: &Hyperparameters,
+        noise_lower_bound: f64,
+    ) -> Result<GaussianProcess, LearnError> {
+        let phi = checked_variables(x, y, hyperparameters, noise_lower_bound)?;
+        let problem = LikelihoodProblem::new(x, y, noise_lower_bound, Par::Seq);
+        let evaluation = problem.evaluate(&phi, true).map_err(not_positive_definite)?;
+        let gradient_norm = evaluation.gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+        let summary =
+            FitSummary { active_set_rows: x.rows(), iterations: 0, evaluations: 1, converged: false, gradient_norm };
+        let h = hyperparameters.clone();
+        GaussianProcess::condition(
+            x.clone(),
+            y.to_vec(),
+            h,
+            noise_lower_bound,
+            evaluation.beta,
+            evaluation.value,
+            summary,
+            Par::Seq,
+        )
+    }
+
+    /// Mean and standard deviation of a new observation at each row of `x`:
+    /// mean = h(z)ᵀβ̂ + k(z, Z)α, var = σ_f² − ‖L⁻¹k(Z, z)‖² + σ².
+    pub fn predict(&self, x: &Inputs) -> Result<Vec<Prediction>, LearnError> {
+        self.check_prediction_inputs(x)?;
+        let kernel = self.kernel();
+        let d = x.columns();
+        let scaled_train = kernel.scale(&self.training_inputs);
+        let noise_variance = self.hyperparameters.noise_sd.powi(2);
+        let mut predictions = Vec::with_capacity(x.rows());
+        // Blocks of rows bound the n × block workspace of the variance solve.
+        for block_start in (0..x.rows()).step_by(PREDICTION_BLOCK_ROWS) {
+            let rows: Vec<usize> = (block_start..(block_start + PREDICTION_BLOCK_ROWS).min(x.rows())).collect();
+            let block = x.select_rows(&rows);
+            let cross = kernel.cross_covariance(&kernel.scale(&block), &scaled_train, d);
+            let means = self.means_from_cross_covariance(&block, &cross);
+            let mut whitened = cross.transpose().to_owned();
+            solve_lower(&self.factor, &mut whitened, self.par);
+            for (k, mean) in means.into_iter().enumerate() {
+                let explained: f64 = (0..whitened.nrows()).map(|i| whitened[(i, k)].powi(2)).sum();
+                let latent_variance = (kernel.signal_variance() - explained).max(0.0);
+                predictions.push(Prediction { mean, sd: (latent_variance + noise_variance).sqrt() });
+            }
+        }
+        Ok(predictions)
+    }
+
+    /// The predictive means only, without the O(n²)-per-row variances (what the bootstrap needs).
     pub fn predict_mean(&self, x: &Inputs) -> Result<Vec<f64>, LearnError> {
-        let _ = x;
-        Err(LearnError::NotImplementedYet)
+        self.check_prediction_inputs(x)?;
+        let kernel = self.kernel();
+        let scaled_train = kernel.scale(&self.training_inputs);
+        let mut means = Vec::with_capacity(x.rows());
+        for block_start in (0..x.rows()).step_by(PREDICTION_BLOCK_ROWS) {
+            let rows: Vec<usize> = (block_start..(block_start + PREDICTION_BLOCK_ROWS).min(x.rows())).collect();
+            let block = x.select_rows(&rows);
+            let cross = kernel.cross_covariance(&kernel.scale(&block), &scaled_train, x.columns());
+            means.extend(self.means_from_cross_covariance(&block, &cross));
+        }
+        Ok(means)
+    }
+
+    fn check_prediction_inputs(&self, x: &Inputs) -> Result<(), LearnError> {
+        let expected = self.training_inputs.columns();
+        if x.columns() != expected {
+            return Err(LearnError::ShapeMismatch { what: "predict: input columns", expected, found: x.columns() });
+        }
+        Ok(())
+    }
+
+    fn kernel(&self) -> MaternArd {
+        MaternArd::new(&self.hyperparameters.length_scales, self.hyperparameters.signal_sd)
+    }
+
+    fn means_from_cross_covariance(&self, block: &Inputs, cross: &Mat<f64>) -> Vec<f64> {
+        let trend = product(&linear_basis(block), false, &column(&self.beta), self.par);
+        let correction = product(cross, false, &column(&self.alpha), self.par);
+        (0..block.rows()).map(|i| trend[(i, 0)] + correction[(i, 0)]).collect()
     }
 
     pub fn hyperparameters(&self) -> &Hyperparameters {
@@ -117,32 +427,7 @@ impl GaussianProcess {
     pub fn summary(&self) -> &FitSummary {
         &self.summary
     }
-
-    /// The model as a file (inputs named `z1`…, the target `y`: see [`ModelFile::with_names`]).
-    pub fn to_model_file(&self) -> ModelFile {
-        todo_model_file()
-    }
-
-    /// The model a file describes; recomputes the prediction factor from the training rows.
-    pub fn from_model_file(file: &ModelFile) -> Result<GaussianProcess, LearnError> {
-        let _ = file;
-        Err(LearnError::NotImplementedYet)
-    }
 }
 
-fn todo_model_file() -> ModelFile {
-    ModelFile {
-        format: crate::MODEL_FILE_FORMAT.into(),
-        input_names: Vec::new(),
-        target_name: String::new(),
-        kernel: String::new(),
-        basis: String::new(),
-        hyperparameters: Hyperparameters { length_scales: Vec::new(), signal_sd: 0.0, noise_sd: 0.0 },
-        noise_lower_bound: 0.0,
-        beta: Vec::new(),
-        training_inputs: Vec::new(),
-        training_targets: Vec::new(),
-        alpha: Vec::new(),
-        negative_log_likelihood: 0.0,
-    }
-}
+/// Rows predicted together (a 5222 × 256 workspace is 11 MB).
+const PREDICTION_BLOCK_ROWS: usize = 256;
