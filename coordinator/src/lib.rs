@@ -12,7 +12,10 @@
 //! The coordinator never runs physics: it samples parameter sets and stores what workers send.
 
 pub mod api;
+pub mod bench;
+pub mod export;
 pub mod queue;
+pub mod serve;
 
 pub use api::{app, AppState};
 

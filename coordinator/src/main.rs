@@ -1,8 +1,11 @@
 //! The pulsefarm coordinator. Thin glue over the library crates.
 //!
 //! `coordinator sample --seed S --index I` prints subject I of the study with seed S as a
-//! subject file (JSON): the same (seed, index) is the same subject on every machine. The farm's
-//! `serve`, `run`, `export`, `analyze` and `predict` arrive with their issues.
+//! subject file (JSON): the same (seed, index) is the same subject on every machine.
+//! `coordinator serve` serves a study's job queue to workers (docs/farm-api.md); `check` runs
+//! the invariant checker on a database; `export` writes the dataset and the waveforms.
+
+mod serve_command;
 
 use std::process::ExitCode;
 
@@ -30,33 +33,48 @@ enum Command {
         #[arg(long)]
         variables: bool,
     },
+    /// Serve a study's job queue to workers over HTTP (docs/farm-api.md).
+    Serve(serve_command::ServeArgs),
+    /// Check the lifecycle's invariants on a database; exits 1 if any is broken.
+    Check(serve_command::CheckArgs),
+    /// Write one row per subject (CSV or Parquet) and the waveforms.
+    Export(serve_command::ExportArgs),
+    /// Load benchmark: concurrent HTTP clients leasing and completing noop jobs (BENCHMARKS.md).
+    #[command(hide = true)]
+    BenchQueue(serve_command::BenchArgs),
+}
+
+fn sample(seed: u64, index: u64, variables: bool) -> ExitCode {
+    let sampler = match Sampler::new(PopulationSpec::default()) {
+        Ok(sampler) => sampler,
+        Err(e) => {
+            eprintln!("coordinator: error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    match sampler.sample(seed, index) {
+        Ok(virtual_subject) => {
+            let json = protocol::subject_to_json(&virtual_subject.subject);
+            println!("{}", serde_json::to_string_pretty(&json).expect("a subject serialises"));
+            if variables {
+                eprintln!("{:#?}", virtual_subject.variables);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("coordinator: error: subject {index} of seed {seed}: {e}");
+            ExitCode::from(1)
+        }
+    }
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Sample { seed, index, variables } => {
-            let sampler = match Sampler::new(PopulationSpec::default()) {
-                Ok(sampler) => sampler,
-                Err(e) => {
-                    eprintln!("coordinator: error: {e}");
-                    return ExitCode::from(1);
-                }
-            };
-            match sampler.sample(seed, index) {
-                Ok(virtual_subject) => {
-                    let json = protocol::subject_to_json(&virtual_subject.subject);
-                    println!("{}", serde_json::to_string_pretty(&json).expect("a subject serialises"));
-                    if variables {
-                        eprintln!("{:#?}", virtual_subject.variables);
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("coordinator: error: subject {index} of seed {seed}: {e}");
-                    ExitCode::from(1)
-                }
-            }
-        }
+        Command::Sample { seed, index, variables } => sample(seed, index, variables),
+        Command::Serve(args) => serve_command::serve(args),
+        Command::Check(args) => serve_command::check(args),
+        Command::Export(args) => serve_command::export(args),
+        Command::BenchQueue(args) => serve_command::bench(args),
     }
 }

@@ -49,6 +49,23 @@ impl Store {
         Ok(Store { writer, reader, settings, path: path.to_path_buf() })
     }
 
+    /// Opens an existing database for reading only (`check`, `export`), beside a running
+    /// coordinator if there is one.
+    pub async fn open_for_reading(path: &Path) -> Result<Store, QueueError> {
+        if !path.is_file() {
+            return Err(QueueError::Study(format!("there is no database at {}", path.display())));
+        }
+        let reader = SqlitePoolOptions::new()
+            .max_connections(2)
+            .acquire_timeout(Duration::from_secs(60))
+            .connect_with(options(path)?.read_only(true))
+            .await?;
+        let store =
+            Store { writer: reader.clone(), reader, settings: QueueSettings::default(), path: path.to_path_buf() };
+        store.ready().await?;
+        Ok(store)
+    }
+
     pub fn path(&self) -> &Path {
         &self.path
     }

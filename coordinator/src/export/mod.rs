@@ -1,0 +1,128 @@
+//! `coordinator export`: the dataset — one row per subject in the layout the final stage reads
+//! (issue 6: `subject`, `split`, `accepted`, `hr_bpm`, the four targets, the timings
+//! `<site>_<ptt|pat>_<ff|p|d|dat>_ms`, the differences `<pair>_ptt_<…>_ms`, then `mbp_mmhg`, the
+//! sensors' path lengths and the sampled parameters) — and the waveforms as one long table
+//! (`job`, `subject`, `site`, `t_s`, `pressure_pa`, `flow_m3_s`, `area_m2`), as CSV or Parquet.
+//!
+//! [`subjects_table`] builds the dataset in memory (what `coordinator analyze --db` can reuse);
+//! [`csv`] and [`parquet`] write a [`Table`]. An empty cell is a missing value: a subject
+//! without a result, or a fiducial the worker could not locate.
+
+pub mod csv;
+pub mod parquet;
+mod subjects;
+mod waveforms;
+
+use std::path::{Path, PathBuf};
+
+pub use subjects::subjects_table;
+pub use waveforms::export_waveforms;
+
+use crate::queue::{QueueError, Store};
+
+/// One column of a table.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Column {
+    Text(Vec<String>),
+    Boolean(Vec<bool>),
+    Number(Vec<Option<f64>>),
+}
+
+impl Column {
+    pub fn len(&self) -> usize {
+        match self {
+            Column::Text(v) => v.len(),
+            Column::Boolean(v) => v.len(),
+            Column::Number(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Named columns of equal length.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Table {
+    pub names: Vec<String>,
+    pub columns: Vec<Column>,
+}
+
+impl Table {
+    pub fn rows(&self) -> usize {
+        self.columns.first().map_or(0, Column::len)
+    }
+
+    pub fn push(&mut self, name: impl Into<String>, column: Column) {
+        self.names.push(name.into());
+        self.columns.push(column);
+    }
+
+    pub fn column(&self, name: &str) -> Option<&Column> {
+        self.names.iter().position(|n| n == name).map(|i| &self.columns[i])
+    }
+}
+
+/// The export's file format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Csv,
+    Parquet,
+}
+
+impl Format {
+    fn extension(self) -> &'static str {
+        match self {
+            Format::Csv => "csv",
+            Format::Parquet => "parquet",
+        }
+    }
+}
+
+/// Why an export failed.
+#[derive(Debug)]
+pub enum ExportError {
+    Queue(QueueError),
+    Io { path: PathBuf, error: std::io::Error },
+    Parquet { path: PathBuf, error: String },
+}
+
+impl std::fmt::Display for ExportError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ExportError::Queue(e) => write!(f, "{e}"),
+            ExportError::Io { path, error } => write!(f, "{}: {error}", path.display()),
+            ExportError::Parquet { path, error } => write!(f, "{}: writing Parquet: {error}", path.display()),
+        }
+    }
+}
+
+impl From<QueueError> for ExportError {
+    fn from(e: QueueError) -> Self {
+        ExportError::Queue(e)
+    }
+}
+
+/// What an export wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Exported {
+    pub subjects_file: PathBuf,
+    pub subjects: usize,
+    pub waveforms_file: PathBuf,
+    pub waveform_rows: usize,
+}
+
+/// Writes `subjects.<ext>` and `waveforms.<ext>` into `out`.
+pub async fn export(store: &Store, out: &Path, format: Format) -> Result<Exported, ExportError> {
+    std::fs::create_dir_all(out).map_err(|error| ExportError::Io { path: out.to_path_buf(), error })?;
+    let subjects_file = out.join(format!("subjects.{}", format.extension()));
+    let table = subjects_table(store).await?;
+    match format {
+        Format::Csv => csv::write_file(&table, &subjects_file)?,
+        Format::Parquet => parquet::write_file(&table, &subjects_file)?,
+    }
+    let waveforms_file = out.join(format!("waveforms.{}", format.extension()));
+    let waveform_rows = export_waveforms(store, &waveforms_file, format).await?;
+    Ok(Exported { subjects_file, subjects: table.rows(), waveforms_file, waveform_rows })
+}

@@ -1,0 +1,90 @@
+//! The dataset table: one row per subject, from the jobs and their results.
+
+use protocol::farm::{DIFFERENCE_NAMES, SENSOR_SITES};
+use serde_json::Value;
+
+use super::{Column, Table};
+use crate::queue::{QueueError, Store};
+
+/// Fiducial suffixes of the column names (foot, peak, steepest rise, dicrotic notch).
+const FIDUCIALS: [&str; 4] = ["ff", "p", "d", "dat"];
+
+/// (column, path into the result JSON) of every numeric column, in the layout's order.
+fn numeric_columns() -> Vec<(String, Vec<String>)> {
+    let path = |parts: &[&str]| parts.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let mut columns = vec![
+        ("hr_bpm".to_string(), path(&["hr_bpm"])),
+        ("apwv_m_s".to_string(), path(&["targets", "apwv_m_s"])),
+        ("dbp_mmhg".to_string(), path(&["targets", "dbp_mmhg"])),
+        ("sbp_mmhg".to_string(), path(&["targets", "sbp_mmhg"])),
+        ("sv_ml".to_string(), path(&["targets", "sv_ml"])),
+    ];
+    for site in SENSOR_SITES {
+        for kind in ["ptt", "pat"] {
+            for fiducial in FIDUCIALS {
+                // summary.json calls the PTT of the dicrotic notch `dat_ms`.
+                let field = match (kind, fiducial) {
+                    ("ptt", "dat") => "dat_ms".to_string(),
+                    _ => format!("{kind}_{fiducial}_ms"),
+                };
+                columns.push((format!("{site}_{kind}_{fiducial}_ms"), path(&["timings", site, &field])));
+            }
+        }
+    }
+    for pair in DIFFERENCE_NAMES {
+        for fiducial in FIDUCIALS {
+            let field = format!("{fiducial}_ms");
+            columns.push((format!("{pair}_ptt_{fiducial}_ms"), path(&["differences", pair, &field])));
+        }
+    }
+    columns.push(("mbp_mmhg".to_string(), path(&["summary", "aortic_mbp_mmhg"])));
+    for site in SENSOR_SITES {
+        columns.push((format!("{site}_path_length_cm"), path(&["path_length_cm", site])));
+    }
+    columns
+}
+
+/// A number at `path`, or missing (absent, or a `{"missing": code}` timing).
+fn number_at(result: &Value, path: &[String]) -> Option<f64> {
+    path.iter().try_fold(result, |value, key| value.get(key))?.as_f64()
+}
+
+/// The sampled parameters' names, in the order the study stored them.
+fn parameter_names(rows: &[(i64, String, String, Option<String>)]) -> Vec<String> {
+    rows.first()
+        .and_then(|(_, _, variables, _)| serde_json::from_str::<serde_json::Map<String, Value>>(variables).ok())
+        .map(|map| map.keys().cloned().collect())
+        .unwrap_or_default()
+}
+
+/// The dataset of every subject, in subject order.
+pub async fn subjects_table(store: &Store) -> Result<Table, QueueError> {
+    let rows: Vec<(i64, String, String, Option<String>)> = sqlx::query_as(
+        "SELECT j.subject_index, j.split, j.variables_json, r.result_json FROM jobs j \
+         LEFT JOIN results r ON r.job_id = j.id ORDER BY j.subject_index",
+    )
+    .fetch_all(&store.reader)
+    .await?;
+    let corrupt = |index: i64, e: serde_json::Error| QueueError::Corrupt(format!("subject {index}: {e}"));
+    let mut results = Vec::with_capacity(rows.len());
+    let mut variables = Vec::with_capacity(rows.len());
+    for (index, _, vars, result) in &rows {
+        variables.push(serde_json::from_str::<Value>(vars).map_err(|e| corrupt(*index, e))?);
+        results.push(result.as_deref().map(serde_json::from_str::<Value>).transpose().map_err(|e| corrupt(*index, e))?);
+    }
+    let mut table = Table::default();
+    table.push("subject", Column::Text(rows.iter().map(|r| r.0.to_string()).collect()));
+    table.push("split", Column::Text(rows.iter().map(|r| r.1.clone()).collect()));
+    let accepted =
+        results.iter().map(|r| r.as_ref().and_then(|r| r["acceptance"]["accepted"].as_bool()).unwrap_or(false));
+    table.push("accepted", Column::Boolean(accepted.collect()));
+    for (name, path) in numeric_columns() {
+        let values = results.iter().map(|r| r.as_ref().and_then(|r| number_at(r, &path))).collect();
+        table.push(name, Column::Number(values));
+    }
+    for name in parameter_names(&rows) {
+        let values = variables.iter().map(|v| v.get(&name).and_then(Value::as_f64)).collect();
+        table.push(name, Column::Number(values));
+    }
+    Ok(table)
+}

@@ -1,0 +1,294 @@
+//! The command lines of `serve`, `check`, `export` and the hidden `bench-queue`, lowered into
+//! the library's options (every flag also readable from a `PULSEFARM_*` environment variable).
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, ValueEnum};
+use coordinator::queue::{Fault, QueueSettings, Store, TestStudy};
+use coordinator::serve::{ServeError, ServeOptions};
+use protocol::farm::NoopFailure;
+
+/// The exit status when another coordinator holds the database.
+const EXIT_ALREADY_RUNNING: u8 = 3;
+
+#[derive(Args)]
+pub struct ServeArgs {
+    /// The SQLite database (created if missing; `<db>.token`, `<db>.lock` and `<db>.url` beside it)
+    #[arg(long, env = "PULSEFARM_DB")]
+    db: PathBuf,
+    /// The address to listen on (port 0 picks a free port, written to `<db>.url`)
+    #[arg(long, env = "PULSEFARM_LISTEN", default_value = "127.0.0.1:8080")]
+    listen: SocketAddr,
+    /// The study file (TOML) to create, or to check against the database's study
+    #[arg(long, env = "PULSEFARM_STUDY", conflicts_with = "test_jobs")]
+    study: Option<PathBuf>,
+    /// Test-only: a study of N noop jobs (no physics), for load and reliability tests
+    #[arg(long)]
+    test_jobs: Option<u64>,
+    /// Test-only: the length of each noop job's result payload
+    #[arg(long, default_value_t = 0, requires = "test_jobs")]
+    test_payload_bytes: u64,
+    /// Test-only: noop jobs that fail, as KIND:INDEX[,INDEX…] (KIND retryable, permanent or crash)
+    #[arg(long, requires = "test_jobs")]
+    test_fail: Vec<String>,
+    /// Seconds a lease lasts without a heartbeat
+    #[arg(long, env = "PULSEFARM_LEASE_TTL_S", default_value_t = 60.0)]
+    lease_ttl_s: f64,
+    /// Seconds between a worker's heartbeats (sent to workers with each lease)
+    #[arg(long, env = "PULSEFARM_HEARTBEAT_INTERVAL_S", default_value_t = 15.0)]
+    heartbeat_interval_s: f64,
+    /// Seconds between reaper passes over expired leases
+    #[arg(long, env = "PULSEFARM_REAPER_INTERVAL_S", default_value_t = 5.0)]
+    reaper_interval_s: f64,
+    /// The retry backoff's base in seconds (attempt n waits base·2^(n−1), jittered, ≤ 10 min)
+    #[arg(long, env = "PULSEFARM_RETRY_BACKOFF_S", default_value_t = 30.0)]
+    retry_backoff_s: f64,
+    /// Attempts per job (overrides the study file's max_attempts; default 3)
+    #[arg(long, env = "PULSEFARM_MAX_ATTEMPTS")]
+    max_attempts: Option<u32>,
+    /// Consecutive failures on different jobs after which a worker is quarantined
+    #[arg(long, env = "PULSEFARM_QUARANTINE_AFTER", default_value_t = 5)]
+    quarantine_after: u32,
+    /// Test-only: break the queue on purpose to show the reliability suite has teeth
+    #[arg(long, hide = true, value_enum)]
+    test_fault: Option<TestFault>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum TestFault {
+    RacyClaim,
+    UnfencedHeartbeat,
+}
+
+fn parse_test_failures(specs: &[String]) -> Result<Vec<(u64, NoopFailure)>, String> {
+    let mut failures = Vec::new();
+    for spec in specs {
+        let (kind, indices) =
+            spec.split_once(':').ok_or_else(|| format!("--test-fail {spec:?}: expected KIND:INDEX[,INDEX…]"))?;
+        let failure = match kind {
+            "retryable" => NoopFailure::Retryable,
+            "permanent" => NoopFailure::Permanent,
+            "crash" => NoopFailure::Crash,
+            _ => return Err(format!("--test-fail {spec:?}: KIND must be retryable, permanent or crash")),
+        };
+        for index in indices.split(',') {
+            let index = index.trim().parse().map_err(|_| format!("--test-fail {spec:?}: {index:?} is not an index"))?;
+            failures.push((index, failure));
+        }
+    }
+    Ok(failures)
+}
+
+fn check_positive(name: &str, value: f64, allow_zero: bool) -> Result<(), String> {
+    if value.is_finite() && (value > 0.0 || (allow_zero && value == 0.0)) {
+        Ok(())
+    } else {
+        Err(format!(
+            "{name} must be a {} finite number of seconds, got {value}",
+            if allow_zero { "non-negative" } else { "positive" }
+        ))
+    }
+}
+
+fn serve_options(args: ServeArgs) -> Result<ServeOptions, String> {
+    check_positive("--lease-ttl-s", args.lease_ttl_s, false)?;
+    check_positive("--heartbeat-interval-s", args.heartbeat_interval_s, false)?;
+    check_positive("--reaper-interval-s", args.reaper_interval_s, false)?;
+    check_positive("--retry-backoff-s", args.retry_backoff_s, true)?;
+    if args.heartbeat_interval_s >= args.lease_ttl_s {
+        return Err(format!(
+            "--heartbeat-interval-s ({}) must be shorter than --lease-ttl-s ({})",
+            args.heartbeat_interval_s, args.lease_ttl_s
+        ));
+    }
+    if args.max_attempts == Some(0) || args.quarantine_after == 0 {
+        return Err("--max-attempts and --quarantine-after must be at least 1".into());
+    }
+    let test_study = match args.test_jobs {
+        Some(jobs) => Some(TestStudy {
+            jobs,
+            payload_bytes: args.test_payload_bytes,
+            max_attempts: args.max_attempts.unwrap_or(3),
+            failures: parse_test_failures(&args.test_fail)?,
+        }),
+        None => None,
+    };
+    let fault = match args.test_fault {
+        None => Fault::None,
+        Some(TestFault::RacyClaim) => Fault::RacyClaim,
+        Some(TestFault::UnfencedHeartbeat) => Fault::UnfencedHeartbeat,
+    };
+    let settings = QueueSettings {
+        lease_ttl_s: args.lease_ttl_s,
+        heartbeat_interval_s: args.heartbeat_interval_s,
+        retry_backoff_s: args.retry_backoff_s,
+        quarantine_after: args.quarantine_after,
+        fault,
+    };
+    Ok(ServeOptions {
+        db: args.db,
+        listen: args.listen,
+        study: args.study,
+        test_study,
+        max_attempts: args.max_attempts,
+        settings,
+        reaper_interval_s: args.reaper_interval_s,
+    })
+}
+
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread().enable_all().build().expect("the tokio runtime starts")
+}
+
+pub fn serve(args: ServeArgs) -> ExitCode {
+    let options = match serve_options(args) {
+        Ok(options) => options,
+        Err(message) => {
+            eprintln!("coordinator: error: {message}");
+            return ExitCode::from(2);
+        }
+    };
+    if let Some(fault) = Some(options.settings.fault).filter(|f| *f != Fault::None) {
+        coordinator::log(&format!("TEST FAULT ENABLED: {fault:?} — this queue is deliberately broken"));
+    }
+    match runtime().block_on(coordinator::serve::serve(options)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e @ ServeError::AlreadyRunning { .. }) => {
+            eprintln!("coordinator: error: {e}");
+            ExitCode::from(EXIT_ALREADY_RUNNING)
+        }
+        Err(e) => {
+            eprintln!("coordinator: error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+#[derive(Args)]
+pub struct CheckArgs {
+    /// The SQLite database
+    #[arg(long, env = "PULSEFARM_DB")]
+    db: PathBuf,
+    /// Also require that the study is finished (nothing queued or leased)
+    #[arg(long)]
+    finished: bool,
+}
+
+pub fn check(args: CheckArgs) -> ExitCode {
+    let checked = runtime().block_on(async {
+        let store = Store::open_for_reading(&args.db).await?;
+        coordinator::queue::check_invariants(&store, args.finished).await
+    });
+    match checked {
+        Ok(violations) if violations.is_empty() => {
+            println!("{}: every invariant holds", args.db.display());
+            ExitCode::SUCCESS
+        }
+        Ok(violations) => {
+            for violation in &violations {
+                println!("{violation}");
+            }
+            eprintln!("coordinator: {} invariant violations in {}", violations.len(), args.db.display());
+            ExitCode::from(1)
+        }
+        Err(e) => {
+            eprintln!("coordinator: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ExportFormat {
+    Csv,
+    Parquet,
+}
+
+#[derive(Args)]
+pub struct ExportArgs {
+    /// The SQLite database
+    #[arg(long, env = "PULSEFARM_DB")]
+    db: PathBuf,
+    /// The directory to write subjects.<ext> and waveforms.<ext> into
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, value_enum, default_value = "csv")]
+    format: ExportFormat,
+}
+
+pub fn export(args: ExportArgs) -> ExitCode {
+    let format = match args.format {
+        ExportFormat::Csv => coordinator::export::Format::Csv,
+        ExportFormat::Parquet => coordinator::export::Format::Parquet,
+    };
+    let exported = runtime().block_on(async {
+        let store = Store::open_for_reading(&args.db).await.map_err(|e| e.to_string())?;
+        coordinator::export::export(&store, &args.out, format).await.map_err(|e| e.to_string())
+    });
+    match exported {
+        Ok(done) => {
+            println!("{}: {} subjects", done.subjects_file.display(), done.subjects);
+            println!("{}: {} rows", done.waveforms_file.display(), done.waveform_rows);
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("coordinator: error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Noop jobs in the study
+    #[arg(long, default_value_t = 20_000)]
+    jobs: u64,
+    /// Concurrent HTTP clients
+    #[arg(long, default_value_t = 256)]
+    clients: u32,
+    /// Bytes of each result's payload
+    #[arg(long, default_value_t = 0)]
+    payload_bytes: u64,
+    /// The database file (replaced)
+    #[arg(long, default_value = "bench-queue.sqlite")]
+    db: PathBuf,
+}
+
+pub fn bench(args: BenchArgs) -> ExitCode {
+    let options = coordinator::bench::BenchOptions {
+        jobs: args.jobs,
+        clients: args.clients,
+        payload_bytes: args.payload_bytes,
+        db: args.db,
+    };
+    match runtime().block_on(coordinator::bench::bench_queue(&options)) {
+        Ok(report) => {
+            println!(
+                "{} noop jobs, {} clients, {} B payloads: {:.2} s, {:.0} jobs/s; {} leases, {} results, {} invariant violations",
+                report.jobs,
+                report.clients,
+                report.payload_bytes,
+                report.seconds,
+                report.jobs_per_second,
+                report.leases,
+                report.results,
+                report.violations.len()
+            );
+            for violation in &report.violations {
+                println!("  {violation}");
+            }
+            let intact = report.violations.is_empty() && report.results == report.jobs && report.leases == report.jobs;
+            if intact {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            }
+        }
+        Err(e) => {
+            eprintln!("coordinator: error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
