@@ -85,7 +85,7 @@ impl GaussianProcess {
         .map_err(|e| LearnError::InvalidModelFile { problem: e.to_string() })?;
         let scale = model.alpha.iter().fold(0.0f64, |m, a| m.max(a.abs())).max(f64::MIN_POSITIVE);
         let disagreement = model.alpha.iter().zip(&file.alpha).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / scale;
-        if !(disagreement <= ALPHA_AGREEMENT) {
+        if disagreement.is_nan() || disagreement > ALPHA_AGREEMENT {
             return Err(LearnError::InvalidModelFile {
                 problem: format!("alpha disagrees with the training data by {disagreement:.3e} (relative)"),
             });

@@ -1,0 +1,165 @@
+//! Fits on synthetic data with a known relationship: the fit recovers it; the subset-of-data
+//! path; the model-file round trip; bad data refused with errors naming what and where.
+
+use learn::{fit, FitOptions, GaussianProcess, Inputs, LearnError, ModelFile};
+
+/// A small deterministic generator for the test data (SplitMix64 and Box–Muller).
+struct TestData {
+    state: u64,
+}
+
+impl TestData {
+    fn uniform(&mut self) -> f64 {
+        self.state = self.state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform().max(1e-300), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+const NOISE_SD: f64 = 0.1;
+
+/// y = 2 z1 − z2² + ε, ε ~ N(0, 0.1²); z3 is irrelevant. z ~ U(−2, 2)³.
+fn known_relationship(rows: usize, seed: u64) -> (Inputs, Vec<f64>, Vec<f64>) {
+    let mut data = TestData { state: seed };
+    let mut values = Vec::with_capacity(rows * 3);
+    let (mut noisy, mut exact) = (Vec::with_capacity(rows), Vec::with_capacity(rows));
+    for _ in 0..rows {
+        let z: Vec<f64> = (0..3).map(|_| 4.0 * data.uniform() - 2.0).collect();
+        let truth = 2.0 * z[0] - z[1] * z[1];
+        exact.push(truth);
+        noisy.push(truth + NOISE_SD * data.normal());
+        values.extend(z);
+    }
+    (Inputs::new(rows, 3, values).unwrap(), noisy, exact)
+}
+
+fn test_set_correlation(model: &GaussianProcess, seed: u64) -> f64 {
+    let (x, _, exact) = known_relationship(400, seed);
+    let means = model.predict_mean(&x).unwrap();
+    learn::pearson(&means, &exact).unwrap()
+}
+
+#[test]
+fn the_fit_recovers_a_known_relationship() {
+    let (x, y, _) = known_relationship(500, 1);
+    let model = fit(&x, &y, &FitOptions::default()).unwrap();
+    let h = model.hyperparameters();
+    let r = test_set_correlation(&model, 2);
+    assert!(r > 0.99, "test-set r = {r}");
+    assert!((h.noise_sd / NOISE_SD - 1.0).abs() < 0.1, "noise sd {} against {NOISE_SD}", h.noise_sd);
+    // The linear part 2·z1 belongs to the basis: β̂₁ ≈ 2, and the GP needs neither z1 nor the
+    // irrelevant z3, whose length scales both grow far beyond the nonlinear z2's.
+    let ell = &h.length_scales;
+    assert!(ell[2] > 10.0 * ell[1] && ell[0] > 10.0 * ell[1], "z2 must have the shortest scale: {ell:?}");
+    let beta = model.beta();
+    assert!((beta[1] - 2.0).abs() < 0.05 && beta[3].abs() < 0.05, "β̂ = {beta:?}");
+    assert!(model.summary().converged, "{:?}", model.summary());
+    assert_eq!(model.summary().active_set_rows, 500);
+}
+
+#[test]
+fn a_warm_start_reaches_the_same_optimum_in_fewer_evaluations() {
+    let (x, y, _) = known_relationship(300, 3);
+    let cold = fit(&x, &y, &FitOptions::default()).unwrap();
+    let options = FitOptions { warm_start: Some(cold.hyperparameters().clone()), ..FitOptions::default() };
+    let warm = fit(&x, &y, &options).unwrap();
+    let (a, b) = (cold.negative_log_likelihood(), warm.negative_log_likelihood());
+    assert!((a - b).abs() <= 1e-6 * a.abs(), "cold NLL {a}, warm {b}");
+    assert!(warm.summary().evaluations < cold.summary().evaluations, "{:?} {:?}", warm.summary(), cold.summary());
+}
+
+#[test]
+fn subset_of_data_estimates_on_the_active_set_and_predicts_with_all_rows() {
+    let (x, y, _) = known_relationship(300, 4);
+    let options = FitOptions { active_set_size: 120, seed: 9, ..FitOptions::default() };
+    let model = fit(&x, &y, &options).unwrap();
+    assert_eq!(model.summary().active_set_rows, 120);
+    // Same seed, same active set, same model; another seed, another set.
+    let again = fit(&x, &y, &options).unwrap();
+    assert_eq!(again.hyperparameters(), model.hyperparameters());
+    let other = fit(&x, &y, &FitOptions { seed: 10, ..options.clone() }).unwrap();
+    assert_ne!(other.hyperparameters(), model.hyperparameters());
+    // Prediction conditions on all 300 rows, not only the active set.
+    let file = model.to_model_file();
+    assert_eq!(file.training_inputs.len(), 300);
+    assert!(test_set_correlation(&model, 5) > 0.99);
+}
+
+/// fitrgp's real sizes: 2500 rows, an active set of 2000 (tens of seconds: RUN_SLOW_TESTS).
+#[test]
+fn subset_of_data_at_fitrgp_sizes() {
+    if std::env::var_os("RUN_SLOW_TESTS").is_none() {
+        eprintln!("skipped: set RUN_SLOW_TESTS=1");
+        return;
+    }
+    let (x, y, _) = known_relationship(2500, 6);
+    let model = fit(&x, &y, &FitOptions::default()).unwrap();
+    assert_eq!(model.summary().active_set_rows, 2000);
+    assert!(test_set_correlation(&model, 7) > 0.995);
+    assert!((model.hyperparameters().noise_sd / NOISE_SD - 1.0).abs() < 0.1);
+}
+
+#[test]
+fn a_saved_model_predicts_exactly_as_the_fitted_one() {
+    let (x, y, _) = known_relationship(150, 8);
+    let model = fit(&x, &y, &FitOptions::default()).unwrap();
+    let file = model.to_model_file().with_names(vec!["ff".into(), "p".into(), "HR".into()], "aPWV".into()).unwrap();
+    let json = serde_json::to_string(&file).unwrap();
+    let read: ModelFile = serde_json::from_str(&json).unwrap();
+    assert_eq!(read, file);
+    assert_eq!(read.format, "pulsefarm-gp/1");
+    let loaded = GaussianProcess::from_model_file(&read).unwrap();
+    let (new_x, _, _) = known_relationship(50, 9);
+    assert_eq!(loaded.predict(&new_x).unwrap(), model.predict(&new_x).unwrap());
+}
+
+#[test]
+fn a_tampered_model_file_is_refused() {
+    let (x, y, _) = known_relationship(60, 10);
+    let file = fit(&x, &y, &FitOptions::default()).unwrap().to_model_file();
+    let mut wrong_targets = file.clone();
+    wrong_targets.training_targets[3] += 1.0;
+    let mut wrong_format = file.clone();
+    wrong_format.format = "pulsefarm-gp/0".into();
+    let mut short_beta = file.clone();
+    short_beta.beta.pop();
+    for (what, bad) in [("alpha", wrong_targets), ("format", wrong_format), ("beta", short_beta)] {
+        match GaussianProcess::from_model_file(&bad) {
+            Err(LearnError::InvalidModelFile { problem }) => assert!(problem.contains(what), "{problem}"),
+            other => panic!("{what}: expected InvalidModelFile, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn bad_data_is_refused_with_what_and_where() {
+    assert_eq!(
+        Inputs::new(2, 2, vec![1.0, 2.0, f64::NAN, 4.0]),
+        Err(LearnError::NonFinite { what: "inputs", row: 1, column: 0 })
+    );
+    assert!(matches!(Inputs::from_rows(&[vec![1.0], vec![1.0, 2.0]]), Err(LearnError::ShapeMismatch { .. })));
+    let (x, mut y, _) = known_relationship(20, 11);
+    assert!(matches!(fit(&x, &y[..19], &FitOptions::default()), Err(LearnError::ShapeMismatch { .. })));
+    y[7] = f64::INFINITY;
+    assert_eq!(
+        fit(&x, &y, &FitOptions::default()).unwrap_err(),
+        LearnError::NonFinite { what: "fit: targets", row: 7, column: 0 }
+    );
+    let constant_column = Inputs::from_rows(&(0..10).map(|i| vec![i as f64, 5.0]).collect::<Vec<_>>()).unwrap();
+    let targets: Vec<f64> = (0..10).map(|i| (i * i) as f64).collect();
+    assert_eq!(
+        fit(&constant_column, &targets, &FitOptions::default()).unwrap_err(),
+        LearnError::ConstantValues { what: "fit: inputs", column: Some(1) }
+    );
+    let two_rows = Inputs::from_rows(&[vec![0.0], vec![1.0]]).unwrap();
+    assert!(matches!(fit(&two_rows, &[0.0, 1.0], &FitOptions::default()), Err(LearnError::TooFewRows { .. })));
+    let model = fit(&constant_column.select_rows(&[0, 1, 2, 3]), &[0.0, 1.0, 3.0, 2.0], &FitOptions::default());
+    assert!(model.is_err(), "a constant column is refused on a subset too");
+}
