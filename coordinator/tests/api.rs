@@ -1,7 +1,6 @@
 //! The HTTP API through `tower::ServiceExt::oneshot` on a real SQLite file: each lifecycle path,
 //! wrong tokens, malformed, oversized and non-finite results (4xx, nothing stored).
 
-use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicI64, Ordering};
 use std::sync::Arc;
 
@@ -13,6 +12,9 @@ use http_body_util::BodyExt;
 use protocol::farm::*;
 use serde_json::{json, Value};
 use tower::ServiceExt;
+
+mod common;
+use common::{provenance, simulate_result};
 
 const TOKEN: &str = "0123456789abcdef0123456789abcdef";
 
@@ -82,11 +84,6 @@ impl Farm {
     fn advance(&self, seconds: i64) {
         self.clock.0.fetch_add(seconds * 1000, Ordering::SeqCst);
     }
-}
-
-fn provenance(worker: &str) -> Value {
-    json!({"code_version": "0.1.0", "host": "h", "worker_id": worker, "wall_time_s": 0.5,
-           "discretization": "noop", "time_step_s": 0.0, "beats": 0, "elements": 0})
 }
 
 fn noop_result(worker: &str) -> Value {
@@ -223,28 +220,6 @@ async fn malformed_and_oversized_bodies_are_4xx_and_nothing_is_stored() {
     assert_eq!(bad_id.0, StatusCode::BAD_REQUEST);
     let (_, view) = farm.get(&format!("/api/v1/jobs/{job}")).await;
     assert_eq!((view["job"]["state"].as_str(), &view["result"]), (Some("leased"), &Value::Null));
-}
-
-fn simulate_result(samples: usize, site_lengths: [usize; 2]) -> Value {
-    let series =
-        |n: usize, scale: f64| (0..n).map(|i| scale * (1.0 + (i as f64 * 0.1).sin() * 0.2)).collect::<Vec<f64>>();
-    let timing = json!({"ptt_ff_ms": 80.0, "ptt_p_ms": 150.0, "ptt_d_ms": 100.0, "dat_ms": {"missing": "no_notch"},
-                        "pat_ff_ms": 120.0, "pat_p_ms": 190.0, "pat_d_ms": 140.0, "pat_dat_ms": {"missing": "no_notch"}});
-    let timings: BTreeMap<&str, Value> = SENSOR_SITES.iter().map(|s| (*s, timing.clone())).collect();
-    let difference = json!({"ff_ms": 45.0, "p_ms": 50.0, "d_ms": 47.0, "dat_ms": {"missing": "no_notch"}});
-    let differences: BTreeMap<&str, Value> = DIFFERENCE_NAMES.iter().map(|d| (*d, difference.clone())).collect();
-    let sites: Vec<Value> = ["left_carotid", "right_radial"]
-        .iter()
-        .zip(site_lengths)
-        .map(|(name, n)| json!({"name": name, "pressure_pa": series(n, 1.2e4), "flow_m3_s": series(n, 1e-5), "area_m2": series(n, 3e-5)}))
-        .collect();
-    json!({"kind": "simulate", "provenance": provenance("w"), "summary": {"aortic_mbp_mmhg": 93.0},
-           "timings": timings, "differences": differences,
-           "targets": {"apwv_m_s": 7.1, "dbp_mmhg": 78.0, "sbp_mmhg": 121.0, "sv_ml": 70.0},
-           "acceptance": {"accepted": false, "reasons": [{"criterion": "pp_amplification", "detail": "too low"}],
-                          "reflection_coefficient": 0.05},
-           "path_length_cm": {"LCA": 17.0}, "hr_bpm": 72.0,
-           "waveforms": {"sample_interval_s": 0.001, "samples": samples, "sites": sites}})
 }
 
 const STUDY: &str = r#"

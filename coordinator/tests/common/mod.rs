@@ -1,0 +1,34 @@
+//! Shared by the coordinator's integration tests: results in the documented JSON shapes.
+
+use std::collections::BTreeMap;
+
+use protocol::farm::{DIFFERENCE_NAMES, SENSOR_SITES};
+use serde_json::{json, Value};
+
+pub fn provenance(worker: &str) -> Value {
+    json!({"code_version": "0.1.0", "host": "h", "worker_id": worker, "wall_time_s": 0.5,
+           "discretization": "noop", "time_step_s": 0.0, "beats": 0, "elements": 0})
+}
+
+/// A simulate result with two waveform sites of the given lengths (`samples` is what it claims).
+pub fn simulate_result(samples: usize, site_lengths: [usize; 2]) -> Value {
+    let series =
+        |n: usize, scale: f64| (0..n).map(|i| scale * (1.0 + (i as f64 * 0.1).sin() * 0.2)).collect::<Vec<f64>>();
+    let timing = json!({"ptt_ff_ms": 80.0, "ptt_p_ms": 150.0, "ptt_d_ms": 100.0, "dat_ms": {"missing": "no_notch"},
+                        "pat_ff_ms": 120.0, "pat_p_ms": 190.0, "pat_d_ms": 140.0, "pat_dat_ms": {"missing": "no_notch"}});
+    let timings: BTreeMap<&str, Value> = SENSOR_SITES.iter().map(|s| (*s, timing.clone())).collect();
+    let difference = json!({"ff_ms": 45.0, "p_ms": 50.0, "d_ms": 47.0, "dat_ms": {"missing": "no_notch"}});
+    let differences: BTreeMap<&str, Value> = DIFFERENCE_NAMES.iter().map(|d| (*d, difference.clone())).collect();
+    let sites: Vec<Value> = ["left_carotid", "right_radial"]
+        .iter()
+        .zip(site_lengths)
+        .map(|(name, n)| json!({"name": name, "pressure_pa": series(n, 1.2e4), "flow_m3_s": series(n, 1e-5), "area_m2": series(n, 3e-5)}))
+        .collect();
+    json!({"kind": "simulate", "provenance": provenance("w"), "summary": {"aortic_mbp_mmhg": 93.0},
+           "timings": timings, "differences": differences,
+           "targets": {"apwv_m_s": 7.1, "dbp_mmhg": 78.0, "sbp_mmhg": 121.0, "sv_ml": 70.0},
+           "acceptance": {"accepted": false, "reasons": [{"criterion": "pp_amplification", "detail": "too low"}],
+                          "reflection_coefficient": 0.05},
+           "path_length_cm": {"LCA": 17.0}, "hr_bpm": 72.0,
+           "waveforms": {"sample_interval_s": 0.001, "samples": samples, "sites": sites}})
+}

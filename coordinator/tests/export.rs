@@ -1,0 +1,95 @@
+//! `coordinator export` on a real database: the dataset's column layout (issue 6), values and
+//! missing cells, and the waveforms' long table, in CSV and Parquet.
+
+use coordinator::export::{export, Column, Format};
+use coordinator::queue::{complete, create_study, lease, Millis, PreparedResult, QueueSettings, Store};
+use parquet::file::reader::{FileReader, SerializedFileReader};
+use protocol::farm::{JobResult, LeaseRequest, LeaseResponse, StudyFile};
+
+mod common;
+
+const STUDY: &str = r#"
+name = "export"
+seed = 11
+train_subjects = 2
+test_subjects = 1
+beats = 3
+train_discretization = "paper-train"
+test_discretization = "paper-test"
+"#;
+
+async fn database_with_one_result(dir: &std::path::Path) -> Store {
+    let store = Store::open(&dir.join("farm.sqlite"), QueueSettings::default()).await.unwrap();
+    create_study(&store, &StudyFile::from_toml(STUDY).unwrap(), &Millis(0)).await.unwrap();
+    let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1 };
+    let LeaseResponse::Leased { job_id, lease_token, .. } = lease(&store, &request, &Millis(1)).await.unwrap() else {
+        panic!("no lease")
+    };
+    let result: JobResult = serde_json::from_value(common::simulate_result(50, [50, 50])).unwrap();
+    complete(&store, job_id, &lease_token, &PreparedResult::new(&result), &Millis(2)).await.unwrap();
+    store
+}
+
+#[tokio::test]
+async fn the_dataset_has_the_final_stages_layout_and_missing_cells_stay_empty() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = database_with_one_result(dir.path()).await;
+    let done = export(&store, &dir.path().join("out"), Format::Csv).await.unwrap();
+    assert_eq!((done.subjects, done.waveform_rows), (3, 100));
+    let text = std::fs::read_to_string(&done.subjects_file).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    assert_eq!(header[..8], ["subject", "split", "accepted", "hr_bpm", "apwv_m_s", "dbp_mmhg", "sbp_mmhg", "sv_ml"]);
+    assert_eq!(header[8..12], ["LCA_ptt_ff_ms", "LCA_ptt_p_ms", "LCA_ptt_d_ms", "LCA_ptt_dat_ms"]);
+    assert_eq!(header[12], "LCA_pat_ff_ms");
+    for name in [
+        "LFem_pat_dat_ms",
+        "LCA-Fem_ptt_ff_ms",
+        "LCA-RCA_ptt_dat_ms",
+        "LRad-RRad_ptt_d_ms",
+        "mbp_mmhg",
+        "heart_rate_per_min",
+    ] {
+        assert!(header.contains(&name), "{name} in {header:?}");
+    }
+    assert_eq!(lines.len(), 4);
+    let cell = |line: &str, name: &str| {
+        line.split(',').nth(header.iter().position(|h| *h == name).unwrap()).unwrap().to_string()
+    };
+    assert_eq!(
+        [cell(lines[1], "subject"), cell(lines[1], "split"), cell(lines[1], "accepted")],
+        ["0", "train", "false"]
+    );
+    assert_eq!(cell(lines[1], "sbp_mmhg"), "121");
+    assert_eq!(cell(lines[1], "LCA_ptt_ff_ms"), "80");
+    // The notch was "missing" in the result: an empty cell, never a guess.
+    assert_eq!(cell(lines[1], "LCA_ptt_dat_ms"), "");
+    assert_eq!(cell(lines[1], "LCA-Fem_ptt_p_ms"), "50");
+    assert_eq!(cell(lines[1], "mbp_mmhg"), "93");
+    assert!(cell(lines[2], "heart_rate_per_min").parse::<f64>().unwrap() > 0.0);
+    assert_eq!([cell(lines[2], "accepted"), cell(lines[2], "sbp_mmhg")], ["false", ""]);
+    assert_eq!(cell(lines[3], "split"), "test");
+    let waveforms = std::fs::read_to_string(&done.waveforms_file).unwrap();
+    let mut rows = waveforms.lines();
+    assert_eq!(rows.next(), Some("job,subject,site,t_s,pressure_pa,flow_m3_s,area_m2"));
+    let second: Vec<&str> = rows.nth(1).unwrap().split(',').collect();
+    assert_eq!(second[..4], ["1", "0", "left_carotid", "0.001"]);
+    assert_eq!(waveforms.lines().count(), 101);
+}
+
+#[tokio::test]
+async fn parquet_holds_the_same_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = database_with_one_result(dir.path()).await;
+    let done = export(&store, &dir.path().join("out"), Format::Parquet).await.unwrap();
+    let table = coordinator::export::subjects_table(&store).await.unwrap();
+    let reader = SerializedFileReader::new(std::fs::File::open(&done.subjects_file).unwrap()).unwrap();
+    let metadata = reader.metadata().file_metadata();
+    assert_eq!(metadata.num_rows(), 3);
+    let names: Vec<String> = metadata.schema_descr().columns().iter().map(|c| c.name().to_string()).collect();
+    assert_eq!(names, table.names);
+    let Some(Column::Number(sbp)) = table.column("sbp_mmhg") else { panic!() };
+    assert_eq!(sbp, &[Some(121.0), None, None]);
+    let waveforms = SerializedFileReader::new(std::fs::File::open(&done.waveforms_file).unwrap()).unwrap();
+    assert_eq!(waveforms.metadata().file_metadata().num_rows(), 100);
+}
