@@ -32,8 +32,9 @@ services:
       timeout: 5s
       retries: 3
       start_period: 30s
-    # Restart after a crash; compose cannot exclude exit 78 (bad configuration or a conflicting
-    # study file, which would only repeat itself), so the retries are bounded.
+    # Restart after a crash; compose cannot exclude the exits that would only repeat themselves
+    # (2 bad command line, 3 database held by another coordinator, 1 conflicting study file), so
+    # the retries are bounded.
     restart: on-failure:5
     stop_grace_period: 30s
 

@@ -1,7 +1,7 @@
 # The coordinator: one pod (a StatefulSet of one, so at most one writer on the database), its
 # database on a PersistentVolumeClaim, and the Service the workers and the dashboard use.
 # The study's token must exist first as the Secret pulsefarm-token (see deploy/README.md):
-#   kubectl create secret generic pulsefarm-token --from-literal=token="$(openssl rand -hex 16)"
+#   kubectl create secret generic pulsefarm-token --from-literal=token="$(openssl rand -hex 32)"
 apiVersion: v1
 kind: Service
 metadata:
@@ -59,8 +59,8 @@ spec:
             - |
               set -euo pipefail
               secret=$(cat /run/secrets/pulsefarm/token)
-              if [[ ! "$secret" =~ ^[0-9a-f]{32}$ ]]; then
-                echo "Secret pulsefarm-token: key token must be 32 lowercase hex digits (openssl rand -hex 16)" >&2
+              if [[ ! "$secret" =~ ^[0-9a-f]{32,}$ ]]; then
+                echo "Secret pulsefarm-token: key token must be at least 32 lowercase hex digits (openssl rand -hex 32)" >&2
                 exit 78
               fi
               stored=/var/lib/pulsefarm/farm.sqlite.token
