@@ -247,3 +247,13 @@ fn backoff_doubles_and_is_capped() {
     assert_eq!(retry_backoff_s(30.0, 20), MAX_BACKOFF_S);
     assert_eq!(retry_backoff_s(0.0, 3), 0.0);
 }
+
+#[test]
+fn histograms_have_one_more_edge_than_bins_and_count_everything() {
+    let histogram = views::histogram(&[1.0, 2.0, 2.5, 4.0], 3);
+    assert_eq!(histogram.edges, [1.0, 2.0, 3.0, 4.0]);
+    assert_eq!(histogram.counts, [1, 2, 1]);
+    let constant = views::histogram(&[5.0, 5.0], 2);
+    assert_eq!(constant.counts.iter().sum::<u64>(), 2);
+    assert!(views::histogram(&[], 3).counts.is_empty());
+}

@@ -64,3 +64,32 @@ pub fn decode(data: &[u8], sample_interval_s: f64, samples: usize, site_names: &
         .collect();
     Ok(Waveforms { sample_interval_s, samples, sites })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn waveforms_round_trip_to_f32_precision_and_damaged_bytes_are_refused() {
+        let series = |scale: f64| (0..300).map(|i| scale * (1.0 + (i as f64 * 0.05).sin() / 3.0)).collect::<Vec<_>>();
+        let sites = ["left_carotid", "right_femoral"].map(|name| SiteWaveform {
+            name: name.into(),
+            pressure_pa: series(1.1e4),
+            flow_m3_s: series(2e-6),
+            area_m2: series(4e-5),
+        });
+        let waveforms = Waveforms { sample_interval_s: 1e-3, samples: 300, sites: sites.to_vec() };
+        let data = encode(&waveforms);
+        assert!(data.len() < 2 * 3 * 300 * 4, "{} bytes", data.len());
+        let names = ["left_carotid".to_string(), "right_femoral".to_string()];
+        let back = decode(&data, 1e-3, 300, &names).unwrap();
+        for (a, b) in back.sites.iter().zip(&waveforms.sites) {
+            assert_eq!(a.name, b.name);
+            for (x, y) in a.pressure_pa.iter().zip(&b.pressure_pa).chain(a.area_m2.iter().zip(&b.area_m2)) {
+                assert!(((x - y) / y).abs() < 1e-7, "{x} vs {y}");
+            }
+        }
+        assert!(decode(&data, 1e-3, 301, &names).unwrap_err().contains("need"));
+        assert!(decode(&data[..data.len() / 2], 1e-3, 300, &names).is_err());
+    }
+}
