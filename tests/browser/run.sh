@@ -41,8 +41,4 @@ export COORDINATOR_BIN CHROMIUM_BIN="$chromium"
 export OUT_DIR="${OUT_DIR:-$(mktemp -d -t pulsefarm-browser-XXXXXX)}"
 echo "tests/browser: coordinator $COORDINATOR_BIN, screenshots in $OUT_DIR"
 
-tests=(fixtures.test.js)
-if [[ -f live.test.js ]]; then
-    tests+=(live.test.js)
-fi
-exec node --test --test-concurrency=1 "${tests[@]}"
+exec node --test --test-concurrency=1 fixtures.test.js live.test.js
