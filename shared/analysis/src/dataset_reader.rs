@@ -1,0 +1,153 @@
+//! Lowering CSV text into a [`Dataset`]: the header checked against the layout, then every cell,
+//! collecting all problems rather than stopping at the first.
+
+use crate::dataset::{Dataset, Split, IDENTITY_COLUMNS, MEASURE_COLUMNS};
+use crate::dataset_problems::{DatasetError, DatasetProblem};
+use crate::grid::timing_columns;
+
+/// A column name that is shaped like a timing (`…_ptt_…_ms`, `…_pat_…_ms`) but is not a layout name.
+pub(crate) fn column_name_problem(name: &str) -> Option<DatasetProblem> {
+    let timing_like = (name.contains("_ptt_") || name.contains("_pat_")) && name.ends_with("_ms");
+    (timing_like && !timing_columns().iter().any(|c| c == name))
+        .then(|| DatasetProblem::UnknownTimingColumn { column: name.to_string() })
+}
+
+struct Header {
+    names: Vec<String>,
+    subject: usize,
+    split: usize,
+    accepted: usize,
+    numeric: Vec<usize>,
+}
+
+fn read_header(names: Vec<String>, problems: &mut Vec<DatasetProblem>) -> Option<Header> {
+    for (i, name) in names.iter().enumerate() {
+        if names[..i].contains(name) {
+            problems.push(DatasetProblem::DuplicateColumn { column: name.clone() });
+        }
+        problems.extend(column_name_problem(name));
+    }
+    let position = |column: &str| names.iter().position(|n| n == column);
+    for column in IDENTITY_COLUMNS.iter().chain(MEASURE_COLUMNS.iter()) {
+        if position(column).is_none() {
+            problems.push(DatasetProblem::MissingColumn { column: column.to_string() });
+        }
+    }
+    let numeric = (0..names.len()).filter(|&i| !IDENTITY_COLUMNS.contains(&names[i].as_str())).collect();
+    Some(Header {
+        subject: position("subject")?,
+        split: position("split")?,
+        accepted: position("accepted")?,
+        numeric,
+        names,
+    })
+}
+
+fn parse_number(text: &str, line: usize, column: &str, problems: &mut Vec<DatasetProblem>) -> Option<f64> {
+    let text = text.trim();
+    if text.is_empty() {
+        return None;
+    }
+    match text.parse::<f64>() {
+        Ok(value) if value.is_finite() => Some(value),
+        Ok(value) => {
+            problems.push(DatasetProblem::NonFinite { line, column: column.to_string(), value });
+            None
+        }
+        Err(_) => {
+            problems.push(DatasetProblem::NotANumber { line, column: column.to_string(), value: text.to_string() });
+            None
+        }
+    }
+}
+
+fn parse_split(text: &str, line: usize, problems: &mut Vec<DatasetProblem>) -> Split {
+    match text.trim() {
+        "train" => Split::Train,
+        "test" => Split::Test,
+        "" => {
+            problems.push(DatasetProblem::Empty { line, column: "split".into() });
+            Split::Train
+        }
+        other => {
+            problems.push(DatasetProblem::InvalidSplit { line, value: other.to_string() });
+            Split::Train
+        }
+    }
+}
+
+fn parse_accepted(text: &str, line: usize, problems: &mut Vec<DatasetProblem>) -> bool {
+    match text.trim() {
+        "true" | "1" => true,
+        "false" | "0" => false,
+        "" => {
+            problems.push(DatasetProblem::Empty { line, column: "accepted".into() });
+            false
+        }
+        other => {
+            problems.push(DatasetProblem::InvalidAccepted { line, value: other.to_string() });
+            false
+        }
+    }
+}
+
+/// Reads the layout of [`Dataset::from_csv`].
+pub(crate) fn read_dataset(text: &str) -> Result<Dataset, DatasetError> {
+    let mut problems = Vec::new();
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(text.as_bytes());
+    let mut records = reader.records();
+    let names = match records.next() {
+        Some(Ok(record)) => record.iter().map(|s| s.trim().to_string()).collect(),
+        Some(Err(error)) => {
+            let line = error.position().map_or(1, |p| p.line() as usize);
+            return Err(DatasetError { problems: vec![DatasetProblem::Syntax { line, message: error.to_string() }] });
+        }
+        None => Vec::new(),
+    };
+    let Some(header) = read_header(names, &mut problems) else { return Err(DatasetError { problems }) };
+    let mut subjects = Vec::new();
+    let mut splits = Vec::new();
+    let mut accepted = Vec::new();
+    let mut lines = Vec::new();
+    let mut values: Vec<Vec<Option<f64>>> = vec![Vec::new(); header.numeric.len()];
+    for record in records {
+        let record = match record {
+            Ok(record) => record,
+            Err(error) => {
+                let line = error.position().map_or(0, |p| p.line() as usize);
+                problems.push(DatasetProblem::Syntax { line, message: error.to_string() });
+                continue;
+            }
+        };
+        let line = record.position().map_or(0, |p| p.line() as usize);
+        if record.len() == 1 && record.get(0).is_some_and(|f| f.trim().is_empty()) {
+            continue;
+        }
+        if record.len() != header.names.len() {
+            problems.push(DatasetProblem::FieldCount { line, expected: header.names.len(), found: record.len() });
+            continue;
+        }
+        let subject = record[header.subject].trim();
+        if subject.is_empty() {
+            problems.push(DatasetProblem::Empty { line, column: "subject".into() });
+        }
+        subjects.push(subject.to_string());
+        lines.push(line);
+        splits.push(parse_split(&record[header.split], line, &mut problems));
+        accepted.push(parse_accepted(&record[header.accepted], line, &mut problems));
+        for (slot, &field) in header.numeric.iter().enumerate() {
+            values[slot].push(parse_number(&record[field], line, &header.names[field], &mut problems));
+        }
+    }
+    if subjects.is_empty() && problems.is_empty() {
+        problems.push(DatasetProblem::NoRows);
+    }
+    let columns = header.numeric.iter().map(|&i| header.names[i].clone()).collect();
+    let dataset = Dataset::assemble(subjects, splits, accepted, columns, values);
+    problems.extend(dataset.duplicate_subject_problems(|row| lines[row]));
+    if problems.is_empty() {
+        Ok(dataset)
+    } else {
+        Err(DatasetError { problems })
+    }
+}

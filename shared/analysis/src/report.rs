@@ -1,0 +1,176 @@
+//! `report.html`: one self-contained page (no scripts, no external files) with the options used,
+//! the dataset's counts and the rows each model left out, the tables, and every figure inlined as
+//! SVG.
+
+use crate::dataset::{Dataset, Split};
+use crate::runner::{EvaluationOptions, JackknifeChoice};
+use crate::summary::ModelSummary;
+use crate::tables::{cell_text, setup_tables, setup_title, HIGHLIGHT_LEGEND};
+use learn::bootstrap::QuantileRule;
+use std::fmt::Write;
+
+/// What the page says about how it was made.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReportContext {
+    /// Where the dataset came from (a file name or the farm database).
+    pub dataset_source: String,
+    pub threads: usize,
+    pub options: EvaluationOptions,
+}
+
+/// The options in words, for the report and the tables' preamble.
+pub fn describe_options(options: &EvaluationOptions) -> Vec<(String, String)> {
+    let jackknife = match options.jackknife {
+        JackknifeChoice::Full => "full (every training row left out once)".to_string(),
+        JackknifeChoice::Partial { reps, corrected: false } => {
+            format!("partial, {reps} random leave-one-out fits, raw acceleration (as the paper)")
+        }
+        JackknifeChoice::Partial { reps, corrected: true } => {
+            format!("partial, {reps} random leave-one-out fits, acceleration scaled by √(k/n)")
+        }
+    };
+    let rule = match options.quantile_rule {
+        QuantileRule::MatlabType5 => "MATLAB prctile (Hyndman–Fan type 5)",
+        QuantileRule::ScipyType7 => "scipy/NumPy (Hyndman–Fan type 7)",
+    };
+    vec![
+        ("bootstrap reps B".into(), options.bootstrap_reps.to_string()),
+        ("interval".into(), format!("{:.0} % BCa", options.level * 100.0)),
+        ("jackknife".into(), jackknife),
+        ("quantile rule".into(), rule.into()),
+        ("study seed".into(), options.study_seed.to_string()),
+        ("reps warm-started at the point fit's θ̂".into(), options.warm_start_replicates.to_string()),
+        ("active set size".into(), options.fit.active_set_size.to_string()),
+        ("exact prediction limit".into(), options.fit.exact_prediction_limit.to_string()),
+        ("max iterations".into(), options.fit.max_iterations.to_string()),
+    ]
+}
+
+fn escape(text: &str) -> String {
+    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+fn dataset_counts(dataset: &Dataset) -> String {
+    let count = |split: Split, accepted: bool| {
+        (0..dataset.rows()).filter(|&r| dataset.split(r) == split && dataset.accepted(r) == accepted).count()
+    };
+    let mut out = String::from("<table><tr><th></th><th>accepted</th><th>not accepted (left out)</th></tr>");
+    for split in [Split::Train, Split::Test] {
+        let _ = write!(
+            out,
+            "<tr><td>{}</td><td>{}</td><td>{}</td></tr>",
+            split.label(),
+            count(split, true),
+            count(split, false)
+        );
+    }
+    out.push_str("</table>");
+    let mut missing = String::new();
+    for name in dataset.columns() {
+        let column = dataset.column(name).unwrap_or(&[]);
+        let absent = (0..dataset.rows()).filter(|&r| dataset.accepted(r) && column[r].is_none()).count();
+        if absent > 0 {
+            let _ = write!(missing, "<tr><td><code>{}</code></td><td>{absent}</td></tr>", escape(name));
+        }
+    }
+    if missing.is_empty() {
+        out.push_str("<p>No accepted subject lacks a value.</p>");
+    } else {
+        let _ = write!(out, "<p>Accepted subjects lacking a value (left out of every model that uses the column):</p><table><tr><th>column</th><th>subjects</th></tr>{missing}</table>");
+    }
+    out
+}
+
+fn left_out_table(summaries: &[ModelSummary]) -> String {
+    let mut out = String::from(
+        "<details><summary>Rows used and left out, per model</summary><table><tr><th>model</th><th>train rows</th>\
+         <th>test rows</th><th>not accepted</th><th>train rows missing a value</th><th>test rows missing a value</th></tr>",
+    );
+    for s in summaries {
+        let _ = write!(
+            out,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            escape(&s.key.name()),
+            s.train_rows,
+            s.test_rows,
+            s.left_out.not_accepted,
+            s.left_out.missing_train,
+            s.left_out.missing_test
+        );
+    }
+    out.push_str("</table></details>");
+    out
+}
+
+fn html_tables(summaries: &[ModelSummary]) -> String {
+    let mut out = format!("<p>{}</p>", escape(HIGHLIGHT_LEGEND));
+    for table in setup_tables(summaries) {
+        let _ = write!(out, "<h3>{}</h3><table><tr><th>inputs</th>", escape(&setup_title(&table.setup)));
+        for target in crate::grid::Target::ALL {
+            let _ = write!(out, "<th>{}</th>", target.label());
+        }
+        out.push_str("</tr>");
+        for (row, name) in table.rows.iter().enumerate() {
+            let _ = write!(out, "<tr><td>{}</td>", escape(&name.replace('+', " + ")));
+            for (cell, mark) in table.cells[row].iter().zip(&table.highlights[row]) {
+                let mut text = escape(&cell_text(*cell, "–"));
+                if mark.top_five {
+                    text = format!("<em>{text}</em>");
+                }
+                if mark.best_of_size {
+                    text = format!("<strong>{text}</strong>");
+                }
+                let _ = write!(out, "<td>{text}</td>");
+            }
+            out.push_str("</tr>");
+        }
+        out.push_str("</table>");
+    }
+    out
+}
+
+fn problems(summaries: &[ModelSummary]) -> String {
+    let lines: Vec<String> = summaries
+        .iter()
+        .flat_map(|s| s.problems.iter().map(move |p| format!("<li>{}: {}</li>", escape(&s.key.name()), escape(p))))
+        .collect();
+    if lines.is_empty() {
+        "<p>Every fit succeeded and every interval was formed.</p>".to_string()
+    } else {
+        format!("<ul>{}</ul>", lines.join(""))
+    }
+}
+
+/// The page. `figures` are (caption, SVG text) pairs, inlined in order.
+pub fn report_html(
+    context: &ReportContext,
+    dataset: &Dataset,
+    summaries: &[ModelSummary],
+    figures: &[(String, String)],
+) -> String {
+    let mut out = String::from(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>pulsefarm analysis</title><style>\
+         body{font-family:'DejaVu Sans',sans-serif;margin:2em;max-width:1300px}table{border-collapse:collapse;margin:0.5em 0}\
+         td,th{border:1px solid #bbb;padding:2px 6px;font-size:13px}th{background:#eee}figure{margin:1em 0}\
+         figure svg{max-width:100%;height:auto}</style></head><body>\n<h1>Predicting aPWV, DBP, SBP and SV from pulse timings</h1>\n",
+    );
+    let _ = write!(out, "<h2>Options</h2><table><tr><td>dataset</td><td>{}</td></tr>", escape(&context.dataset_source));
+    let _ = write!(out, "<tr><td>worker threads</td><td>{}</td></tr>", context.threads);
+    for (name, value) in describe_options(&context.options) {
+        let _ = write!(out, "<tr><td>{}</td><td>{}</td></tr>", escape(&name), escape(&value));
+    }
+    out.push_str("</table>\n<h2>Subjects</h2>");
+    out.push_str(&dataset_counts(dataset));
+    out.push_str(&left_out_table(summaries));
+    out.push_str("\n<h2>Problems</h2>");
+    out.push_str(&problems(summaries));
+    out.push_str("\n<h2>Tables: Pearson r on the test set</h2>");
+    out.push_str(&html_tables(summaries));
+    out.push_str("\n<h2>Figures</h2>");
+    for (caption, svg) in figures {
+        let svg = svg.trim_start_matches("<?xml version=\"1.0\" encoding=\"UTF-8\"?>");
+        let _ = writeln!(out, "<figure>{svg}<figcaption>{}</figcaption></figure>", escape(caption));
+    }
+    out.push_str("</body></html>\n");
+    out
+}

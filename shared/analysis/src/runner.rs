@@ -1,0 +1,229 @@
+//! Running the grid: the work items of every model (point fits first, then the bootstrap and
+//! jackknife reps that warm-start from them), a pool of worker threads — one fit per thread,
+//! each fit sequential inside — and restart: items whose records the caller already holds are
+//! skipped. The caller receives every finished item on its own thread (to append to its log and
+//! write model files) and a (done, total) progress count.
+
+use crate::dataset::Dataset;
+use crate::grid::ModelKey;
+use crate::model_data::{MissingColumn, ModelData};
+use crate::seeds::{distinct_indices, model_seed, Stream};
+use crate::work::{execute, CompletedWork, ResultRecord, WorkItem, WorkKind};
+use learn::bootstrap::QuantileRule;
+use learn::FitOptions;
+use std::collections::{HashMap, HashSet};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+
+/// Where the acceleration's jackknife values come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JackknifeChoice {
+    /// Every leave-one-out fit (n per model; exact, and n times the cost of a point fit).
+    Full,
+    /// `reps` random distinct leave-one-out fits, as the paper ("partial jackknife", 500). With
+    /// `corrected`, a is scaled by √(k/n) to estimate the full jackknife's a; without, the raw
+    /// formula is used on the k values, as the paper's MATLAB code would (a inflated ≈ √(n/k)).
+    Partial { reps: usize, corrected: bool },
+}
+
+/// Everything that decides the numbers (the results log's header records it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EvaluationOptions {
+    /// B; 0 gives point estimates only (no intervals).
+    pub bootstrap_reps: usize,
+    pub jackknife: JackknifeChoice,
+    pub quantile_rule: QuantileRule,
+    /// Confidence level of the intervals (0.95).
+    pub level: f64,
+    pub study_seed: u64,
+    /// Start each rep's optimiser at its point fit's θ̂ (about half the evaluations of a cold start).
+    pub warm_start_replicates: bool,
+    /// fitrgp's defaults; `seed` and `warm_start` are set per item.
+    pub fit: FitOptions,
+}
+
+impl Default for EvaluationOptions {
+    fn default() -> Self {
+        EvaluationOptions {
+            bootstrap_reps: 500,
+            jackknife: JackknifeChoice::Partial { reps: 500, corrected: false },
+            quantile_rule: QuantileRule::MatlabType5,
+            level: 0.95,
+            study_seed: 0,
+            warm_start_replicates: true,
+            fit: FitOptions::default(),
+        }
+    }
+}
+
+/// A model of the grid with its rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannedModel {
+    pub key: ModelKey,
+    pub data: ModelData,
+}
+
+/// Selects every model's rows; a model whose column is absent refuses the whole plan, listing
+/// every absent column.
+pub fn plan(dataset: &Dataset, models: &[ModelKey]) -> Result<Vec<PlannedModel>, Vec<MissingColumn>> {
+    let mut planned = Vec::new();
+    let mut missing = Vec::new();
+    for key in models {
+        match ModelData::select(dataset, key) {
+            Ok(data) => planned.push(PlannedModel { key: key.clone(), data }),
+            Err(problem) if !missing.iter().any(|m: &MissingColumn| m.column == problem.column) => {
+                missing.push(problem)
+            }
+            Err(_) => {}
+        }
+    }
+    if missing.is_empty() {
+        Ok(planned)
+    } else {
+        Err(missing)
+    }
+}
+
+/// The replicate items of one model: B bootstrap reps, then the jackknife reps.
+pub fn replicate_kinds(model: &PlannedModel, options: &EvaluationOptions) -> Vec<WorkKind> {
+    if options.bootstrap_reps == 0 {
+        return Vec::new();
+    }
+    let mut kinds: Vec<WorkKind> = (0..options.bootstrap_reps as u64).map(|rep| WorkKind::Bootstrap { rep }).collect();
+    let n = model.data.train_rows.len();
+    let left_out = match options.jackknife {
+        JackknifeChoice::Full => (0..n).collect(),
+        JackknifeChoice::Partial { reps, .. } => {
+            distinct_indices(n, reps, model_seed(options.study_seed, &model.key.name(), Stream::JackknifeChoice))
+        }
+    };
+    kinds.extend(
+        left_out.into_iter().enumerate().map(|(rep, left_out)| WorkKind::Jackknife { rep: rep as u64, left_out }),
+    );
+    kinds
+}
+
+/// How many items the whole plan holds.
+pub fn total_items(models: &[PlannedModel], options: &EvaluationOptions) -> usize {
+    models.iter().map(|m| 1 + replicate_kinds(m, options).len()).sum()
+}
+
+/// Why a run stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunError {
+    /// The caller's handler refused a finished item (e.g. its log could not be written).
+    Handler(String),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Handler(message) => write!(f, "stopped: {message}"),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+/// Runs every item not in `previous` on `threads` workers, in two phases (point fits, then the
+/// reps, which may warm-start from them). Returns all records, previous ones included.
+pub fn run(
+    dataset: &Dataset,
+    models: &[PlannedModel],
+    options: &EvaluationOptions,
+    threads: usize,
+    previous: Vec<ResultRecord>,
+    progress: &mut dyn FnMut(usize, usize),
+    handle: &mut dyn FnMut(&CompletedWork) -> Result<(), String>,
+) -> Result<Vec<ResultRecord>, RunError> {
+    let done: HashSet<(String, WorkKind)> = previous.iter().map(|r| (r.model.clone(), r.kind)).collect();
+    let mut records = previous;
+    let total = total_items(models, options);
+    let mut finished = models
+        .iter()
+        .map(|m| {
+            std::iter::once(WorkKind::Point)
+                .chain(replicate_kinds(m, options))
+                .filter(|k| done.contains(&(m.key.name(), *k)))
+                .count()
+        })
+        .sum();
+    progress(finished, total);
+    let point_items: Vec<WorkItem> = models
+        .iter()
+        .filter(|m| !done.contains(&(m.key.name(), WorkKind::Point)))
+        .map(|m| WorkItem {
+            model: m.key.name(),
+            kind: WorkKind::Point,
+            study_seed: options.study_seed,
+            warm_start: None,
+        })
+        .collect();
+    run_phase(dataset, &point_items, options, threads, &mut records, &mut finished, total, progress, handle)?;
+    let warm_starts: HashMap<&str, _> = records
+        .iter()
+        .filter_map(|r| Some((r.model.as_str(), r.point.as_ref()?.hyperparameters.clone())))
+        .filter(|_| options.warm_start_replicates)
+        .collect();
+    let done = &done;
+    let replicate_items: Vec<WorkItem> = models
+        .iter()
+        .flat_map(|m| {
+            let name = m.key.name();
+            let warm_start = warm_starts.get(name.as_str()).cloned();
+            replicate_kinds(m, options).into_iter().filter(move |k| !done.contains(&(m.key.name(), *k))).map(
+                move |kind| WorkItem {
+                    model: name.clone(),
+                    kind,
+                    study_seed: options.study_seed,
+                    warm_start: warm_start.clone(),
+                },
+            )
+        })
+        .collect();
+    run_phase(dataset, &replicate_items, options, threads, &mut records, &mut finished, total, progress, handle)?;
+    Ok(records)
+}
+
+/// One phase: workers take items in order from a shared counter and send results back here.
+#[allow(clippy::too_many_arguments)]
+fn run_phase(
+    dataset: &Dataset,
+    items: &[WorkItem],
+    options: &EvaluationOptions,
+    threads: usize,
+    records: &mut Vec<ResultRecord>,
+    finished: &mut usize,
+    total: usize,
+    progress: &mut dyn FnMut(usize, usize),
+    handle: &mut dyn FnMut(&CompletedWork) -> Result<(), String>,
+) -> Result<(), RunError> {
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let (sender, receiver) = mpsc::channel::<CompletedWork>();
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1).min(items.len().max(1)) {
+            let sender = sender.clone();
+            let (next, stop) = (&next, &stop);
+            scope.spawn(move || {
+                while !stop.load(Ordering::Relaxed) {
+                    let Some(item) = items.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                    if sender.send(execute(dataset, item, &options.fit)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(sender);
+        for completed in receiver {
+            if let Err(message) = handle(&completed) {
+                stop.store(true, Ordering::Relaxed);
+                return Err(RunError::Handler(message));
+            }
+            records.push(completed.record);
+            *finished += 1;
+            progress(*finished, total);
+        }
+        Ok(())
+    })
+}

@@ -1,0 +1,163 @@
+//! The unit of work: one fit of one model — the point estimate, one bootstrap rep or one
+//! jackknife rep — as a serialisable [`WorkItem`], so that a farm worker holding the dataset can
+//! run any of them and return a [`ResultRecord`].
+//!
+//! A point fit trains on the model's whole training set and predicts its test set. Bootstrap rep
+//! b refits on training resample b and scores test resample b (the paper's appendix: both sets
+//! resampled with replacement); the resamples are `learn::bootstrap::resample_indices` of the
+//! model's own streams ([`crate::seeds`]). Jackknife rep i leaves one training row out and scores
+//! the whole test set. Every fit's active set has its own keyed seed.
+
+use crate::dataset::Dataset;
+use crate::grid::ModelKey;
+use crate::model_data::ModelData;
+use crate::seeds::{mix, model_seed, Stream};
+use learn::{FitOptions, Hyperparameters, ModelFile};
+use serde::{Deserialize, Serialize};
+
+/// Which fit of a model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum WorkKind {
+    Point,
+    Bootstrap {
+        rep: u64,
+    },
+    /// `left_out` indexes the model's training rows (dataset order among the rows it uses).
+    Jackknife {
+        rep: u64,
+        left_out: usize,
+    },
+}
+
+/// One job: enough, with the dataset, to reproduce the fit anywhere.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorkItem {
+    /// [`ModelKey::name`], e.g. `PTT_LCA/ff+p/aPWV`.
+    pub model: String,
+    #[serde(flatten)]
+    pub kind: WorkKind,
+    pub study_seed: u64,
+    /// Where the optimiser starts (the point estimate's θ̂ for reps, when enabled).
+    pub warm_start: Option<Hyperparameters>,
+}
+
+/// What a point fit adds to its record: enough to draw its figure and warm-start its reps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PointDetails {
+    pub hyperparameters: Hyperparameters,
+    pub beta: Vec<f64>,
+    /// Predictive means on the model's test rows, in dataset order.
+    pub test_predictions: Vec<f64>,
+}
+
+/// The result of one work item, one line of the results log.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ResultRecord {
+    pub model: String,
+    #[serde(flatten)]
+    pub kind: WorkKind,
+    /// Pearson r on the (resampled) test set; `None` when the fit failed.
+    pub r: Option<f64>,
+    pub error: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub point: Option<PointDetails>,
+}
+
+/// A finished item as the runner hands it to its caller: the record, and the model file of a
+/// point fit (too big for the log; the caller writes it under `models/`).
+#[derive(Clone, Debug)]
+pub struct CompletedWork {
+    pub record: ResultRecord,
+    pub model_file: Option<ModelFile>,
+}
+
+/// The training and test index streams of bootstrap rep `rep` (indices into the model's rows).
+pub fn bootstrap_indices(
+    study_seed: u64,
+    model: &str,
+    rep: u64,
+    n_train: usize,
+    n_test: usize,
+) -> (Vec<usize>, Vec<usize>) {
+    let train =
+        learn::bootstrap::resample_indices(n_train, model_seed(study_seed, model, Stream::TrainingResample), rep);
+    let test = learn::bootstrap::resample_indices(n_test, model_seed(study_seed, model, Stream::TestResample), rep);
+    (train, test)
+}
+
+/// The active-set seed of a fit. A jackknife refit reuses the point fit's seed so that, as far as
+/// the draw allows, the one left-out row and not a fresh active set makes the difference.
+pub fn active_set_seed(study_seed: u64, model: &str, kind: WorkKind) -> u64 {
+    match kind {
+        WorkKind::Point | WorkKind::Jackknife { .. } => model_seed(study_seed, model, Stream::PointActiveSet),
+        WorkKind::Bootstrap { rep } => mix(model_seed(study_seed, model, Stream::ReplicateActiveSet) ^ mix(rep)),
+    }
+}
+
+/// Runs one item against the dataset. A failed fit or a degenerate r is a record with `error`.
+pub fn execute(dataset: &Dataset, item: &WorkItem, base: &FitOptions) -> CompletedWork {
+    match try_execute(dataset, item, base) {
+        Ok(done) => done,
+        Err(error) => CompletedWork {
+            record: ResultRecord {
+                model: item.model.clone(),
+                kind: item.kind,
+                r: None,
+                error: Some(error),
+                point: None,
+            },
+            model_file: None,
+        },
+    }
+}
+
+fn try_execute(dataset: &Dataset, item: &WorkItem, base: &FitOptions) -> Result<CompletedWork, String> {
+    let key = ModelKey::parse(&item.model).ok_or_else(|| format!("`{}` is not a model of the grid", item.model))?;
+    let data = ModelData::select(dataset, &key).map_err(|e| e.to_string())?;
+    let (x_train, y_train) = data.matrices(dataset, &data.train_rows).map_err(|e| format!("training set: {e}"))?;
+    let (x_test, y_test) = data.matrices(dataset, &data.test_rows).map_err(|e| format!("test set: {e}"))?;
+    let options = FitOptions {
+        seed: active_set_seed(item.study_seed, &item.model, item.kind),
+        warm_start: item.warm_start.clone(),
+        ..base.clone()
+    };
+    let (fit_rows, score_rows): (Vec<usize>, Vec<usize>) = match item.kind {
+        WorkKind::Point => ((0..x_train.rows()).collect(), (0..x_test.rows()).collect()),
+        WorkKind::Bootstrap { rep } => {
+            bootstrap_indices(item.study_seed, &item.model, rep, x_train.rows(), x_test.rows())
+        }
+        WorkKind::Jackknife { left_out, .. } => {
+            if left_out >= x_train.rows() {
+                return Err(format!("jackknife row {left_out} is outside the {} training rows", x_train.rows()));
+            }
+            ((0..x_train.rows()).filter(|&i| i != left_out).collect(), (0..x_test.rows()).collect())
+        }
+    };
+    let x_fit = x_train.select_rows(&fit_rows);
+    let y_fit: Vec<f64> = fit_rows.iter().map(|&i| y_train[i]).collect();
+    let model = learn::fit(&x_fit, &y_fit, &options).map_err(|e| format!("fit: {e}"))?;
+    let predictions = model.predict_mean(&x_test).map_err(|e| format!("prediction: {e}"))?;
+    if let Some(row) = predictions.iter().position(|p| !p.is_finite()) {
+        return Err(format!("prediction: the fitted model gave a non-finite mean at test row {row}"));
+    }
+    let predicted: Vec<f64> = score_rows.iter().map(|&i| predictions[i]).collect();
+    let truth: Vec<f64> = score_rows.iter().map(|&i| y_test[i]).collect();
+    let r = learn::pearson(&predicted, &truth).map_err(|e| format!("Pearson r: {e}"))?;
+    let (point, model_file) = if item.kind == WorkKind::Point {
+        let file = model
+            .to_model_file()
+            .with_names(data.input_columns.clone(), data.target_column.clone())
+            .map_err(|e| format!("model file: {e}"))?;
+        let details = PointDetails {
+            hyperparameters: model.hyperparameters().clone(),
+            beta: model.beta().to_vec(),
+            test_predictions: predictions,
+        };
+        (Some(details), Some(file))
+    } else {
+        (None, None)
+    };
+    let record = ResultRecord { model: item.model.clone(), kind: item.kind, r: Some(r), error: None, point };
+    Ok(CompletedWork { record, model_file })
+}

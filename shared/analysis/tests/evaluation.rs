@@ -1,0 +1,137 @@
+//! The evaluation wired end to end on synthetic data: r and its BCa interval find a known
+//! relationship and find none in noise; items are reproducible; a restart runs only what the log
+//! lacks; the log refuses another run's header and drops a torn last line.
+
+mod common;
+
+use analysis::grid::{InputCombination, ModelKey, Setup, Target};
+use analysis::results_log::{read_log, record_line, LogError, LogHeader};
+use analysis::runner::{plan, run, total_items, EvaluationOptions, JackknifeChoice};
+use analysis::summary::summarise;
+use analysis::work::{ResultRecord, WorkKind};
+use analysis::Dataset;
+use common::synthetic_dataset;
+
+fn key(inputs: &str, target: Target) -> ModelKey {
+    ModelKey { setup: Setup::TransitTime { site: "LCA" }, inputs: InputCombination::parse(inputs).unwrap(), target }
+}
+
+fn small_options(bootstrap_reps: usize, jackknife_reps: usize) -> EvaluationOptions {
+    EvaluationOptions {
+        bootstrap_reps,
+        jackknife: JackknifeChoice::Partial { reps: jackknife_reps, corrected: false },
+        study_seed: 11,
+        ..EvaluationOptions::default()
+    }
+}
+
+#[test]
+fn bca_intervals_find_a_known_relationship_and_none_in_noise() {
+    let dataset = synthetic_dataset(80, 40, 9, 1);
+    let models =
+        plan(&dataset, &[key("ff", Target::AorticPulseWaveVelocity), key("p", Target::AorticPulseWaveVelocity)])
+            .unwrap();
+    let options = small_options(30, 15);
+    let records = run(&dataset, &models, &options, 2, Vec::new(), &mut |_, _| {}, &mut |_| Ok(())).unwrap();
+    assert_eq!(records.len(), 2 * (1 + 30 + 15));
+    let summaries = summarise(&models, &records, &options);
+    let (informative, noise) = (&summaries[0], &summaries[1]);
+    for s in &summaries {
+        assert!(s.problems.is_empty(), "{}: {:?}", s.key.name(), s.problems);
+        assert_eq!((s.bootstrap_used, s.jackknife_used), (30, 15));
+    }
+    let r = informative.r.unwrap();
+    let interval = informative.interval.unwrap();
+    assert!(r > 0.97, "aPWV from its own PTT: r = {r}");
+    assert!(interval.low > 0.9 && interval.low <= interval.high && interval.high <= 1.0, "{interval:?}");
+    let r_noise = noise.r.unwrap();
+    let noise_interval = noise.interval.unwrap();
+    assert!(r_noise.abs() < 0.45, "aPWV from noise: r = {r_noise}");
+    assert!(noise_interval.low < 0.3, "{noise_interval:?}");
+    assert_eq!(informative.left_out.not_accepted, 13, "every 9th of 120 rejected");
+    assert_eq!(informative.train_rows + informative.test_rows, 120 - 13);
+}
+
+#[test]
+fn rows_lacking_an_input_are_left_out_and_counted() {
+    let dataset = synthetic_dataset(30, 10, 0, 2);
+    let models = plan(&dataset, &[key("DAT", Target::StrokeVolume), key("HR", Target::StrokeVolume)]).unwrap();
+    assert_eq!((models[0].data.train_rows.len(), models[0].data.left_out.missing_train), (29, 1));
+    assert_eq!((models[1].data.train_rows.len(), models[1].data.left_out.missing_train), (30, 0));
+    let only_lca = Dataset::from_csv(
+        "subject,split,accepted,hr_bpm,apwv_m_s,dbp_mmhg,sbp_mmhg,sv_ml,LCA_ptt_ff_ms\n1,train,true,70,6,80,120,70,50\n",
+    )
+    .unwrap();
+    let absent = ModelKey { setup: Setup::TransitTime { site: "RFem" }, ..key("ff", Target::StrokeVolume) };
+    let refused = plan(&only_lca, &[absent.clone(), key("ff", Target::StrokeVolume)]).unwrap_err();
+    assert_eq!(refused.len(), 1);
+    assert_eq!(refused[0].to_string(), "model PTT_RFem/ff/SV: the dataset has no column `RFem_ptt_ff_ms`");
+    let empty = plan(&dataset, &[absent]).unwrap();
+    assert_eq!(
+        (empty[0].data.train_rows.len(), empty[0].data.left_out.missing_train),
+        (0, 30),
+        "an empty exported column"
+    );
+}
+
+#[test]
+fn a_restart_runs_only_the_items_the_log_lacks_and_reproduces_them() {
+    let dataset = synthetic_dataset(40, 20, 0, 3);
+    let models = plan(&dataset, &[key("ff+HR", Target::DiastolicPressure)]).unwrap();
+    let options = small_options(4, 3);
+    assert_eq!(total_items(&models, &options), 8);
+    let first = run(&dataset, &models, &options, 2, Vec::new(), &mut |_, _| {}, &mut |_| Ok(())).unwrap();
+    let header = LogHeader::new(&dataset.fingerprint(), &options);
+    let mut log = header.to_line();
+    let kept: Vec<&ResultRecord> =
+        first.iter().filter(|r| matches!(r.kind, WorkKind::Point | WorkKind::Bootstrap { rep: 1 })).collect();
+    for record in &kept {
+        log.push_str(&record_line(record));
+    }
+    log.push_str("{\"model\":\"PTT_LCA/ff+HR/DBP\",\"kind\":\"boo");
+    let previous = read_log(&log, &header).unwrap();
+    assert_eq!(previous.len(), 2, "the torn last line is dropped");
+    let mut ran = Vec::new();
+    let mut last_progress = (0, 0);
+    let second =
+        run(&dataset, &models, &options, 1, previous, &mut |done, total| last_progress = (done, total), &mut |done| {
+            ran.push(done.record.kind);
+            Ok(())
+        })
+        .unwrap();
+    assert_eq!(ran.len(), 6);
+    assert!(!ran.contains(&WorkKind::Point) && !ran.contains(&WorkKind::Bootstrap { rep: 1 }));
+    assert_eq!(last_progress, (8, 8));
+    let mut a: Vec<String> = first.iter().map(record_line).collect();
+    let mut b: Vec<String> = second.iter().map(record_line).collect();
+    a.sort();
+    b.sort();
+    assert_eq!(a, b, "every item gives the same record whichever run, thread or order computes it");
+}
+
+#[test]
+fn a_log_of_another_run_is_refused() {
+    let dataset = synthetic_dataset(10, 5, 0, 4);
+    let options = small_options(4, 3);
+    let header = LogHeader::new(&dataset.fingerprint(), &options);
+    let other = LogHeader::new(&synthetic_dataset(10, 5, 0, 5).fingerprint(), &options);
+    assert!(matches!(
+        read_log(&other.to_line(), &header),
+        Err(LogError::Mismatch { field: "dataset fingerprint", .. })
+    ));
+    let more_reps = LogHeader::new(&dataset.fingerprint(), &small_options(5, 3));
+    assert!(matches!(read_log(&more_reps.to_line(), &header), Err(LogError::Mismatch { field: "bootstrap reps", .. })));
+    let garbage = format!("{}not json\n{{}}\n", header.to_line());
+    assert!(matches!(read_log(&garbage, &header), Err(LogError::BadLine { line: 2, .. })));
+    assert!(matches!(read_log("{}\n", &header), Err(LogError::NotALog { .. })));
+    assert_eq!(read_log("", &header).unwrap(), []);
+}
+
+#[test]
+fn the_handler_can_stop_a_run() {
+    let dataset = synthetic_dataset(20, 10, 0, 6);
+    let models = plan(&dataset, &[key("ff", Target::SystolicPressure), key("p", Target::SystolicPressure)]).unwrap();
+    let outcome =
+        run(&dataset, &models, &small_options(0, 0), 1, Vec::new(), &mut |_, _| {}, &mut |_| Err("disk full".into()));
+    assert_eq!(outcome.unwrap_err().to_string(), "stopped: disk full");
+}
