@@ -30,6 +30,7 @@ mod model_file;
 mod normal;
 mod optimiser;
 mod pearson;
+mod prediction;
 mod random;
 
 pub use error::LearnError;
