@@ -7,7 +7,7 @@ use crate::model_data::LeftOut;
 use crate::runner::{EvaluationOptions, JackknifeChoice, PlannedModel};
 use crate::work::{PointDetails, ResultRecord, WorkKind};
 use learn::bootstrap::{bca_interval, Interval, JackknifeScale};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 /// One model's line of the tables, and what the report says about it.
 #[derive(Clone, Debug, PartialEq)]
@@ -30,8 +30,10 @@ pub struct ModelSummary {
 /// The summaries of `models`, in their order, from whatever records exist (a partial run gives
 /// point estimates without intervals).
 pub fn summarise(models: &[PlannedModel], records: &[ResultRecord], options: &EvaluationOptions) -> Vec<ModelSummary> {
+    // An item reported twice (a farm job that completed on two workers) counts once.
+    let mut seen = HashSet::new();
     let mut by_model: HashMap<&str, Vec<&ResultRecord>> = HashMap::new();
-    for record in records {
+    for record in records.iter().filter(|r| seen.insert((r.model.as_str(), r.kind))) {
         by_model.entry(record.model.as_str()).or_default().push(record);
     }
     models

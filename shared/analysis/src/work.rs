@@ -161,3 +161,28 @@ fn try_execute(dataset: &Dataset, item: &WorkItem, base: &FitOptions) -> Result<
     let record = ResultRecord { model: item.model.clone(), kind: item.kind, r: Some(r), error: None, point };
     Ok(CompletedWork { record, model_file })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_work_item_is_plain_json_for_a_farm_job() {
+        let item = WorkItem {
+            model: "PTT_LCA/ff+p/aPWV".into(),
+            kind: WorkKind::Jackknife { rep: 3, left_out: 17 },
+            study_seed: 9,
+            warm_start: Some(Hyperparameters { length_scales: vec![12.5, 30.0], signal_sd: 1.5, noise_sd: 0.25 }),
+        };
+        let json = serde_json::to_string(&item).unwrap();
+        assert_eq!(
+            json,
+            r#"{"model":"PTT_LCA/ff+p/aPWV","kind":"jackknife","rep":3,"left_out":17,"study_seed":9,"warm_start":{"length_scales":[12.5,30.0],"signal_sd":1.5,"noise_sd":0.25}}"#
+        );
+        assert_eq!(serde_json::from_str::<WorkItem>(&json).unwrap(), item);
+        let (train, test) = bootstrap_indices(9, &item.model, 4, 50, 20);
+        assert_eq!((train.len(), test.len()), (50, 20));
+        assert_eq!((train.clone(), test.clone()), bootstrap_indices(9, &item.model, 4, 50, 20), "keyed, not stateful");
+        assert_ne!(train, bootstrap_indices(9, &item.model, 5, 50, 20).0);
+    }
+}
