@@ -3,8 +3,9 @@
 # allows: every YAML parses; the Kubernetes manifests validate against the API schemas
 # (kubernetes-validate, if installed); every script passes `bash -n` and shellcheck, the shell
 # embedded in the manifests included; the systemd units pass `systemd-analyze verify`; the
-# compose file passes `docker compose config` (or docker-compose v1). A missing tool is reported
-# as skipped; a failing check makes the exit status non-zero.
+# compose file passes `docker compose config` (or docker-compose v1); with COORDINATOR_BIN and
+# WORKER_BIN set, the Slurm scripts run locally against the real binaries (slurm/local-smoke.sh).
+# A missing tool is reported as skipped; a failing check makes the exit status non-zero.
 # Tools: apt-get install -y shellcheck docker-compose; pip install pyyaml kubernetes-validate
 set -euo pipefail
 
@@ -124,6 +125,12 @@ if [[ ${#compose[@]} -gt 0 ]]; then
         "${compose[@]}" --project-directory "$deploy/docker" -f "$deploy/docker/compose.yaml" config --quiet
 else
     skip "compose: neither 'docker compose' nor docker-compose (apt-get install -y docker-compose)"
+fi
+# ---- the Slurm scripts with real binaries -----------------------------------------------------
+if [[ -n "${COORDINATOR_BIN:-}" && -n "${WORKER_BIN:-}" ]]; then
+    check "slurm scripts run locally (slurm/local-smoke.sh)" bash "$deploy/slurm/local-smoke.sh" "$COORDINATOR_BIN" "$WORKER_BIN"
+else
+    skip "slurm scripts run locally: set COORDINATOR_BIN and WORKER_BIN to run slurm/local-smoke.sh"
 fi
 skip "docker build/run and Slurm/Kubernetes runs: no engine, scheduler or cluster here"
 
