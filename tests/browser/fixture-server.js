@@ -10,8 +10,10 @@ const DASHBOARD = path.join(__dirname, "..", "..", "coordinator", "assets", "das
 const VIEWS = new Set(["status", "workers", "failures", "histograms", "examples"]);
 
 class FixtureServer {
-  constructor(set) {
+  // `prefix` ("" or e.g. "/farm"): serve under a path prefix, as a reverse proxy would.
+  constructor(set, prefix = "") {
     this.set = set;
+    this.prefix = prefix;
     // A view answered with HTTP 500, to show the page a coordinator that is up but failing.
     this.failingView = null;
     this.port = 0;
@@ -21,6 +23,11 @@ class FixtureServer {
 
   handle(request, response) {
     const url = new URL(request.url, "http://fixture");
+    if (!url.pathname.startsWith(this.prefix + "/")) {
+      response.writeHead(404, { "Content-Type": "application/json" });
+      return response.end(JSON.stringify({ code: "not_found", message: "no route " + url.pathname }));
+    }
+    url.pathname = url.pathname.slice(this.prefix.length);
     if (url.pathname === "/") {
       response.writeHead(200, { "Content-Type": "text/html; charset=utf-8" });
       return response.end(fs.readFileSync(DASHBOARD));

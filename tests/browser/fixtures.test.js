@@ -145,7 +145,7 @@ test("one view failing: 'partly updated', the other views still drawn, its secti
     await page.waitForFunction(() => document.getElementById("connection").dataset.state === "degraded",
                                null, { timeout: 10000 });
     assert.match(await textOf(page, "#connection"), /^partly updated · 1 view\(s\) failed/);
-    assert.equal(await page.getAttribute("#connection", "title"), "/api/v1/workers answered HTTP 500");
+    assert.equal(await page.getAttribute("#connection", "title"), "api/v1/workers answered HTTP 500");
     assert.equal(await page.locator("#workers tbody tr").count(), 3);
     // Every problem recorded is the deliberate 500 (its response and Chromium's console line).
     assert.ok(problems.length > 0);
@@ -153,6 +153,22 @@ test("one view failing: 'partly updated', the other views still drawn, its secti
     server.failingView = null;
     await page.waitForFunction(() => document.getElementById("connection").dataset.state === "live",
                                null, { timeout: 10000 });
+  } finally {
+    await page.close();
+    await server.stop();
+  }
+});
+
+test("behind a reverse proxy under a path prefix: the views are found relative to the page", async () => {
+  const server = new FixtureServer("populated", "/farm");
+  const base = await server.start();
+  const { page, problems } = await openRecordedPage(browser.context);
+  try {
+    await page.goto(base + "/farm/?poll_ms=" + POLL_MS);
+    await waitForText(page, "#count-succeeded", "30");
+    await page.locator("#examples figure").nth(2).waitFor();
+    assert.match(await textOf(page, "#connection"), /^live/);
+    assert.deepEqual(problems, []);
   } finally {
     await page.close();
     await server.stop();
