@@ -205,3 +205,35 @@ pub async fn serve(options: ServeOptions) -> Result<(), ServeError> {
     log("stopped");
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use std::os::unix::fs::PermissionsExt;
+
+    use super::*;
+
+    #[test]
+    fn a_second_lock_on_the_same_database_is_refused_until_the_first_is_dropped() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("farm.sqlite");
+        let first = lock_database(&db).unwrap();
+        let Err(ServeError::AlreadyRunning { holder, .. }) = lock_database(&db) else { panic!("locked twice") };
+        assert_eq!(holder, format!("pid {}", std::process::id()));
+        drop(first);
+        assert!(lock_database(&db).is_ok());
+    }
+
+    #[test]
+    fn the_token_is_created_once_with_mode_0600_and_read_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("farm.sqlite");
+        let token = load_or_create_token(&db).unwrap();
+        assert_eq!(token.len(), 64);
+        assert!(token.chars().all(|c| c.is_ascii_hexdigit()));
+        let mode = std::fs::metadata(beside(&db, ".token")).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o600);
+        assert_eq!(load_or_create_token(&db).unwrap(), token);
+        std::fs::write(beside(&db, ".token"), "short\n").unwrap();
+        assert!(matches!(load_or_create_token(&db), Err(ServeError::Study(_))));
+    }
+}

@@ -257,3 +257,56 @@ fn histograms_have_one_more_edge_than_bins_and_count_everything() {
     assert_eq!(constant.counts.iter().sum::<u64>(), 2);
     assert!(views::histogram(&[], 3).counts.is_empty());
 }
+
+const STUDY: &str = r#"
+name = "pair"
+seed = 5
+train_subjects = 1
+test_subjects = 1
+beats = 3
+train_discretization = "paper-train"
+test_discretization = "paper-test"
+[population]
+heart_rate_per_min = { mean = 60.0, percent = 10.0 }
+"#;
+
+#[tokio::test]
+async fn a_study_is_sampled_once_stored_and_a_conflicting_file_is_refused_by_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("farm.sqlite"), QueueSettings::default()).await.unwrap();
+    let study = protocol::farm::StudyFile::from_toml(STUDY).unwrap();
+    assert_eq!(create_study(&store, &study, &Millis(0)).await.unwrap(), Created::New { jobs: 2 });
+    assert_eq!(create_study(&store, &study, &Millis(1)).await.unwrap(), Created::AlreadyThere);
+    let mut other = study.clone();
+    other.seed = 6;
+    other.beats = 4;
+    let Err(QueueError::Study(message)) = create_study(&store, &other, &Millis(2)).await else { panic!() };
+    assert!(message.ends_with("differs from the study file in: seed, beats"), "{message}");
+    let LeaseResponse::Leased { spec: JobSpec::Simulate(spec), .. } =
+        lease(&store, &request("w"), &Millis(3)).await.unwrap()
+    else {
+        panic!()
+    };
+    assert_eq!((spec.subject_index, spec.beats, spec.split), (0, 3, protocol::farm::Split::Train));
+    // The stored parameters are the sampler's for (seed, index), with the override applied.
+    let sampler = population::Sampler::new(population_spec(&study).unwrap()).unwrap();
+    let expected = protocol::subject_to_json(&sampler.sample(5, 0).unwrap().subject);
+    assert_eq!(spec.subject, expected);
+    let hr: f64 = sqlx::query_scalar(
+        "SELECT json_extract(variables_json, '$.heart_rate_per_min') FROM jobs WHERE subject_index = 0",
+    )
+    .fetch_one(&store.reader)
+    .await
+    .unwrap();
+    assert!((30.0..90.0).contains(&hr), "{hr}");
+}
+
+#[test]
+fn unknown_or_mistyped_population_overrides_are_named() {
+    let mut study = protocol::farm::StudyFile::from_toml(STUDY).unwrap();
+    study.population.insert("heart_rate".into(), protocol::farm::PopulationOverride::Number(1.0));
+    study.population.insert("aortic_stiffening".into(), protocol::farm::PopulationOverride::Number(1.0));
+    let Err(QueueError::Study(message)) = population_spec(&study) else { panic!() };
+    assert!(message.contains("population.heart_rate: not a field"), "{message}");
+    assert!(message.contains("population.aortic_stiffening: expected { low"), "{message}");
+}
