@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The dashboard's headless-browser tests (Debian's Chromium driven by playwright-core):
 #   fixtures.test.js  the page against fixture views: populated, empty, coordinator down
-#   live.test.js      the page against a real `coordinator serve` with a noop study
-# Needs /usr/bin/chromium (apt-get install -y chromium) and node ≥ 20 with npm.
+#   live.test.js      the page against a real `coordinator serve`: a noop study, then a small one
+# Needs /usr/bin/chromium (apt-get install -y chromium) and node ≥ 20 with npm (playwright-core
+# 1.66 requires 20; Debian 12’s own nodejs is 18, this machine image has 20).
 # COORDINATOR_BIN names the coordinator binary; without it, it is built with the test-release
 # profile (a no-op after `cargo test --workspace --profile test-release`).
 # Screenshots go to $OUT_DIR (default: a temporary directory, printed).
@@ -17,7 +18,7 @@ if [[ ! -x "$chromium" ]]; then
     exit 2
 fi
 if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
-    echo "tests/browser/run.sh: node and npm are needed (Debian: apt-get install -y nodejs npm)" >&2
+    echo "tests/browser/run.sh: node ≥ 20 and npm are needed" >&2
     exit 2
 fi
 
