@@ -268,4 +268,18 @@ async fn a_simulate_result_is_validated_stored_and_served_with_its_waveforms() {
     assert_eq!(examples["examples"][0]["sites"][0]["name"], "left_carotid");
     let (_, histograms) = farm.get("/api/v1/histograms").await;
     assert_eq!(histograms["accepted"], 0);
+    let (second, token, _) = farm.lease("w").await;
+    let mut accepted = simulate_result(800, [800, 800]);
+    accepted["acceptance"] = json!({"accepted": true, "reasons": [], "reflection_coefficient": null});
+    let (status, _) =
+        farm.post(&format!("/api/v1/jobs/{second}/complete"), json!({"lease_token": token, "result": accepted})).await;
+    assert_eq!(status, StatusCode::OK);
+    let (_, histograms) = farm.get("/api/v1/histograms").await;
+    assert_eq!(histograms["accepted"], 1);
+    let variables = histograms["variables"].as_object().unwrap();
+    let names: Vec<&str> = variables.keys().map(String::as_str).collect();
+    assert_eq!(names, ["apwv_m_s", "co_l_min", "dbp_mmhg", "hr_bpm", "mbp_mmhg", "pp_mmhg", "sbp_mmhg", "sv_ml"]);
+    assert_eq!(variables["co_l_min"]["edges"], json!([4.54, 5.54]));
+    assert_eq!(variables["pp_mmhg"]["counts"], json!([1]));
+    assert_eq!(variables["mbp_mmhg"]["edges"][0], 92.5);
 }

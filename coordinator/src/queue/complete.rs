@@ -19,6 +19,16 @@ pub struct PreparedResult {
     waveforms: Option<EncodedWaveforms>,
     provenance: protocol::farm::Provenance,
     kind: &'static str,
+    /// HR, SV, aPWV, DBP, SBP, MBP of a simulate result (the histograms' columns).
+    measures: Option<[f64; 6]>,
+}
+
+/// The Fig. 5 measures of a result; MBP is the summary's aortic mean pressure, or the one-third
+/// rule if a worker did not send it.
+fn measures(result: &protocol::farm::SimulateResult) -> [f64; 6] {
+    let t = &result.targets;
+    let mbp = result.summary.get("aortic_mbp_mmhg").copied().unwrap_or(t.dbp_mmhg + (t.sbp_mmhg - t.dbp_mmhg) / 3.0);
+    [result.hr_bpm, t.sv_ml, t.apwv_m_s, t.dbp_mmhg, t.sbp_mmhg, mbp]
 }
 
 struct EncodedWaveforms {
@@ -72,6 +82,10 @@ impl PreparedResult {
             waveforms,
             provenance: result.provenance().clone(),
             kind: result.kind(),
+            measures: match result {
+                JobResult::Simulate(simulate) => Some(measures(simulate)),
+                JobResult::Noop(_) => None,
+            },
         }
     }
 
@@ -179,8 +193,9 @@ async fn insert_result(
     let p = &result.provenance;
     sqlx::query(
         "INSERT INTO results (job_id, token, checksum, result_json, accepted, code_version, host, worker_id, \
-         wall_time_s, discretization, time_step_s, beats, elements, received_ms) \
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+         wall_time_s, discretization, time_step_s, beats, elements, received_ms, \
+         hr_bpm, sv_ml, apwv_m_s, dbp_mmhg, sbp_mmhg, mbp_mmhg) \
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
     )
     .bind(job_id)
     .bind(token)
@@ -196,6 +211,12 @@ async fn insert_result(
     .bind(p.beats as i64)
     .bind(p.elements as i64)
     .bind(now.0)
+    .bind(result.measures.map(|m| m[0]))
+    .bind(result.measures.map(|m| m[1]))
+    .bind(result.measures.map(|m| m[2]))
+    .bind(result.measures.map(|m| m[3]))
+    .bind(result.measures.map(|m| m[4]))
+    .bind(result.measures.map(|m| m[5]))
     .execute(&mut **tx)
     .await?;
     for criterion in &result.rejections {

@@ -2,8 +2,6 @@
 //! and ETA, one job with its attempts, the workers, failures grouped by error, the Fig. 5
 //! histograms over accepted results and example waveforms.
 
-use std::collections::BTreeMap;
-
 use protocol::farm::{
     AcceptanceSummary, AttemptView, Example, ExampleSite, Examples, FailureGroup, Histogram, Histograms, JobCounts,
     JobInfo, JobView, StatusView, StudySummary, Waveforms, WorkerState, WorkerView, WorkersSummary,
@@ -290,28 +288,6 @@ pub async fn failures(store: &Store) -> Result<Vec<FailureGroup>, QueueError> {
         .collect())
 }
 
-/// The histogram variables of the paper's Fig. 5, from an accepted result's JSON.
-fn figure5_variables(result: &serde_json::Value) -> Option<[(&'static str, f64); 8]> {
-    let number = |v: &serde_json::Value| v.as_f64();
-    let hr = number(&result["hr_bpm"])?;
-    let sv = number(&result["targets"]["sv_ml"])?;
-    let dbp = number(&result["targets"]["dbp_mmhg"])?;
-    let sbp = number(&result["targets"]["sbp_mmhg"])?;
-    let apwv = number(&result["targets"]["apwv_m_s"])?;
-    // The aortic mean pressure of the summary; the one-third rule only if a worker omitted it.
-    let mbp = number(&result["summary"]["aortic_mbp_mmhg"]).unwrap_or(dbp + (sbp - dbp) / 3.0);
-    Some([
-        ("hr_bpm", hr),
-        ("sv_ml", sv),
-        ("co_l_min", hr * sv / 1000.0),
-        ("apwv_m_s", apwv),
-        ("mbp_mmhg", mbp),
-        ("pp_mmhg", sbp - dbp),
-        ("dbp_mmhg", dbp),
-        ("sbp_mmhg", sbp),
-    ])
-}
-
 /// Equal-width bins over the data's range (one bin of width 1 around a constant).
 pub fn histogram(values: &[f64], bins: usize) -> Histogram {
     let low = values.iter().copied().fold(f64::INFINITY, f64::min);
@@ -329,21 +305,29 @@ pub fn histogram(values: &[f64], bins: usize) -> Histogram {
     Histogram { edges, counts }
 }
 
-/// `GET /api/v1/histograms`.
+/// `GET /api/v1/histograms`: HR, SV, CO = HR·SV, aPWV, MBP, PP = SBP − DBP, DBP, SBP.
 pub async fn histograms(store: &Store) -> Result<Histograms, QueueError> {
-    let rows: Vec<String> =
-        sqlx::query_scalar("SELECT result_json FROM results WHERE accepted = 1").fetch_all(&store.reader).await?;
-    let mut columns: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-    for text in &rows {
-        let Ok(json) = serde_json::from_str::<serde_json::Value>(text) else { continue };
-        for (name, value) in figure5_variables(&json).into_iter().flatten() {
-            columns.entry(name.to_string()).or_default().push(value);
-        }
-    }
+    let rows: Vec<(f64, f64, f64, f64, f64, f64)> = sqlx::query_as(
+        "SELECT hr_bpm, sv_ml, apwv_m_s, dbp_mmhg, sbp_mmhg, mbp_mmhg FROM results \
+         WHERE accepted = 1 AND hr_bpm IS NOT NULL",
+    )
+    .fetch_all(&store.reader)
+    .await?;
+    let column = |f: &dyn Fn(&(f64, f64, f64, f64, f64, f64)) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+    let variables: [(&str, Vec<f64>); 8] = [
+        ("hr_bpm", column(&|r| r.0)),
+        ("sv_ml", column(&|r| r.1)),
+        ("co_l_min", column(&|r| r.0 * r.1 / 1000.0)),
+        ("apwv_m_s", column(&|r| r.2)),
+        ("mbp_mmhg", column(&|r| r.5)),
+        ("pp_mmhg", column(&|r| r.4 - r.3)),
+        ("dbp_mmhg", column(&|r| r.3)),
+        ("sbp_mmhg", column(&|r| r.4)),
+    ];
     let bins = (rows.len() as f64).sqrt().ceil().clamp(1.0, 30.0) as usize;
     Ok(Histograms {
         accepted: rows.len() as u64,
-        variables: columns.into_iter().map(|(name, values)| (name, histogram(&values, bins))).collect(),
+        variables: variables.into_iter().map(|(name, values)| (name.to_string(), histogram(&values, bins))).collect(),
     })
 }
 
