@@ -10,6 +10,7 @@ no subset of data). Predictions are OLS + GP means on the test rows.
 Usage (the CSV is written by `cargo bench -p learn --bench gp_fit`, path printed first):
   OMP_NUM_THREADS=1 /work/venv-oracle/bin/python tools/oracle/sklearn_bench.py DATA.csv [--rows N]
 --rows N fits on the first N training rows only (a smaller stand-in when time is short).
+Wall and CPU (process) time are both printed: on a shared machine the CPU time is the fair one.
 """
 
 import argparse
@@ -48,16 +49,17 @@ def main():
         evaluations.append(result.nfev)
         return result.x, result.fun
 
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     ols = LinearRegression().fit(x, y)
     residual = y - ols.predict(x)
     kernel = ConstantKernel(residual.var() / 2) * Matern(length_scale=x.std(axis=0), nu=1.5) + WhiteKernel(residual.var() / 2)
     gp = GaussianProcessRegressor(kernel, optimizer=lbfgsb, n_restarts_optimizer=0, normalize_y=False, random_state=0)
     gp.fit(x, residual)
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     r = stats.pearsonr(ols.predict(x_test) + gp.predict(x_test), y_test).statistic
-    print(f"scikit-learn {sklearn.__version__}: n = {len(y)}, d = {x.shape[1]}: {seconds:.1f} s per fit, "
-          f"{sum(evaluations)} evaluations ({seconds / max(1, sum(evaluations)):.2f} s each), test r = {r:.4f}")
+    count = max(1, sum(evaluations))
+    print(f"scikit-learn {sklearn.__version__}: n = {len(y)}, d = {x.shape[1]}: {seconds:.1f} s wall, {cpu:.1f} s CPU "
+          f"per fit, {sum(evaluations)} evaluations ({cpu / count:.2f} CPU s each), test r = {r:.4f}")
     print(f"kernel: {gp.kernel_}")
 
 

@@ -9,6 +9,9 @@
 //! amounts. The same rows go to `data.csv` under the bench's temporary folder for
 //! `tools/oracle/sklearn_bench.py`.
 //!
+//! First an exact fit on the first 2000 training rows, the like-for-like comparison with
+//! `tools/oracle/sklearn_bench.py --rows 2000`.
+//!
 //! `cargo bench -p learn --bench gp_fit` (LEARN_BENCH_FITS, default 3, sets the repetitions).
 
 use learn::bootstrap::resample_indices;
@@ -18,6 +21,24 @@ use std::time::Instant;
 
 const TRAINING_ROWS: usize = 5222;
 const TEST_ROWS: usize = 1800;
+
+/// CPU seconds of this process (user + system, /proc/self/stat fields 14 and 15, in the kernel's
+/// USER_HZ = 100 ticks). On a shared, oversubscribed machine wall time measures the neighbours;
+/// CPU time is what a core-hour buys. Every fit here is single-threaded.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").expect("/proc/self/stat");
+    let after_name = &stat[stat.rfind(')').expect("stat format") + 2..];
+    let fields: Vec<&str> = after_name.split_whitespace().collect();
+    let ticks: u64 = fields[11].parse::<u64>().unwrap() + fields[12].parse::<u64>().unwrap();
+    ticks as f64 / 100.0
+}
+
+/// Wall and CPU seconds of `work`.
+fn timed<T>(work: impl FnOnce() -> T) -> (T, f64, f64) {
+    let (wall, cpu) = (Instant::now(), cpu_seconds());
+    let result = work();
+    (result, wall.elapsed().as_secs_f64(), cpu_seconds() - cpu)
+}
 
 struct Generator(u64);
 
@@ -79,16 +100,28 @@ fn main() {
     write_csv(&csv, [("train", &train_x, &train_y), ("test", &test_x, &test_y)]).expect("bench data written");
     println!("data: {} ({TRAINING_ROWS} train, {TEST_ROWS} test, d = 5)", csv.display());
 
+    // Like for like with scikit-learn's exact fit on the first 2000 rows (sklearn_bench.py --rows).
+    let exact_rows: Vec<usize> = (0..2000).collect();
+    let exact_y: Vec<f64> = exact_rows.iter().map(|&i| train_y[i]).collect();
+    let (exact, wall, cpu) =
+        timed(|| fit(&train_x.select_rows(&exact_rows), &exact_y, &FitOptions::default()).expect("exact fit"));
+    let r = pearson(&exact.predict_mean(&test_x).expect("predict"), &test_y).expect("r");
+    let evaluations = exact.summary().evaluations;
+    println!(
+        "exact fit on the first 2000 rows: {wall:.2} s wall, {cpu:.2} s CPU, {evaluations} evaluations \
+         ({:.3} CPU s each), test r = {r:.4}",
+        cpu / evaluations as f64
+    );
+
     let mut point_estimate = None;
     for repetition in 0..repetitions {
         let options = FitOptions { seed: repetition as u64, ..FitOptions::default() };
-        let start = Instant::now();
-        let model = fit(&train_x, &train_y, &options).expect("fit");
-        let fitted = start.elapsed().as_secs_f64();
+        let (model, wall, cpu) = timed(|| fit(&train_x, &train_y, &options).expect("fit"));
         let r = pearson(&model.predict_mean(&test_x).expect("predict"), &test_y).expect("r");
         let s = model.summary();
         println!(
-            "cold fit {repetition}: {fitted:.2} s ({} iterations, {} evaluations, converged {}), test r = {r:.4}",
+            "cold fit {repetition}: {wall:.2} s wall, {cpu:.2} s CPU ({} iterations, {} evaluations, converged {}), \
+             test r = {r:.4}",
             s.iterations, s.evaluations, s.converged
         );
         point_estimate.get_or_insert(model);
@@ -96,7 +129,7 @@ fn main() {
     let point_estimate = point_estimate.expect("at least one fit");
     let mut rep_seconds = Vec::new();
     for rep in 0..repetitions as u64 {
-        let start = Instant::now();
+        let (wall, cpu) = (Instant::now(), cpu_seconds());
         let train = resample_indices(TRAINING_ROWS, 1, rep);
         let test = resample_indices(TEST_ROWS, 2, rep);
         let y: Vec<f64> = train.iter().map(|&i| train_y[i]).collect();
@@ -109,10 +142,11 @@ fn main() {
         let predicted = model.predict_mean(&test_x.select_rows(&test)).expect("predict");
         let truth: Vec<f64> = test.iter().map(|&i| test_y[i]).collect();
         let r = pearson(&predicted, &truth).expect("r");
-        let seconds = start.elapsed().as_secs_f64();
-        println!("bootstrap rep {rep}: {seconds:.2} s ({} evaluations), r = {r:.4}", model.summary().evaluations);
-        rep_seconds.push(seconds);
+        let (wall, cpu) = (wall.elapsed().as_secs_f64(), cpu_seconds() - cpu);
+        let evaluations = model.summary().evaluations;
+        println!("bootstrap rep {rep}: {wall:.2} s wall, {cpu:.2} s CPU ({evaluations} evaluations), r = {r:.4}");
+        rep_seconds.push(cpu);
     }
     let mean = rep_seconds.iter().sum::<f64>() / rep_seconds.len() as f64;
-    println!("bootstrap: {mean:.2} s per rep, {:.0} reps per core-hour", 3600.0 / mean);
+    println!("bootstrap: {mean:.2} CPU s per rep, {:.0} reps per core-hour", 3600.0 / mean);
 }

@@ -69,8 +69,9 @@ impl Inputs {
     }
 
     /// The rows at `indices`, in that order, repeats allowed (a bootstrap resample). Panics on an
-    /// index out of range, like slice indexing; an empty `indices` gives a one-row-short matrix
-    /// only through [`Inputs::new`]'s check, so callers pass at least one index.
+    /// index out of range, like slice indexing (indices are the caller's, not data). An empty
+    /// `indices` gives a matrix of zero rows, which [`crate::fit`] refuses as too few rows and
+    /// prediction answers with no predictions.
     pub fn select_rows(&self, indices: &[usize]) -> Inputs {
         let mut values = Vec::with_capacity(indices.len() * self.columns);
         for &i in indices {

@@ -76,6 +76,15 @@ fn a_warm_start_reaches_the_same_optimum_in_fewer_evaluations() {
 }
 
 #[test]
+fn a_parallel_fit_reaches_the_sequential_optimum() {
+    let (x, y, _) = known_relationship(200, 12);
+    let sequential = fit(&x, &y, &FitOptions::default()).unwrap();
+    let parallel = fit(&x, &y, &FitOptions { threads: 2, ..FitOptions::default() }).unwrap();
+    let (a, b) = (sequential.negative_log_likelihood(), parallel.negative_log_likelihood());
+    assert!((a - b).abs() <= 1e-8 * a.abs(), "sequential NLL {a}, parallel {b}");
+}
+
+#[test]
 fn subset_of_data_estimates_on_the_active_set_and_predicts_with_all_rows() {
     let (x, y, _) = known_relationship(300, 4);
     let options = FitOptions { active_set_size: 120, seed: 9, ..FitOptions::default() };
