@@ -23,10 +23,12 @@ pub async fn lease(store: &Store, request: &LeaseRequest, clock: &dyn Clock) -> 
     }
     let token = new_token();
     let expires = now.plus_seconds(store.settings.lease_ttl_s);
+    // The claim names its index: the planner would otherwise pick `(state, not_before_ms)` and
+    // sort every queued job by id (150 ms a lease at the paper's 11 778 jobs instead of 0.03 ms).
     let claimed: Option<(i64, i64, String)> = sqlx::query_as(
         "UPDATE jobs SET state = 'leased', attempts = attempts + 1, lease_token = ?1, lease_expires_ms = ?2, \
          lease_worker = ?3, updated_ms = ?4 \
-         WHERE id = (SELECT id FROM jobs WHERE state = 'queued' AND not_before_ms <= ?4 AND attempts < max_attempts \
+         WHERE id = (SELECT id FROM jobs INDEXED BY jobs_queued_ready WHERE state = 'queued' AND not_before_ms <= ?4 AND attempts < max_attempts \
                      ORDER BY id LIMIT 1) \
          RETURNING id, attempts, spec_json",
     )
@@ -126,7 +128,7 @@ async fn racy_lease(store: &Store, request: &LeaseRequest, clock: &dyn Clock) ->
     let mut tx = store.begin_write().await?;
     let quarantined = upsert_worker(&mut tx, request, now).await?;
     let candidate: Option<i64> = sqlx::query_scalar(
-        "SELECT id FROM jobs WHERE state = 'queued' AND not_before_ms <= ? AND attempts < max_attempts ORDER BY id LIMIT 1",
+        "SELECT id FROM jobs INDEXED BY jobs_queued_ready WHERE state = 'queued' AND not_before_ms <= ? AND attempts < max_attempts ORDER BY id LIMIT 1",
     )
     .bind(now.0)
     .fetch_optional(&mut *tx)

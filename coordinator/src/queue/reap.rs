@@ -21,7 +21,8 @@ pub async fn reap(store: &Store, clock: &dyn Clock) -> Result<Reaped, QueueError
     let mut tx = store.begin_write().await?;
     let now = clock.now();
     let expired: Vec<(i64, String, i64)> = sqlx::query_as(
-        "SELECT id, lease_token, lease_expires_ms FROM jobs WHERE state = 'leased' AND lease_expires_ms <= ?",
+        "SELECT id, lease_token, lease_expires_ms FROM jobs INDEXED BY jobs_leased \
+         WHERE state = 'leased' AND lease_expires_ms <= ?",
     )
     .bind(now.0)
     .fetch_all(&mut *tx)
