@@ -169,6 +169,17 @@ fn bad_data_is_refused_with_what_and_where() {
     );
     let two_rows = Inputs::from_rows(&[vec![0.0], vec![1.0]]).unwrap();
     assert!(matches!(fit(&two_rows, &[0.0, 1.0], &FitOptions::default()), Err(LearnError::TooFewRows { .. })));
+    let (x, y, _) = known_relationship(30, 13);
+    let small_limit = FitOptions { exact_prediction_limit: 20, ..FitOptions::default() };
+    assert_eq!(
+        fit(&x, &y, &small_limit).unwrap_err(),
+        LearnError::TooManyRowsForExactPrediction { rows: 30, limit: 20 }
+    );
+    let tiny_active_set = FitOptions { active_set_size: 4, ..FitOptions::default() };
+    assert!(matches!(
+        fit(&x, &y, &tiny_active_set),
+        Err(LearnError::InvalidOption { what: "fit: active_set_size", .. })
+    ));
     let model = fit(&constant_column.select_rows(&[0, 1, 2, 3]), &[0.0, 1.0, 3.0, 2.0], &FitOptions::default());
     assert!(model.is_err(), "a constant column is refused on a subset too");
 }
