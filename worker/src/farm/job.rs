@@ -34,7 +34,7 @@ pub async fn run_lease(farm: Arc<Farm>, lease: Lease, slot: OwnedSemaphorePermit
         JobSpec::Noop(_) => "noop".to_string(),
     };
     log.line(&format!(
-        "leased job {} attempt {}: {kind}; lease {:.0} s, heartbeat every {:.1} s",
+        "leased job {} attempt {}: {kind}; lease {:.1} s, heartbeat every {:.1} s",
         lease.job_id, lease.attempt, lease.lease_expires_in_s, lease.heartbeat_interval_s
     ));
     let outcome = match &lease.spec {
@@ -56,18 +56,23 @@ pub async fn run_lease(farm: Arc<Farm>, lease: Lease, slot: OwnedSemaphorePermit
             None => return,
         },
     };
-    // The compute slot is free once the work is done; uploading does not hold it.
-    drop(slot);
+    // The slot is free again once the outcome is safe: a result on disk in the spool, a failure
+    // reported. Uploading a spooled result does not hold it.
     match outcome {
         WorkOutcome::Finished(result) => {
             let value = serde_json::to_value(&*result).expect("a job result serialises");
-            let entry = match farm.spool.write(lease.job_id as u64, &lease.lease_token, &value) {
+            // An fsync can take a while on a busy disk: off the async threads that heartbeat.
+            let (spool, job_id, token, copy) =
+                (farm.spool.clone(), lease.job_id as u64, lease.lease_token.clone(), value.clone());
+            let written = tokio::task::spawn_blocking(move || spool.write(job_id, &token, &copy)).await;
+            let entry = match written.expect("the spool write does not panic") {
                 Ok(entry) => Some(entry),
                 Err(e) => {
                     log.line(&format!("job {}: {e}; uploading without a spool copy", lease.job_id));
                     None
                 }
             };
+            drop(slot);
             upload_result(&farm, lease.job_id, &lease.lease_token, &value, entry.as_ref(), &log).await;
         }
         WorkOutcome::Failed { permanent, error } => {
@@ -77,6 +82,7 @@ pub async fn run_lease(farm: Arc<Farm>, lease: Lease, slot: OwnedSemaphorePermit
                 if permanent { "permanent" } else { "retryable" }
             ));
             report_failure(&farm, &lease, permanent, &error, &log).await;
+            drop(slot);
         }
     }
 }
@@ -105,8 +111,8 @@ async fn compute_with_heartbeats(farm: &Arc<Farm>, lease: &Lease, log: &JobLog) 
                 Ok(reply) if reply.cancel => {
                     log.line(&format!("job {id}: cancelled by the coordinator; stopping and releasing"));
                     cancel.cancel();
-                    let _ = answer.await;
                     release(farm, lease, log).await;
+                    let _ = answer.await;
                     return None;
                 }
                 Ok(_) => {}
@@ -116,20 +122,22 @@ async fn compute_with_heartbeats(farm: &Arc<Farm>, lease: &Lease, log: &JobLog) 
                     let _ = answer.await;
                     return None;
                 }
-                Err(ApiError::Unauthorized(message) | ApiError::Quarantined(message)) => {
-                    log.line(&format!("job {id}: heartbeat refused: {message}"));
+                Err(refused @ (ApiError::Unauthorized(_) | ApiError::Quarantined(_))) => {
+                    log.line(&format!("job {id}: heartbeat refused: {refused}"));
                     farm.stop(Stop::Exit, ExitReason::BadConfiguration);
                 }
                 // The lease runs on; the coordinator decides when it has expired.
                 Err(error) => log.line(&format!("job {id}: heartbeat failed: {error}")),
             },
             _ = reached(&mut stop, Stop::Draining) => {
+                // Released first, so that the job is back in the queue while the simulation
+                // unwinds (within one progress report) rather than after.
                 cancel.cancel();
-                let _ = answer.await;
                 if farm.stopping() == Stop::Draining {
-                    log.line(&format!("job {id}: draining; simulation stopped, releasing"));
+                    log.line(&format!("job {id}: draining; stopping the simulation and releasing"));
                     release(farm, lease, log).await;
                 }
+                let _ = answer.await;
                 return None;
             }
         }
@@ -164,8 +172,8 @@ pub async fn upload_result(
                 }
                 return;
             }
-            Err(ApiError::Unauthorized(message) | ApiError::Quarantined(message)) => {
-                log.line(&format!("job {job_id}: result refused, kept in the spool: {message}"));
+            Err(refused @ (ApiError::Unauthorized(_) | ApiError::Quarantined(_))) => {
+                log.line(&format!("job {job_id}: result refused, kept in the spool: {refused}"));
                 farm.stop(Stop::Exit, ExitReason::BadConfiguration);
                 return;
             }
@@ -179,7 +187,9 @@ pub async fn upload_result(
             }
             Err(refused @ (ApiError::LeaseLost(_) | ApiError::Rejected { .. })) => {
                 log.line(&format!("job {job_id}: result refused for good: {refused}"));
-                if matches!(refused, ApiError::Rejected { .. }) {
+                // 400/413: the result itself is wrong, a bug worth a failure report. 409: the job
+                // moved on (cancelled, or the token is unknown): nothing to report.
+                if matches!(refused, ApiError::Rejected { status, .. } if status != 409) {
                     let error = format!("the coordinator rejected the result: {refused}");
                     let request = fail_request(lease_token, true, &error, log);
                     send_failure(farm, job_id, &request, log).await;

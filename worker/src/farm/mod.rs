@@ -159,3 +159,53 @@ pub fn run(args: FarmArgs) -> ExitCode {
     runtime.shutdown_timeout(Duration::from_millis(200));
     ExitCode::from(reason.code())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args() -> FarmArgs {
+        FarmArgs {
+            url: Some("http://127.0.0.1:8080".into()),
+            token_file: None,
+            slots: None,
+            spool: PathBuf::from("spool"),
+            worker_id: None,
+            unreachable_budget_s: 300.0,
+            drain_grace_s: 10.0,
+        }
+    }
+
+    #[test]
+    fn every_configuration_problem_is_reported_at_once() {
+        let given = FarmArgs {
+            url: Some("https://farm.example:8443".into()),
+            slots: Some(0),
+            drain_grace_s: f64::NAN,
+            ..args()
+        };
+        let problems = given.check().unwrap_err();
+        for part in
+            ["plain HTTP only", "--token-file (or PULSEFARM_TOKEN_FILE) is required", "--slots", "--drain-grace-s"]
+        {
+            assert!(problems.contains(part), "{part}: {problems}");
+        }
+        let problems = FarmArgs { url: Some("127.0.0.1:8080".into()), ..args() }.check().unwrap_err();
+        assert!(problems.contains("is not an http:// URL"), "{problems}");
+    }
+
+    #[test]
+    fn the_token_is_read_and_trimmed_and_an_empty_file_is_refused() {
+        let dir = std::env::temp_dir().join(format!("pulsefarm-farm-args-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let token = dir.join("token");
+        std::fs::write(&token, "  abc123\n").unwrap();
+        let config = FarmArgs { token_file: Some(token.clone()), ..args() }.check().unwrap();
+        assert_eq!(config.token, "abc123");
+        assert_eq!(config.unreachable_budget, Duration::from_secs(300));
+        std::fs::write(&token, "\n").unwrap();
+        let problems = FarmArgs { token_file: Some(token), ..args() }.check().unwrap_err();
+        assert!(problems.contains("the file is empty"), "{problems}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

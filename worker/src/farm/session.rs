@@ -137,7 +137,7 @@ pub async fn run_session(config: FarmConfig) -> ExitReason {
         stop,
         reason: std::sync::Mutex::new(None),
     });
-    tokio::spawn(watch_signals(Arc::clone(&farm)));
+    tokio::spawn(watch_signals(Arc::clone(&farm), config.drain_grace));
     tokio::spawn(watch_reachability(Arc::clone(&farm), config.unreachable_budget));
     resend_spool(&farm).await;
     let mut tasks = JoinSet::new();
@@ -221,8 +221,8 @@ async fn lease_loop(farm: &Arc<Farm>, slots: usize, tasks: &mut JoinSet<()>) {
                 log_line("the coordinator says the study is done: no job queued or leased");
                 farm.stop(Stop::Draining, ExitReason::StudyDone);
             }
-            Err(ApiError::Unauthorized(message) | ApiError::Quarantined(message)) => {
-                log_line(&format!("lease refused: {message}"));
+            Err(refused @ (ApiError::Unauthorized(_) | ApiError::Quarantined(_))) => {
+                log_line(&format!("lease refused: {refused}"));
                 farm.stop(Stop::Exit, ExitReason::BadConfiguration);
             }
             Err(ApiError::Unreachable(message)) => {
@@ -257,7 +257,9 @@ async fn finish(farm: &Farm, mut tasks: JoinSet<()>, grace: Duration) -> ExitRea
     reason
 }
 
-async fn watch_signals(farm: Arc<Farm>) {
+/// The first signal drains, and ends the session once the grace is over whatever is still
+/// being sent (a start-up resend included); a second signal ends it at once.
+async fn watch_signals(farm: Arc<Farm>, grace: Duration) {
     use tokio::signal::unix::{signal, SignalKind};
     let (Ok(mut terminate), Ok(mut interrupt)) = (signal(SignalKind::terminate()), signal(SignalKind::interrupt()))
     else {
@@ -272,6 +274,11 @@ async fn watch_signals(farm: Arc<Farm>) {
         if count == 1 {
             log_line(&format!("{name}: draining (no new leases; unfinished jobs released)"));
             farm.stop(Stop::Draining, ExitReason::Drained);
+            let farm = Arc::clone(&farm);
+            tokio::spawn(async move {
+                tokio::time::sleep(grace).await;
+                farm.stop(Stop::Exit, ExitReason::Drained);
+            });
         } else {
             log_line(&format!("{name} again: exiting now"));
             farm.stop(Stop::Exit, ExitReason::Drained);
