@@ -67,3 +67,39 @@ fn a_second_coordinator_on_the_same_database_is_refused() {
     assert_eq!(count(&coordinator.status(), "succeeded"), 3);
     coordinator.assert_finished_and_consistent();
 }
+
+#[test]
+fn permanent_failures_are_not_retried_and_retryable_ones_use_their_attempts() {
+    let coordinator = serve_noop(
+        "failures",
+        "4",
+        &["--test-fail", "permanent:0", "--test-fail", "retryable:1", "--max-attempts", "2", "--quarantine-after", "5"],
+    );
+    let mut worker = Worker::start(&coordinator, "failures", &["--slots", "1"]);
+    worker.assert_exits_with(0, Duration::from_secs(30));
+    let status = coordinator.status();
+    assert_eq!((count(&status, "succeeded"), count(&status, "failed")), (2, 2), "{status}");
+    let attempts_of = |subject: u64| {
+        let jobs: Vec<serde_json::Value> = (1..=4).map(|id| coordinator.get(&format!("/api/v1/jobs/{id}"))).collect();
+        let job = jobs.into_iter().find(|j| j["job"]["subject_index"] == subject).expect("the job exists");
+        (job["job"]["state"].as_str().unwrap().to_string(), job["attempts"].as_array().unwrap().len())
+    };
+    assert_eq!(attempts_of(0), ("failed".to_string(), 1), "a permanent failure is never retried");
+    assert_eq!(attempts_of(1), ("failed".to_string(), 2), "a retryable failure uses max_attempts");
+    assert!(worker.log().contains("failed (permanent)") && worker.log().contains("failed (retryable)"));
+    coordinator.assert_finished_and_consistent();
+}
+
+#[test]
+fn a_worker_that_fails_job_after_job_is_quarantined_and_exits_78() {
+    let coordinator = serve_noop(
+        "quarantine",
+        "6",
+        &["--test-fail", "retryable:0,1,2,3,4,5", "--max-attempts", "10", "--quarantine-after", "3"],
+    );
+    let mut worker = Worker::start(&coordinator, "quarantine", &["--slots", "1"]);
+    worker.assert_exits_with(78, Duration::from_secs(30));
+    assert!(worker.log().contains("quarantined (403)"), "{}", worker.log());
+    assert_eq!(coordinator.status()["workers"]["quarantined"], 1);
+    coordinator.assert_consistent();
+}

@@ -233,12 +233,12 @@ mod tests {
 
     #[test]
     fn a_short_real_run_becomes_the_same_row_as_summary_json() {
-        // About 10 s optimised; minutes unoptimised.
+        // About 10 s optimised, minutes unoptimised. (The worker's whole path, simulate_job
+        // included, runs in the system test tests/farm/real_jobs.rs.)
         if std::env::var_os("RUN_SLOW_TESTS").is_none() {
             eprintln!("skipped: set RUN_SLOW_TESTS=1 to run a two-beat simulation");
             return;
         }
-        let spec = baseline_spec();
         let subject = crate::simulate::with_beats(anatomy::Subject::baseline(), 2).unwrap();
         let settings = crate::simulate::run_settings(Discretization::PaperTrain, Some(1e-5)).unwrap();
         let run = simulate::run_subject(&subject, &settings, &mut |_| {}).unwrap();
@@ -268,12 +268,6 @@ mod tests {
         assert_eq!(waveforms.sites.len(), simulate::SITES.len());
         let recorded = &run.last_beat.sites[0].pressure_pa;
         assert_eq!(waveforms.sites[0].pressure_pa[10], recorded[100], "1 ms samples are the 0.1 ms record's");
-        // The worker's own path, end to end, gives the same numbers.
-        let outcome = simulate_job(&spec, &identity(), &JobLog::default(), &CancelFlag::default());
-        let WorkOutcome::Finished(job_result) = outcome else { panic!("{outcome:?}") };
-        let JobResult::Simulate(job_result) = *job_result else { panic!("a simulate result") };
-        assert_eq!(job_result.targets, result.targets);
-        assert_eq!(job_result.waveforms, result.waveforms);
     }
 
     #[test]
