@@ -106,8 +106,18 @@ impl Coordinator {
         let addr = format!("127.0.0.1:{}", free_loopback_port());
         command.arg("serve").arg("--db").arg(&self.db).args(["--listen", &addr]).args(&self.args);
         let mut child = command.stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
-        let status =
-            poll_until("the second coordinator to exit", Duration::from_secs(20), || child.try_wait().unwrap());
+        let deadline = Instant::now() + Duration::from_secs(20);
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if Instant::now() > deadline {
+                let _ = child.kill();
+                let _ = child.wait();
+                panic!("a second coordinator on the same database kept running");
+            }
+            std::thread::sleep(Duration::from_millis(25));
+        };
         let mut stderr = String::new();
         std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut stderr).unwrap();
         (status, stderr)

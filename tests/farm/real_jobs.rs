@@ -1,5 +1,6 @@
-//! One real subject through the farm, with the faults that need a job that takes a while: a
-//! worker drained by SIGTERM mid-simulation (exit 0, the job released, no attempt used), one
+//! Real subjects through the farm, with the faults that need a job that takes a while: a job
+//! cancelled mid-simulation (the worker stops it and goes on), a worker drained by SIGTERM
+//! mid-simulation (exit 0, the job released, no attempt used), one
 //! killed −9 mid-simulation (the lease expires, the job is re-run), one paused (SIGSTOP) past its
 //! lease and resumed (its heartbeat is refused, it stops and leases again), and finally the
 //! result itself: the database row of a real run.
@@ -16,7 +17,7 @@ use super::harness::{count, farm_dir, poll_until, signal, Coordinator, Worker, F
 const STUDY: &str = r#"
 name = "farm-system-test"
 seed = 20190101
-train_subjects = 1
+train_subjects = 2
 test_subjects = 0
 beats = 2
 train_discretization = "paper-train"
@@ -25,12 +26,13 @@ max_attempts = 5
 time_step_s = 1e-5
 "#;
 
-/// Waits until `worker` holds the study's one job and returns that job's id.
-fn wait_until_leased_by(coordinator: &Coordinator, worker: &str) -> i64 {
-    poll_until(&format!("{worker} to lease the job"), Duration::from_secs(30), || {
+/// Waits until `worker` holds a job other than `except` and returns its id.
+fn wait_until_leased_by(coordinator: &Coordinator, worker: &str, except: Option<i64>) -> i64 {
+    poll_until(&format!("{worker} to lease a job"), Duration::from_secs(30), || {
         let workers = coordinator.get("/api/v1/workers");
         let mine = workers.as_array()?.iter().find(|w| w["worker_id"] == worker)?.clone();
-        mine["leased_jobs"].as_array()?.first()?.as_i64()
+        let leased = mine["leased_jobs"].as_array()?.iter().filter_map(|id| id.as_i64());
+        leased.filter(|id| Some(*id) != except).next()
     })
 }
 
@@ -43,15 +45,21 @@ fn outcomes(coordinator: &Coordinator, job: i64) -> Vec<String> {
 }
 
 #[test]
-fn a_real_subject_survives_drain_kill_and_pause_and_is_recorded_once() {
+fn real_subjects_survive_cancel_drain_kill_and_pause_and_are_recorded_once() {
     let dir = farm_dir("real-subject");
     let study = dir.join("study.toml");
     std::fs::write(&study, STUDY).unwrap();
     let coordinator = Coordinator::serve(&dir, &[&["--study", study.to_str().unwrap()], FAST_QUEUE].concat());
 
-    // SIGTERM mid-simulation: released at once, not failed, and no attempt used.
+    // Cancelled mid-simulation: the worker hears it on a heartbeat, stops, and takes the other job.
     let mut drained = Worker::start(&coordinator, "real-drained", &["--slots", "1"]);
-    let job = wait_until_leased_by(&coordinator, "real-drained");
+    let cancelled = wait_until_leased_by(&coordinator, "real-drained", None);
+    let answer = coordinator.post(&format!("/api/v1/jobs/{cancelled}/cancel"), &serde_json::json!({}));
+    assert_eq!(answer.status, 200, "{}", answer.body);
+    let job = wait_until_leased_by(&coordinator, "real-drained", Some(cancelled));
+    assert!(drained.log().contains("cancelled by the coordinator"), "{}", drained.log());
+
+    // SIGTERM mid-simulation: released at once, not failed, and no attempt used.
     signal(drained.pid(), "TERM");
     drained.assert_exits_with(0, Duration::from_secs(20));
     assert!(drained.log().contains("released"), "{}", drained.log());
@@ -60,7 +68,7 @@ fn a_real_subject_survives_drain_kill_and_pause_and_is_recorded_once() {
 
     // kill −9 mid-simulation: the lease expires and the reaper puts the job back.
     let mut killed = Worker::start(&coordinator, "real-killed", &["--slots", "1"]);
-    assert_eq!(wait_until_leased_by(&coordinator, "real-killed"), job);
+    assert_eq!(wait_until_leased_by(&coordinator, "real-killed", None), job);
     killed.kill();
     coordinator
         .wait_for_status("the killed worker's lease to expire", Duration::from_secs(20), |s| count(s, "queued") == 1);
@@ -69,7 +77,7 @@ fn a_real_subject_survives_drain_kill_and_pause_and_is_recorded_once() {
     // Paused past the lease, then resumed: the stale heartbeat is refused, the worker stops that
     // run, leases the job again and finishes it.
     let mut paused = Worker::start(&coordinator, "real-paused", &["--slots", "1"]);
-    assert_eq!(wait_until_leased_by(&coordinator, "real-paused"), job);
+    assert_eq!(wait_until_leased_by(&coordinator, "real-paused", None), job);
     signal(paused.pid(), "STOP");
     coordinator
         .wait_for_status("the paused worker's lease to expire", Duration::from_secs(20), |s| count(s, "queued") == 1);
@@ -79,7 +87,7 @@ fn a_real_subject_survives_drain_kill_and_pause_and_is_recorded_once() {
     assert_eq!(outcomes(&coordinator, job), ["released", "expired", "expired", "succeeded"]);
 
     let status = coordinator.status();
-    assert_eq!(count(&status, "succeeded"), 1, "{status}");
+    assert_eq!((count(&status, "succeeded"), count(&status, "cancelled")), (1, 1), "{status}");
     let stored = coordinator.get(&format!("/api/v1/jobs/{job}"));
     let result = &stored["result"];
     assert_eq!(result["kind"], "simulate", "{stored}");
