@@ -43,6 +43,7 @@ struct AttemptRow {
     started_ms: i64,
     ended_ms: Option<i64>,
     last_heartbeat_ms: Option<i64>,
+    released: bool,
 }
 
 /// Every violation in the database; `finished` also demands that nothing is queued or leased.
@@ -54,7 +55,8 @@ pub async fn check_invariants(store: &Store, finished: bool) -> Result<Vec<Viola
     .fetch_all(&store.reader)
     .await?;
     let attempts: Vec<AttemptRow> = sqlx::query_as(
-        "SELECT job_id, token, outcome, started_ms, ended_ms, last_heartbeat_ms FROM attempts ORDER BY job_id, started_ms, id",
+        "SELECT job_id, token, outcome, started_ms, ended_ms, last_heartbeat_ms, released FROM attempts \
+         ORDER BY job_id, started_ms, id",
     )
     .fetch_all(&store.reader)
     .await?;
@@ -106,7 +108,7 @@ fn job_violations(job: &JobRow, attempts: &[AttemptRow], result_token: Option<&S
     if job.attempts > job.max_attempts {
         v.push(format!("{} attempts used, more than the maximum {}", job.attempts, job.max_attempts));
     }
-    let counted = attempts.iter().filter(|a| a.outcome != "released").count() as i64;
+    let counted = attempts.iter().filter(|a| !a.released).count() as i64;
     if counted != job.attempts {
         v.push(format!("the job counts {} attempts but {counted} leases used one", job.attempts));
     }

@@ -24,7 +24,7 @@ pub async fn release(store: &Store, job_id: i64, token: &str, clock: &dyn Clock)
     if released.rows_affected() == 0 {
         return Err(QueueError::LeaseLost { job_id });
     }
-    sqlx::query("UPDATE attempts SET outcome = 'released', ended_ms = ? WHERE token = ?")
+    sqlx::query("UPDATE attempts SET outcome = 'released', released = 1, ended_ms = ? WHERE token = ?")
         .bind(now.0)
         .bind(token)
         .execute(&mut *tx)

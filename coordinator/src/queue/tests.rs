@@ -310,3 +310,18 @@ fn unknown_or_mistyped_population_overrides_are_named() {
     assert!(message.contains("population.heart_rate: not a field"), "{message}");
     assert!(message.contains("population.aortic_stiffening: expected { low"), "{message}");
 }
+
+#[tokio::test]
+async fn a_result_from_a_released_lease_still_counts_once() {
+    let q = noop_queue(1, QueueSettings::default(), vec![]).await;
+    let (job, released, _) = lease_one(&q.store, "w1", 0).await;
+    release(&q.store, job, &released, &Millis(10)).await.unwrap();
+    let (_, live, attempt) = lease_one(&q.store, "w2", 20).await;
+    assert_eq!(attempt, 1);
+    // The drained worker's spool resends the result it finished after all.
+    let result = PreparedResult::new(&noop_result("w1"));
+    assert_eq!(complete(&q.store, job, &released, &result, &Millis(30)).await.unwrap(), CompleteOutcome::Recorded);
+    let duplicate = complete(&q.store, job, &live, &result, &Millis(40)).await.unwrap();
+    assert_eq!(duplicate, CompleteOutcome::Duplicate { checksum_matches: true });
+    assert!(violations(&q.store, true).await.is_empty(), "{:?}", violations(&q.store, true).await);
+}
