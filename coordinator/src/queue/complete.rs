@@ -133,7 +133,7 @@ pub async fn complete(
         }
         None => {
             record_first(&mut tx, job_id, attempt_id, token, result, now).await?;
-            credit_worker(&mut tx, &worker_id).await?;
+            credit_worker(&mut tx, &worker_id, now).await?;
             CompleteOutcome::Recorded
         }
     };
@@ -243,11 +243,12 @@ async fn insert_result(
     Ok(())
 }
 
-async fn credit_worker(tx: &mut Transaction<'static, Sqlite>, worker_id: &str) -> Result<(), QueueError> {
+async fn credit_worker(tx: &mut Transaction<'static, Sqlite>, worker_id: &str, now: Millis) -> Result<(), QueueError> {
     sqlx::query(
-        "UPDATE workers SET succeeded = succeeded + 1, consecutive_failures = 0, last_failed_job = NULL \
-         WHERE worker_id = ?",
+        "UPDATE workers SET succeeded = succeeded + 1, consecutive_failures = 0, last_failed_job = NULL, \
+         last_seen_ms = MAX(last_seen_ms, ?) WHERE worker_id = ?",
     )
+    .bind(now.0)
     .bind(worker_id)
     .execute(&mut **tx)
     .await?;

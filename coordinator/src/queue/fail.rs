@@ -111,12 +111,13 @@ async fn charge_worker(
     now: Millis,
 ) -> Result<(), QueueError> {
     sqlx::query(
-        "UPDATE workers SET failed = failed + 1, \
+        "UPDATE workers SET failed = failed + 1, last_seen_ms = MAX(last_seen_ms, ?3), \
          consecutive_failures = consecutive_failures + (CASE WHEN last_failed_job IS ?1 THEN 0 ELSE 1 END), \
          last_failed_job = ?1 WHERE worker_id = ?2",
     )
     .bind(job_id)
     .bind(worker_id)
+    .bind(now.0)
     .execute(&mut **tx)
     .await?;
     sqlx::query(
