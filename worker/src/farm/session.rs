@@ -221,9 +221,14 @@ async fn lease_loop(farm: &Arc<Farm>, slots: usize, tasks: &mut JoinSet<()>) {
                 log_line("the coordinator says the study is done: no job queued or leased");
                 farm.stop(Stop::Draining, ExitReason::StudyDone);
             }
-            Err(refused @ (ApiError::Unauthorized(_) | ApiError::Quarantined(_))) => {
-                log_line(&format!("lease refused: {refused}"));
+            Err(ApiError::Unauthorized(message)) => {
+                log_line(&format!("lease refused, the token is wrong (401): {message}"));
                 farm.stop(Stop::Exit, ExitReason::BadConfiguration);
+            }
+            // The token still works: release what is running rather than let it expire.
+            Err(refused @ ApiError::Quarantined(_)) => {
+                log_line(&format!("lease refused: {refused}; draining"));
+                farm.stop(Stop::Draining, ExitReason::BadConfiguration);
             }
             Err(ApiError::Unreachable(message)) => {
                 drop(permit);
