@@ -31,8 +31,8 @@ fn wait_until_leased_by(coordinator: &Coordinator, worker: &str, except: Option<
     poll_until(&format!("{worker} to lease a job"), Duration::from_secs(30), || {
         let workers = coordinator.get("/api/v1/workers");
         let mine = workers.as_array()?.iter().find(|w| w["worker_id"] == worker)?.clone();
-        let leased = mine["leased_jobs"].as_array()?.iter().filter_map(|id| id.as_i64());
-        leased.filter(|id| Some(*id) != except).next()
+        let mut leased = mine["leased_jobs"].as_array()?.iter().filter_map(|id| id.as_i64());
+        leased.find(|id| Some(*id) != except)
     })
 }
 

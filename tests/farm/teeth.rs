@@ -97,7 +97,7 @@ fn run_client(client: &Client, index: usize, race: Race, history: &Mutex<Vec<Eve
         let job = body["job_id"].as_i64().unwrap();
         let token = body["lease_token"].as_str().unwrap().to_string();
         history.lock().unwrap().push(Event::Leased { job, token: token.clone(), client: index, at: Instant::now() });
-        let paused = race.pause_every > 0 && (round * race.clients + index) % race.pause_every == 0;
+        let paused = race.pause_every > 0 && (round * race.clients + index).is_multiple_of(race.pause_every);
         if paused {
             client.wait_until_re_leased(job, body["attempt"].as_u64().unwrap());
         }
