@@ -83,6 +83,8 @@ fn library_crates_do_no_io_and_read_no_clock_environment_or_randomness() {
         "shared/pulse",
         "shared/protocol",
         "shared/population",
+        "shared/learn",
+        "shared/analysis",
     ] {
         for (path, text) in sources_of(krate) {
             for word in forbidden {

@@ -1,0 +1,332 @@
+//! `coordinator run study.toml [--local-workers N]`: the one-command local study. It starts this
+//! binary's own `serve` on the embedded SQLite database (a child process, so the run uses
+//! exactly the code a cluster does), starts N local `worker` processes against it over
+//! loopback, prints the dashboard's address, draws a progress bar from `/api/v1/status` until
+//! every job has ended, stops the coordinator, checks the database's invariants, and runs the
+//! final stage (`coordinator analyze --db …`).
+//!
+//! Files, all under `--out` (default `out/<study name>`): `farm.sqlite` (+ `.token`, `.lock`,
+//! `.url`), `logs/coordinator.log`, `logs/worker-<i>.log`, `spool/worker-<i>/`, `analysis/`.
+
+use std::fs;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use protocol::farm::{StatusView, StudyFile};
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// The study file (TOML; docs/farm-api.md). `studies/demo.toml` is a small one.
+    study: PathBuf,
+    /// Local worker processes, one simulation slot each (default: the machine's cores)
+    #[arg(long)]
+    local_workers: Option<usize>,
+    /// Output folder (default: out/<study name>); a rerun with the same folder resumes the study
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Address of the coordinator (port 0: a free one). Only 127.0.0.1 unless you mean otherwise.
+    #[arg(long, default_value = "127.0.0.1:0")]
+    listen: String,
+    /// Bootstrap reps per model in the final stage (0: point estimates only)
+    #[arg(long, default_value_t = 100)]
+    bootstrap: usize,
+    /// Setups of the final stage (`paper`, `all`, or names; see `coordinator analyze --help`)
+    #[arg(long, default_value = "paper")]
+    setups: String,
+    /// Stop after the simulations (no final stage)
+    #[arg(long)]
+    no_analysis: bool,
+}
+
+/// What went wrong, as a sentence for the terminal.
+type RunError = String;
+
+/// This binary and the `worker` binary beside it (or `PULSEFARM_WORKER_BIN`).
+fn binaries() -> Result<(PathBuf, PathBuf), RunError> {
+    let me = std::env::current_exe().map_err(|e| format!("cannot locate the coordinator binary: {e}"))?;
+    let worker = match std::env::var_os("PULSEFARM_WORKER_BIN") {
+        Some(path) => PathBuf::from(path),
+        None => me.with_file_name("worker"),
+    };
+    if !worker.exists() {
+        return Err(format!(
+            "no worker binary at {} (build it with `cargo build --release -p worker`, or set PULSEFARM_WORKER_BIN)",
+            worker.display()
+        ));
+    }
+    Ok((me, worker))
+}
+
+fn log_file(path: &Path) -> Result<Stdio, RunError> {
+    let file = fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+    Ok(Stdio::from(file))
+}
+
+/// The last lines of a log, for an error message.
+fn tail(path: &Path, lines: usize) -> String {
+    let text = fs::read_to_string(path).unwrap_or_default();
+    let all: Vec<&str> = text.lines().collect();
+    all[all.len().saturating_sub(lines)..].join("\n")
+}
+
+/// Sends SIGTERM (the drain signal of the farm's processes) to a child.
+fn terminate(child: &Child) {
+    // SAFETY: kill(2) on a child's pid that this process has not yet reaped.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+    }
+}
+
+/// Waits for the coordinator to write `<db>.url`, or fails with its log if it exits first.
+fn wait_for_url(coordinator: &mut Child, url_file: &Path, log: &Path) -> Result<String, RunError> {
+    let started = Instant::now();
+    loop {
+        if let Ok(text) = fs::read_to_string(url_file) {
+            if !text.trim().is_empty() {
+                return Ok(text.trim().to_string());
+            }
+        }
+        if let Ok(Some(status)) = coordinator.try_wait() {
+            return Err(format!("the coordinator stopped ({status}) before serving:\n{}", tail(log, 20)));
+        }
+        if started.elapsed() > Duration::from_secs(600) {
+            terminate(coordinator);
+            return Err(format!("the coordinator did not start serving within 10 minutes:\n{}", tail(log, 20)));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+fn fetch_status(client: &reqwest::blocking::Client, url: &str) -> Option<StatusView> {
+    client.get(format!("{url}/api/v1/status")).send().ok()?.json().ok()
+}
+
+/// One line on a terminal: done/total, rate, ETA, acceptance.
+fn draw_progress(status: &StatusView, started: Instant, terminal: bool) {
+    let c = &status.counts;
+    let total = c.queued + c.leased + c.succeeded + c.failed + c.cancelled;
+    let ended = c.succeeded + c.failed + c.cancelled;
+    let fraction = if total == 0 { 1.0 } else { ended as f64 / total as f64 };
+    let filled = (fraction * 30.0).round() as usize;
+    let eta = status.eta_s.map_or("?".to_string(), |s| format!("{s:.0} s"));
+    let line = format!(
+        "[{}{}] {ended}/{total} jobs ({} running, {} failed), {:.0}/h, ETA {eta}, accepted {}/{}, {:.0} s",
+        "#".repeat(filled),
+        "-".repeat(30 - filled.min(30)),
+        c.leased,
+        c.failed,
+        status.throughput_per_hour,
+        status.acceptance.accepted,
+        status.acceptance.results,
+        started.elapsed().as_secs_f64()
+    );
+    if terminal {
+        eprint!("\r{line}  ");
+    } else {
+        eprintln!("{line}");
+    }
+}
+
+fn study_is_over(status: &StatusView) -> bool {
+    status.counts.queued == 0 && status.counts.leased == 0
+}
+
+struct Farm {
+    coordinator: Child,
+    workers: Vec<(Child, PathBuf)>,
+}
+
+impl Farm {
+    fn stop(&mut self) {
+        for (worker, _) in &self.workers {
+            terminate(worker);
+        }
+        for (worker, _) in &mut self.workers {
+            let _ = worker.wait();
+        }
+        terminate(&self.coordinator);
+        let _ = self.coordinator.wait();
+    }
+}
+
+fn start_farm(args: &RunArgs, out: &Path, db: &Path, workers: usize) -> Result<(Farm, String), RunError> {
+    let (coordinator_bin, worker_bin) = binaries()?;
+    let logs = out.join("logs");
+    fs::create_dir_all(&logs).map_err(|e| format!("cannot create {}: {e}", logs.display()))?;
+    let url_file = coordinator::serve::beside(db, ".url");
+    let _ = fs::remove_file(&url_file);
+    let coordinator_log = logs.join("coordinator.log");
+    let mut coordinator = Command::new(&coordinator_bin)
+        .arg("serve")
+        .arg("--db")
+        .arg(db)
+        .arg("--listen")
+        .arg(&args.listen)
+        .arg("--study")
+        .arg(&args.study)
+        .stdout(log_file(&coordinator_log)?)
+        .stderr(log_file(&logs.join("coordinator.stderr.log"))?)
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", coordinator_bin.display()))?;
+    let url = match wait_for_url(&mut coordinator, &url_file, &logs.join("coordinator.stderr.log")) {
+        Ok(url) => url,
+        Err(e) => return Err(e),
+    };
+    let token_file = coordinator::serve::beside(db, ".token");
+    let mut farm = Farm { coordinator, workers: Vec::new() };
+    for i in 0..workers {
+        let log = logs.join(format!("worker-{i}.log"));
+        let spawned = Command::new(&worker_bin)
+            .arg("--url")
+            .arg(&url)
+            .arg("--token-file")
+            .arg(&token_file)
+            .arg("--slots")
+            .arg("1")
+            .arg("--spool")
+            .arg(out.join("spool").join(format!("worker-{i}")))
+            .stdout(log_file(&log)?)
+            .stderr(log_file(&log.with_extension("stderr.log"))?)
+            .spawn();
+        match spawned {
+            Ok(child) => farm.workers.push((child, log.with_extension("stderr.log"))),
+            Err(e) => {
+                farm.stop();
+                return Err(format!("cannot start {}: {e}", worker_bin.display()));
+            }
+        }
+    }
+    Ok((farm, url))
+}
+
+/// Polls the status until every job has ended and the workers have left; fails if every
+/// worker stopped while jobs remain.
+fn watch(farm: &mut Farm, url: &str) -> Result<StatusView, RunError> {
+    let client = reqwest::blocking::Client::builder()
+        .timeout(Duration::from_secs(10))
+        .build()
+        .map_err(|e| format!("cannot make an HTTP client: {e}"))?;
+    let terminal = std::io::stderr().is_terminal();
+    let started = Instant::now();
+    let mut last_drawn = Instant::now() - Duration::from_secs(3600);
+    let mut last_status = None;
+    loop {
+        if let Some(status) = fetch_status(&client, url) {
+            let interval = if terminal { Duration::from_millis(500) } else { Duration::from_secs(30) };
+            if last_drawn.elapsed() >= interval || study_is_over(&status) {
+                draw_progress(&status, started, terminal);
+                last_drawn = Instant::now();
+            }
+            let over = study_is_over(&status);
+            last_status = Some(status);
+            if over {
+                break;
+            }
+        }
+        if let Ok(Some(status)) = farm.coordinator.try_wait() {
+            return Err(format!("the coordinator stopped ({status}) during the study"));
+        }
+        let mut running = 0;
+        for (worker, log) in &mut farm.workers {
+            match worker.try_wait() {
+                Ok(None) => running += 1,
+                Ok(Some(status)) if !status.success() => {
+                    return Err(format!("a worker stopped ({status}); its log ends:\n{}", tail(log, 15)));
+                }
+                _ => {}
+            }
+        }
+        if running == 0 && last_status.as_ref().is_some_and(|s| !study_is_over(s)) {
+            return Err("every worker has stopped but jobs remain queued".into());
+        }
+        std::thread::sleep(Duration::from_millis(250));
+    }
+    if terminal {
+        eprintln!();
+    }
+    // The workers see `done` on their next lease request and leave on their own.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    for (worker, _) in &mut farm.workers {
+        while matches!(worker.try_wait(), Ok(None)) && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+    last_status.ok_or_else(|| "the coordinator never answered /api/v1/status".to_string())
+}
+
+fn run_subcommand(binary: &Path, args: &[&std::ffi::OsStr]) -> Result<(), RunError> {
+    let status =
+        Command::new(binary).args(args).status().map_err(|e| format!("cannot run {}: {e}", binary.display()))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("`coordinator {}` failed ({status})", args[0].to_string_lossy()))
+    }
+}
+
+fn run_or_error(args: RunArgs) -> Result<(), RunError> {
+    let text = fs::read_to_string(&args.study).map_err(|e| format!("{}: {e}", args.study.display()))?;
+    let study = StudyFile::from_toml(&text).map_err(|e| format!("{}: {e}", args.study.display()))?;
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&study.name));
+    fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let db = out.join("farm.sqlite");
+    let workers =
+        args.local_workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
+    eprintln!(
+        "study {:?}: {} training + {} test subjects, {} beats, {} local worker(s); database {}",
+        study.name,
+        study.train_subjects,
+        study.test_subjects,
+        study.beats,
+        workers,
+        db.display()
+    );
+    let (mut farm, url) = start_farm(&args, &out, &db, workers)?;
+    eprintln!("dashboard: {url}/   (logs in {})", out.join("logs").display());
+    let watched = watch(&mut farm, &url);
+    farm.stop();
+    let status = watched?;
+    let c = &status.counts;
+    eprintln!(
+        "simulations done: {} succeeded, {} failed, {} cancelled; {} of {} results accepted",
+        c.succeeded, c.failed, c.cancelled, status.acceptance.accepted, status.acceptance.results
+    );
+    let me = std::env::current_exe().map_err(|e| e.to_string())?;
+    run_subcommand(&me, &["check".as_ref(), "--db".as_ref(), db.as_os_str()])?;
+    if args.no_analysis {
+        return Ok(());
+    }
+    let analysis = out.join("analysis");
+    let bootstrap = args.bootstrap.to_string();
+    run_subcommand(
+        &me,
+        &[
+            "analyze".as_ref(),
+            "--db".as_ref(),
+            db.as_os_str(),
+            "--out".as_ref(),
+            analysis.as_os_str(),
+            "--bootstrap".as_ref(),
+            bootstrap.as_ref(),
+            "--setups".as_ref(),
+            args.setups.as_ref(),
+            "--seed".as_ref(),
+            study.seed.to_string().as_ref(),
+        ],
+    )?;
+    eprintln!("final stage: {}", analysis.join("report.html").display());
+    Ok(())
+}
+
+pub fn run(args: RunArgs) -> ExitCode {
+    match run_or_error(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("coordinator: error: {message}");
+            ExitCode::from(1)
+        }
+    }
+}
