@@ -1,0 +1,265 @@
+//! `coordinator analyze`: the final stage as a command. Thin glue over the `analysis` crate: read
+//! the dataset (a CSV of the export layout, or the farm database through the export's in-memory
+//! table), run the grid on a pool of threads with a progress bar, append every finished fit to
+//! `DIR/results.jsonl` (a rerun with the same options resumes from it), write each point fit's
+//! model under `DIR/models/`, then the tables, figures and report.
+
+use std::fs::{self, File, OpenOptions};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use analysis::grid::{all_setups, grid, paper_setups, Setup};
+use analysis::outputs::{model_file_path, render_outputs};
+use analysis::report::ReportContext;
+use analysis::results_log::{read_log, record_line, LogHeader};
+use analysis::runner::{plan, run, EvaluationOptions, JackknifeChoice};
+use analysis::summary::summarise;
+use analysis::work::CompletedWork;
+use analysis::Dataset;
+use clap::{Args, ValueEnum};
+use learn::bootstrap::QuantileRule;
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum JackknifeArg {
+    /// Every training row left out once (n refits per model).
+    Full,
+    /// --jackknife-reps random leave-one-out refits, raw acceleration (the paper's choice).
+    Partial,
+    /// As partial, with the acceleration scaled by √(k/n) to estimate the full jackknife's.
+    PartialCorrected,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum QuantilesArg {
+    /// MATLAB prctile, Hyndman–Fan type 5 (the paper's bootci).
+    Matlab,
+    /// NumPy's default, type 7 (scipy.stats.bootstrap).
+    Scipy,
+}
+
+#[derive(Args)]
+pub struct AnalyzeArgs {
+    /// The farm database to analyse (read through the export's code, nothing written to it)
+    #[arg(long, conflicts_with = "dataset", required_unless_present = "dataset")]
+    db: Option<PathBuf>,
+    /// A dataset CSV in the export layout (coordinator export, or another group's)
+    #[arg(long)]
+    dataset: Option<PathBuf>,
+    /// Output folder: tables, figures, report.html, models/, results.jsonl (the resumable log)
+    #[arg(long)]
+    out: PathBuf,
+    /// Bootstrap reps B per model (0: point estimates only, no intervals)
+    #[arg(long, default_value_t = 500)]
+    bootstrap: usize,
+    /// Setups: `all` (15), `paper` (its 8), or names such as PTT_LCA,PAT_LCA,PTT_LCA-Fem
+    #[arg(long, value_delimiter = ',', default_value = "all")]
+    setups: Vec<String>,
+    /// Jackknife for the BCa acceleration
+    #[arg(long, value_enum, default_value_t = JackknifeArg::Partial)]
+    jackknife: JackknifeArg,
+    /// Leave-one-out refits of the partial jackknife
+    #[arg(long, default_value_t = 500)]
+    jackknife_reps: usize,
+    /// Quantile rule of the interval
+    #[arg(long, value_enum, default_value_t = QuantilesArg::Matlab)]
+    quantiles: QuantilesArg,
+    /// Worker threads, one fit each (default: the machine's cores)
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Study seed of every random draw (active sets, resamples, jackknife rows)
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Start every bootstrap/jackknife refit at fitrgp's initial values, not the point fit's θ̂
+    #[arg(long)]
+    cold_replicates: bool,
+}
+
+fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
+    let mut setups = Vec::new();
+    for name in names {
+        let chosen = match name.as_str() {
+            "all" => all_setups(),
+            "paper" => paper_setups(),
+            other => vec![Setup::parse(other).ok_or_else(|| {
+                let known: Vec<String> = all_setups().iter().map(Setup::name).collect();
+                format!("--setups: unknown setup `{other}` (known: all, paper, {})", known.join(", "))
+            })?],
+        };
+        for setup in chosen {
+            if !setups.contains(&setup) {
+                setups.push(setup);
+            }
+        }
+    }
+    Ok(setups)
+}
+
+fn evaluation_options(args: &AnalyzeArgs) -> EvaluationOptions {
+    let jackknife = match args.jackknife {
+        JackknifeArg::Full => JackknifeChoice::Full,
+        JackknifeArg::Partial => JackknifeChoice::Partial { reps: args.jackknife_reps, corrected: false },
+        JackknifeArg::PartialCorrected => JackknifeChoice::Partial { reps: args.jackknife_reps, corrected: true },
+    };
+    let quantile_rule = match args.quantiles {
+        QuantilesArg::Matlab => QuantileRule::MatlabType5,
+        QuantilesArg::Scipy => QuantileRule::ScipyType7,
+    };
+    EvaluationOptions {
+        bootstrap_reps: args.bootstrap,
+        jackknife,
+        quantile_rule,
+        study_seed: args.seed,
+        warm_start_replicates: !args.cold_replicates,
+        ..EvaluationOptions::default()
+    }
+}
+
+/// The dataset and where it came from.
+fn load_dataset(args: &AnalyzeArgs) -> Result<(Dataset, String), String> {
+    if let Some(path) = &args.dataset {
+        let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let dataset = Dataset::from_csv(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        return Ok((dataset, path.display().to_string()));
+    }
+    let db = args.db.as_ref().expect("clap requires --db or --dataset");
+    let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| e.to_string())?;
+    let table = runtime.block_on(async {
+        let store = coordinator::queue::Store::open_for_reading(db).await.map_err(|e| e.to_string())?;
+        coordinator::export::subjects_table(&store).await.map_err(|e| e.to_string())
+    });
+    let text = coordinator::export::csv::to_string(&table.map_err(|e| format!("{}: {e}", db.display()))?);
+    let dataset = Dataset::from_csv(&text).map_err(|e| format!("{} (as exported): {e}", db.display()))?;
+    Ok((dataset, format!("{} (farm database)", db.display())))
+}
+
+/// A one-line progress bar with ETA on standard error, drawn only on a terminal (the house
+/// style of the worker's bar). The ETA counts only items done in this run, not resumed ones.
+struct ProgressBar {
+    started: Instant,
+    enabled: bool,
+    resumed: Option<usize>,
+    last_drawn: f64,
+}
+
+impl ProgressBar {
+    fn new() -> Self {
+        ProgressBar {
+            started: Instant::now(),
+            enabled: std::io::stderr().is_terminal(),
+            resumed: None,
+            last_drawn: -1.0,
+        }
+    }
+
+    fn update(&mut self, done: usize, total: usize) {
+        let resumed = *self.resumed.get_or_insert(done);
+        let elapsed = self.started.elapsed().as_secs_f64();
+        if !self.enabled || (elapsed - self.last_drawn < 0.5 && done < total) {
+            return;
+        }
+        self.last_drawn = elapsed;
+        let fraction = if total == 0 { 1.0 } else { done as f64 / total as f64 };
+        let new = done.saturating_sub(resumed);
+        let eta = match new {
+            0 => "      ?".to_string(),
+            _ => format!("{:7.0}", elapsed / new as f64 * (total - done) as f64),
+        };
+        let filled = (fraction * 25.0).floor() as usize;
+        let bar = "#".repeat(filled) + &"-".repeat(25 - filled);
+        let mut err = std::io::stderr();
+        let _ = write!(err, "\ranalyze [{bar}] {done}/{total} fits  {elapsed:7.0} s elapsed, ETA {eta} s ");
+        let _ = err.flush();
+    }
+
+    fn finish(&self) {
+        if self.enabled {
+            eprintln!();
+        }
+    }
+}
+
+/// The log's records from an earlier run (none if there is no log), and the log rewritten
+/// clean — header, then whole records — open for appending.
+fn resume_log(path: &Path, header: &LogHeader) -> Result<(Vec<analysis::work::ResultRecord>, File), String> {
+    let previous = match fs::read_to_string(path) {
+        Ok(text) => read_log(&text, header).map_err(|e| format!("{}: {e}", path.display()))?,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        Err(e) => return Err(format!("{}: {e}", path.display())),
+    };
+    let mut clean = header.to_line();
+    for record in &previous {
+        clean.push_str(&record_line(record));
+    }
+    let temporary = path.with_extension("jsonl.tmp");
+    fs::write(&temporary, clean)
+        .and_then(|_| fs::rename(&temporary, path))
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let file = OpenOptions::new().append(true).open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok((previous, file))
+}
+
+fn write_file(out: &Path, relative: &str, bytes: &[u8]) -> Result<(), String> {
+    let path = out.join(relative);
+    if let Some(parent) = path.parent() {
+        fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+    }
+    fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
+    let setups = parse_setups(&args.setups)?;
+    let options = evaluation_options(&args);
+    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
+    let (dataset, source) = load_dataset(&args)?;
+    let models = plan(&dataset, &grid(&setups)).map_err(|missing| {
+        let lines: Vec<String> = missing.iter().map(|m| format!("\n  {m}")).collect();
+        format!("the dataset cannot serve the chosen setups (choose others with --setups):{}", lines.concat())
+    })?;
+    fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let header = LogHeader::new(&dataset.fingerprint(), &options);
+    let log_path = args.out.join("results.jsonl");
+    let (previous, mut log) = resume_log(&log_path, &header)?;
+    if !previous.is_empty() {
+        eprintln!("analyze: resuming from {} ({} fits done)", log_path.display(), previous.len());
+    }
+    let mut bar = ProgressBar::new();
+    let mut handle = |done: &CompletedWork| -> Result<(), String> {
+        log.write_all(record_line(&done.record).as_bytes()).map_err(|e| format!("{}: {e}", log_path.display()))?;
+        if let (Some(file), Some(key)) = (&done.model_file, analysis::grid::ModelKey::parse(&done.record.model)) {
+            let json = serde_json::to_string_pretty(file).map_err(|e| e.to_string())?;
+            write_file(&args.out, &model_file_path(&key), json.as_bytes())?;
+        }
+        Ok(())
+    };
+    let records = run(&dataset, &models, &options, threads, previous, &mut |d, t| bar.update(d, t), &mut handle)
+        .map_err(|e| e.to_string())?;
+    bar.finish();
+    let summaries = summarise(&models, &records, &options);
+    let context = ReportContext { dataset_source: source, threads, options };
+    for file in render_outputs(&context, &dataset, &models, &summaries).map_err(|e| e.to_string())? {
+        write_file(&args.out, &file.path, &file.bytes)?;
+    }
+    let problems = summaries.iter().filter(|s| !s.problems.is_empty()).count();
+    println!(
+        "{}: {} models, {} fits; tables.csv, tables.md, tables.tex, figures/, models/, report.html",
+        args.out.display(),
+        models.len(),
+        records.len()
+    );
+    if problems > 0 {
+        println!("{problems} model(s) with failed fits or no interval: see report.html, section Problems");
+    }
+    Ok(())
+}
+
+pub fn analyze(args: AnalyzeArgs) -> ExitCode {
+    match analyze_or_error(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("coordinator: error: {message}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,211 @@
+//! `coordinator analyze` and `coordinator predict` as real processes on a small synthetic dataset:
+//! every output file is written and parses, a rerun resumes from the results log instead of
+//! refitting, a saved model predicts, and bad input is refused naming its line and column.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use coordinator::queue::{complete, create_study, lease, Millis, PreparedResult, QueueSettings, Store};
+use protocol::farm::{JobResult, LeaseRequest, LeaseResponse, StudyFile};
+
+mod common;
+
+const COORDINATOR: &str = env!("CARGO_BIN_EXE_coordinator");
+
+/// SplitMix64 on [0, 1): portable test data.
+fn uniform(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// A dataset with the LCA columns only: aPWV follows the foot PTT, SV and DBP follow HR.
+fn synthetic_csv(train: usize, test: usize) -> String {
+    let mut state = 5;
+    let mut text = String::from(
+        "subject,split,accepted,hr_bpm,apwv_m_s,dbp_mmhg,sbp_mmhg,sv_ml,LCA_ptt_ff_ms,LCA_ptt_p_ms,LCA_ptt_d_ms,LCA_ptt_dat_ms\n",
+    );
+    for i in 0..train + test {
+        let mut u = || uniform(&mut state);
+        let (ff, hr) = (40.0 + 80.0 * u(), 55.0 + 55.0 * u());
+        let split = if i < train { "train" } else { "test" };
+        let accepted = i % 10 != 9;
+        text.push_str(&format!(
+            "{i},{split},{accepted},{hr},{},{},{},{},{ff},{},{},{}\n",
+            12.0 - 0.05 * ff + 0.1 * u(),
+            50.0 + 0.4 * hr + 3.0 * u(),
+            100.0 + 40.0 * u(),
+            130.0 - 0.8 * hr + 2.0 * u(),
+            100.0 + 100.0 * u(),
+            50.0 + 80.0 * u(),
+            250.0 + 100.0 * u(),
+        ));
+    }
+    text
+}
+
+fn coordinator(args: &[&str]) -> Output {
+    Command::new(COORDINATOR).args(args).output().expect("the coordinator runs")
+}
+
+fn text(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn analyze_writes_every_output_resumes_and_its_models_predict() {
+    let dir = tempfile::tempdir().unwrap();
+    let dataset = dir.path().join("subjects.csv");
+    std::fs::write(&dataset, synthetic_csv(40, 20)).unwrap();
+    let out = dir.path().join("out");
+    let args = [
+        "analyze",
+        "--dataset",
+        dataset.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--bootstrap",
+        "4",
+        "--jackknife-reps",
+        "3",
+        "--setups",
+        "PTT_LCA",
+        "--threads",
+        "2",
+    ];
+    let first = coordinator(&args);
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    assert!(String::from_utf8_lossy(&first.stdout).contains("92 models, 736 fits"), "{first:?}");
+
+    let tables = text(&out.join("tables.csv"));
+    assert_eq!(tables.lines().count(), 1 + 92);
+    assert!(tables.lines().skip(1).all(|line| line.starts_with("PTT_LCA,") && line.split(',').count() == 6));
+    assert!(text(&out.join("tables.md")).contains("| ff + p + D + HR |"));
+    assert!(text(&out.join("tables.tex")).contains("\\label{tab:results_PTT_LCA}"));
+    let report = text(&out.join("report.html"));
+    assert!(report.starts_with("<!DOCTYPE html>") && report.contains("<svg"));
+    for figure in [
+        "histograms",
+        "predicted_aPWV_PTT_LCA",
+        "predicted_DBP_PTT_LCA",
+        "predicted_SBP_PTT_LCA",
+        "predicted_SV_PTT_LCA",
+    ] {
+        assert!(text(&out.join(format!("figures/{figure}.svg"))).starts_with("<svg"), "{figure}");
+        let png = std::fs::read(out.join(format!("figures/{figure}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{figure}");
+    }
+    let log = text(&out.join("results.jsonl"));
+    assert_eq!(log.lines().count(), 1 + 736, "header and one record per fit");
+
+    let again = coordinator(&args);
+    assert!(again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("(736 fits done)"), "{again:?}");
+    assert_eq!(text(&out.join("results.jsonl")).lines().count(), 1 + 736, "nothing refitted");
+    assert_eq!(text(&out.join("tables.csv")), tables, "the same tables from the log");
+
+    let model = out.join("models/PTT_LCA/ff+HR__DBP.json");
+    let timings = dir.path().join("timings.csv");
+    std::fs::write(&timings, "hr_bpm,note,LCA_ptt_ff_ms\n70,a,60\n95.5,b,110\n").unwrap();
+    let predicted = coordinator(&["predict", "--model", model.to_str().unwrap(), "--input", timings.to_str().unwrap()]);
+    assert!(predicted.status.success(), "{}", String::from_utf8_lossy(&predicted.stderr));
+    let lines: Vec<String> = String::from_utf8_lossy(&predicted.stdout).lines().map(String::from).collect();
+    assert_eq!(lines[0], "prediction,sd");
+    assert_eq!(lines.len(), 3);
+    let first_row: Vec<f64> = lines[1].split(',').map(|v| v.parse().unwrap()).collect();
+    assert!((first_row[0] - (50.0 + 0.4 * 70.0 + 1.5)).abs() < 5.0 && first_row[1] > 0.0, "{lines:?}");
+
+    std::fs::write(&timings, "hr_bpm,LCA_ptt_ff_ms\n70,sixty\n,80\n").unwrap();
+    let refused = coordinator(&["predict", "--model", model.to_str().unwrap(), "--input", timings.to_str().unwrap()]);
+    let message = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(message.contains("line 2, column `LCA_ptt_ff_ms`: `sixty` is not a finite number"), "{message}");
+    assert!(message.contains("line 3, column `hr_bpm`: empty"), "{message}");
+}
+
+#[test]
+fn analyze_refuses_a_bad_dataset_and_unknown_setups() {
+    let dir = tempfile::tempdir().unwrap();
+    let dataset = dir.path().join("subjects.csv");
+    let mut csv = synthetic_csv(4, 2);
+    csv.push_str("7,train,maybe,70,6,80,120,70,50,1,2,x\n");
+    std::fs::write(&dataset, csv).unwrap();
+    let out = dir.path().join("out");
+    let refused = coordinator(&["analyze", "--dataset", dataset.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let message = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(message.contains("line 8, column `accepted`: `maybe`"), "{message}");
+    assert!(message.contains("line 8, column `LCA_ptt_dat_ms`: `x` is not a number"), "{message}");
+
+    std::fs::write(&dataset, synthetic_csv(4, 2)).unwrap();
+    let absent = coordinator(&[
+        "analyze",
+        "--dataset",
+        dataset.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--setups",
+        "PTT_RFem",
+    ]);
+    assert!(
+        String::from_utf8_lossy(&absent.stderr).contains("the dataset has no column `RFem_ptt_ff_ms`"),
+        "{absent:?}"
+    );
+    let unknown = coordinator(&[
+        "analyze",
+        "--dataset",
+        dataset.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--setups",
+        "PTT_Aorta",
+    ]);
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("unknown setup `PTT_Aorta`"), "{unknown:?}");
+    assert!(!out.join("results.jsonl").exists(), "nothing is written for a refused run");
+}
+
+const STUDY: &str = r#"
+name = "analyze"
+seed = 3
+train_subjects = 2
+test_subjects = 1
+beats = 3
+train_discretization = "paper-train"
+test_discretization = "paper-test"
+"#;
+
+/// The --db route reads the farm database through the export's table: here three subjects, one
+/// with a (rejected) result, so every model is left without rows and says so in the report.
+#[tokio::test]
+async fn analyze_reads_the_farm_database_through_the_export() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("farm.sqlite");
+    let store = Store::open(&db, QueueSettings::default()).await.unwrap();
+    create_study(&store, &StudyFile::from_toml(STUDY).unwrap(), &Millis(0)).await.unwrap();
+    let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1 };
+    let LeaseResponse::Leased { job_id, lease_token, .. } = lease(&store, &request, &Millis(1)).await.unwrap() else {
+        panic!("no lease")
+    };
+    let result: JobResult = serde_json::from_value(common::simulate_result(10, [10, 10])).unwrap();
+    complete(&store, job_id, &lease_token, &PreparedResult::new(&result), &Millis(2)).await.unwrap();
+    drop(store);
+    let out = dir.path().join("out");
+    let ran = coordinator(&[
+        "analyze",
+        "--db",
+        db.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--bootstrap",
+        "0",
+        "--setups",
+        "PAT_LCA",
+    ]);
+    assert!(ran.status.success(), "{}", String::from_utf8_lossy(&ran.stderr));
+    assert!(String::from_utf8_lossy(&ran.stdout).contains("92 model(s) with failed fits"), "{ran:?}");
+    let report = text(&out.join("report.html"));
+    assert!(report.contains("farm database") && report.contains("point fit failed"));
+    assert_eq!(text(&out.join("tables.csv")).lines().nth(1), Some("PAT_LCA,ff,aPWV,,,"));
+}
