@@ -2,13 +2,15 @@
 //!
 //! `coordinator sample --seed S --index I` prints subject I of the study with seed S as a
 //! subject file (JSON): the same (seed, index) is the same subject on every machine.
-//! `coordinator serve` serves a study's job queue to workers (docs/farm-api.md); `check` runs
+//! `coordinator run study.toml` is the one-command local study (serve, local workers, progress,
+//! final stage). `coordinator serve` serves a study's job queue to workers (docs/farm-api.md); `check` runs
 //! the invariant checker on a database; `export` writes the dataset and the waveforms.
 //! `coordinator analyze` runs the final stage (tables, figures, report, models) on a dataset CSV
 //! or the farm database; `predict` applies a saved model to measured timings.
 
 mod analyze_command;
 mod predict_command;
+mod run_command;
 mod serve_command;
 
 use std::process::ExitCode;
@@ -37,6 +39,8 @@ enum Command {
         #[arg(long)]
         variables: bool,
     },
+    /// The one-command local study: serve it, run local workers, show progress, then the final stage.
+    Run(run_command::RunArgs),
     /// Serve a study's job queue to workers over HTTP (docs/farm-api.md).
     Serve(serve_command::ServeArgs),
     /// Check the lifecycle's invariants on a database; exits 1 if any is broken.
@@ -80,6 +84,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Sample { seed, index, variables } => sample(seed, index, variables),
+        Command::Run(args) => run_command::run(args),
         Command::Serve(args) => serve_command::serve(args),
         Command::Check(args) => serve_command::check(args),
         Command::Export(args) => serve_command::export(args),
