@@ -1,6 +1,7 @@
 //! System tests: pulsefarm's binaries run as real processes, the way users run them.
 
 mod farm;
+mod study;
 mod tidy;
 
 use std::path::PathBuf;

@@ -24,6 +24,9 @@ pub struct RunArgs {
     /// Local worker processes, one simulation slot each (default: the machine's cores)
     #[arg(long)]
     local_workers: Option<usize>,
+    /// Simulation slots of each local worker (one subject each at a time)
+    #[arg(long, default_value_t = 1)]
+    slots_per_worker: usize,
     /// Output folder (default: out/<study name>); a rerun with the same folder resumes the study
     #[arg(long)]
     out: Option<PathBuf>,
@@ -185,7 +188,7 @@ fn start_farm(args: &RunArgs, out: &Path, db: &Path, workers: usize) -> Result<(
             .arg("--token-file")
             .arg(&token_file)
             .arg("--slots")
-            .arg("1")
+            .arg(args.slots_per_worker.max(1).to_string())
             .arg("--spool")
             .arg(out.join("spool").join(format!("worker-{i}")))
             .stdout(log_file(&log)?)

@@ -5,6 +5,8 @@ use crate::LearnError;
 
 /// Pearson's r of paired values: Σ(a−ā)(b−b̄) / √(Σ(a−ā)² Σ(b−b̄)²), with the deviations
 /// normalised before the product (as scipy.stats.pearsonr does) so large values cannot overflow.
+/// At least three pairs: through two points every line fits, so r = ±1 says nothing and is
+/// refused rather than reported.
 pub fn pearson(a: &[f64], b: &[f64]) -> Result<f64, LearnError> {
     if a.len() != b.len() {
         return Err(LearnError::ShapeMismatch {
@@ -13,8 +15,8 @@ pub fn pearson(a: &[f64], b: &[f64]) -> Result<f64, LearnError> {
             found: b.len(),
         });
     }
-    if a.len() < 2 {
-        return Err(LearnError::TooFewRows { what: "pearson", rows: a.len(), needed: 2 });
+    if a.len() < 3 {
+        return Err(LearnError::TooFewRows { what: "pearson", rows: a.len(), needed: 3 });
     }
     check_finite("pearson: first vector", a)?;
     check_finite("pearson: second vector", b)?;

@@ -29,7 +29,15 @@ impl GaussianProcess {
         let mut alpha = Mat::from_fn(training_targets.len(), 1, |i, _| training_targets[i] - mean[(i, 0)]);
         solve_lower(&factor, &mut alpha, par);
         solve_lower_transpose(&factor, &mut alpha, par);
-        let alpha = (0..alpha.nrows()).map(|i| alpha[(i, 0)]).collect();
+        let alpha: Vec<f64> = (0..alpha.nrows()).map(|i| alpha[(i, 0)]).collect();
+        // A degenerate design (e.g. a bootstrap resample with fewer distinct rows than basis
+        // columns) can leave β̂ or α non-finite; that is an error here, never a NaN prediction.
+        if let Some(row) = beta.iter().position(|b| !b.is_finite()) {
+            return Err(LearnError::NonFinite { what: "fit: GLS coefficient beta", row, column: 0 });
+        }
+        if let Some(row) = alpha.iter().position(|a| !a.is_finite()) {
+            return Err(LearnError::NonFinite { what: "fit: weights alpha = V^-1 (y - H beta)", row, column: 0 });
+        }
         Ok(GaussianProcess {
             hyperparameters,
             noise_lower_bound,
@@ -94,6 +102,9 @@ impl GaussianProcess {
                 predictions.push(Prediction { mean, sd: (latent_variance + noise_variance).sqrt() });
             }
         }
+        if let Some(row) = predictions.iter().position(|p| !(p.mean.is_finite() && p.sd.is_finite())) {
+            return Err(LearnError::NonFinite { what: "predict: mean or sd", row, column: 0 });
+        }
         Ok(predictions)
     }
 
@@ -108,6 +119,9 @@ impl GaussianProcess {
             let block = x.select_rows(&rows);
             let cross = kernel.cross_covariance(&kernel.scale(&block), &scaled_train, x.columns());
             means.extend(self.means_from_cross_covariance(&block, &cross));
+        }
+        if let Some(row) = means.iter().position(|m| !m.is_finite()) {
+            return Err(LearnError::NonFinite { what: "predict: mean", row, column: 0 });
         }
         Ok(means)
     }

@@ -91,6 +91,8 @@ fn degenerate_bootstraps_are_errors_not_nans() {
     assert!(bca_interval(3.0, &[2.0, f64::NAN], &[0.0, 1.0], 0.95, rule, JackknifeScale::Raw).is_err());
     assert!(pearson(&[1.0, 1.0, 1.0], &[1.0, 2.0, 3.0]).is_err());
     assert!(pearson(&[1.0, 2.0], &[1.0]).is_err());
+    // Two points always give ±1: refused, not reported.
+    assert!(pearson(&[1.0, 2.0], &[3.0, 1.0]).is_err());
 }
 
 #[test]
