@@ -100,3 +100,38 @@ fn the_numerical_core_never_derives_serde() {
         assert!(!text.contains("serde"), "{} mentions serde", path.display());
     }
 }
+
+/// `cargo tree` of one package's normal dependencies, one crate name per line.
+fn dependency_names(package: &str) -> Vec<String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let output = Command::new(cargo)
+        .args(["tree", "--offline", "-p", package, "-e", "normal", "--prefix", "none"])
+        .current_dir(workspace_root())
+        .output()
+        .expect("cargo tree runs");
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    String::from_utf8_lossy(&output.stdout)
+        .lines()
+        .filter_map(|l| l.split_whitespace().next().map(str::to_string))
+        .collect()
+}
+
+#[test]
+fn the_numerical_and_statistical_crates_have_no_async_runtime_database_or_network() {
+    for package in ["circulation", "anatomy", "population", "simulate", "pulse", "learn", "analysis"] {
+        let names = dependency_names(package);
+        for forbidden in ["tokio", "sqlx", "axum", "reqwest", "hyper"] {
+            assert!(!names.iter().any(|n| n == forbidden), "{package} depends on {forbidden}");
+        }
+    }
+}
+
+#[test]
+fn the_coordinator_never_runs_physics() {
+    // It samples parameters and stores results; simulations happen only in workers.
+    for (path, text) in sources_of("coordinator") {
+        for word in ["run_subject", "adult_circulation", "Simulation::", "circulation::"] {
+            assert!(!text.contains(word), "{} mentions {word}", path.display());
+        }
+    }
+}
