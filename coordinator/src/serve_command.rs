@@ -12,6 +12,10 @@ use protocol::farm::NoopFailure;
 
 /// The exit status when another coordinator holds the database.
 const EXIT_ALREADY_RUNNING: u8 = 3;
+/// The exit status of a study that cannot be served as configured (sysexits' EX_CONFIG, as the
+/// worker's): a study file with problems, one that conflicts with the database's, or none at all.
+/// A supervisor should not restart on it: the same configuration fails the same way.
+const EXIT_STUDY_CONFIGURATION: u8 = 78;
 
 #[derive(Args)]
 pub struct ServeArgs {
@@ -158,6 +162,10 @@ pub fn serve(args: ServeArgs) -> ExitCode {
         Err(e @ ServeError::AlreadyRunning { .. }) => {
             eprintln!("coordinator: error: {e}");
             ExitCode::from(EXIT_ALREADY_RUNNING)
+        }
+        Err(e @ ServeError::Study(_)) => {
+            eprintln!("coordinator: error: {e}");
+            ExitCode::from(EXIT_STUDY_CONFIGURATION)
         }
         Err(e) => {
             eprintln!("coordinator: error: {e}");

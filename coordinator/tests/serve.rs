@@ -52,7 +52,7 @@ fn serve_listens_refuses_a_second_coordinator_and_stops_on_sigterm() {
     let stopped = first.wait_with_output().unwrap();
     assert!(stopped.status.success(), "{}", String::from_utf8_lossy(&stopped.stderr));
     let restarted = serve(&db, &["--test-jobs", "3"]).wait_with_output().unwrap();
-    assert_eq!(restarted.status.code(), Some(1));
+    assert_eq!(restarted.status.code(), Some(78));
     assert!(String::from_utf8_lossy(&restarted.stderr).contains("differs in: jobs"));
 }
 
@@ -67,7 +67,7 @@ fn bad_flags_and_a_bad_study_file_are_refused_with_their_reasons() {
     let study = dir.path().join("study.toml");
     std::fs::write(&study, "name = \"x y\"\nseed = 1\ntrain_subjects = 1\ntest_subjects = 0\nbeats = 1\ntrain_discretization = \"paper-train\"\ntest_discretization = \"paper-test\"\n").unwrap();
     let refused = serve(&db, &["--study", study.to_str().unwrap()]).wait_with_output().unwrap();
-    assert_eq!(refused.status.code(), Some(1));
+    assert_eq!(refused.status.code(), Some(78));
     let stderr = String::from_utf8_lossy(&refused.stderr);
     assert!(stderr.contains("name:") && stderr.contains("beats:"), "{stderr}");
 }
