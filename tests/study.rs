@@ -73,7 +73,11 @@ fn a_smoke_study_runs_end_to_end_through_the_farm_and_the_final_stage() {
         assert!(analysis.join(file).metadata().is_ok_and(|m| m.len() > 0), "analysis/{file} missing or empty");
     }
     let report = read(&analysis.join("report.html"));
-    assert!(report.contains("<svg") && !report.contains("http://") && !report.contains("https://cdn"));
+    // Self-contained: figures inline, nothing fetched (the SVG namespace URI is not a fetch).
+    assert!(report.contains("<svg"), "report.html has no inline figure");
+    for fetch in ["src=\"http", "href=\"http", "<link", "url(http", "@import"] {
+        assert!(!report.contains(fetch), "report.html fetches something ({fetch})");
+    }
     assert!(std::fs::read_dir(analysis.join("models")).is_ok_and(|d| d.count() > 0), "no saved models");
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -177,7 +177,10 @@ fn history_violations(history: &[Event], long_ttl: bool) -> Vec<String> {
 fn violations_found(name: &str, fault: Option<&str>, lease_ttl_s: &'static str, settings: Race) -> Vec<String> {
     let dir = farm_dir(name);
     let jobs = settings.jobs.to_string();
-    let mut args = vec!["--test-jobs", &jobs];
+    // The races are about the claim and the fence, not about attempts: with 0.4 s leases on a
+    // loaded machine an honest client's hold can outlast its lease now and then, and three
+    // expiries would fail a healthy job (seen in CI while the smoke study ran alongside).
+    let mut args = vec!["--test-jobs", &jobs, "--max-attempts", "1000"];
     args.extend(fast_queue(lease_ttl_s));
     if let Some(fault) = fault {
         args.extend(["--test-fault", fault]);
