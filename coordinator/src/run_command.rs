@@ -230,7 +230,10 @@ fn watch(farm: &mut Farm, url: &str) -> Result<StatusView, RunError> {
             }
         }
         if let Ok(Some(status)) = farm.coordinator.try_wait() {
-            return Err(format!("the coordinator stopped ({status}) during the study"));
+            return Err(format!(
+                "the coordinator stopped ({status}) before the study ended (interrupted?); run the same \
+                 command again to resume: the database in the --out folder keeps every result"
+            ));
         }
         let mut running = 0;
         for (worker, log) in &mut farm.workers {
