@@ -27,7 +27,6 @@ mod sampler;
 mod spec;
 
 pub use sampler::{
-    sample_subject, SampledVariables, Sampler, SamplingError, VirtualSubject, MAX_ATTEMPTS,
-    PINK_NOISE_HISTORY,
+    sample_subject, SampledVariables, Sampler, SamplingError, VirtualSubject, MAX_ATTEMPTS, PINK_NOISE_HISTORY,
 };
 pub use spec::{PopulationSpec, RelativeNormal, Uniform};

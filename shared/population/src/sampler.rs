@@ -27,7 +27,6 @@
 //! below the mean at P = 15 %: mean 1.0017, SD 0.1477 instead of 1, 0.15), a beat sequence with
 //! a non-positive duration, and a valve's closed area at or above its open area.
 
-
 use anatomy::{BedScaling, CoronaryLayerScaling, SegmentScaling, Subject, Tables, VesselKind};
 use circulation::heart::{BeatSpec, ValveSpec};
 
