@@ -85,6 +85,7 @@ fn library_crates_do_no_io_and_read_no_clock_environment_or_randomness() {
         "shared/population",
         "shared/learn",
         "shared/analysis",
+        "shared/random-streams",
     ] {
         for (path, text) in sources_of(krate) {
             for word in forbidden {

@@ -3,16 +3,7 @@
 //! Vigna 2018). Integer arithmetic only, so the same seed gives the same indices on every machine
 //! and with every dependency version.
 
-/// 2⁶⁴/φ, the increment of SplitMix64.
-const GOLDEN_GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
-
-fn splitmix64(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(GOLDEN_GAMMA);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+use random_streams::{splitmix64, Xoshiro256StarStar};
 
 /// The key domain of the active-set draw ("active" in ASCII).
 const ACTIVE_SET_DOMAIN: u64 = 0x6163_7469_7665;
@@ -22,7 +13,7 @@ pub(crate) const RESAMPLE_DOMAIN: u64 = 0x7265_7361_6d70_6c65;
 /// A xoshiro256** stream.
 #[derive(Clone, Debug)]
 pub(crate) struct Stream {
-    state: [u64; 4],
+    generator: Xoshiro256StarStar,
 }
 
 impl Stream {
@@ -35,21 +26,11 @@ impl Stream {
             let mut state = key ^ part;
             key = splitmix64(&mut state);
         }
-        let state = [splitmix64(&mut key), splitmix64(&mut key), splitmix64(&mut key), splitmix64(&mut key)];
-        Stream { state }
+        Stream { generator: Xoshiro256StarStar::from_splitmix_seed(&mut key) }
     }
 
     pub(crate) fn next_u64(&mut self) -> u64 {
-        let s = &mut self.state;
-        let result = s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
-        let t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = s[3].rotate_left(45);
-        result
+        self.generator.next_u64()
     }
 
     /// A uniform integer in 0..bound without modulo bias (Lemire's multiply-and-reject).

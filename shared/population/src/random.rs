@@ -8,23 +8,11 @@
 //! normal's tails is [`portable_ln`], written here from those operations, not the platform's
 //! libm, whose last bit may differ between machines. Rust never contracts a·b + c into a fused
 //! multiply-add on its own, so the same (seed, index) gives the same subject, to the bit, on
-//! every machine and with every dependency version (there are no dependencies).
+//! every machine and with every dependency version (the one dependency, `random-streams`, is
+//! integer arithmetic with no dependencies of its own).
 
-/// 2⁶⁴/φ, the increment of SplitMix64.
-const GOLDEN_GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
-
-/// The SplitMix64 output function (Steele, Lea & Flood 2014, Stafford's "Mix13").
-fn mix(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
-/// One step of SplitMix64 from `state`: the next state's output.
-pub fn splitmix64(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(GOLDEN_GAMMA);
-    mix(*state)
-}
+pub use random_streams::splitmix64;
+use random_streams::Xoshiro256StarStar;
 
 /// FNV-1a (64 bit) of a name: the item key of a per-segment or per-bed stream, so that a
 /// segment's draws do not depend on where it sits in the tables.
@@ -35,7 +23,7 @@ pub fn name_key(name: &str) -> u64 {
 /// A xoshiro256** stream.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Stream {
-    state: [u64; 4],
+    generator: Xoshiro256StarStar,
 }
 
 impl Stream {
@@ -55,26 +43,17 @@ impl Stream {
     /// A stream whose state is four SplitMix64 outputs from `seed` (never all zero: SplitMix64's
     /// output is a bijection of distinct states).
     pub fn from_splitmix_seed(seed: &mut u64) -> Stream {
-        Stream { state: [splitmix64(seed), splitmix64(seed), splitmix64(seed), splitmix64(seed)] }
+        Stream { generator: Xoshiro256StarStar::from_splitmix_seed(seed) }
     }
 
     /// A stream with the given raw state (for the reference vectors of the tests).
     pub fn from_state(state: [u64; 4]) -> Stream {
-        Stream { state }
+        Stream { generator: Xoshiro256StarStar::from_state(state) }
     }
 
     /// xoshiro256**'s next output.
     pub fn next_u64(&mut self) -> u64 {
-        let s = &mut self.state;
-        let result = s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
-        let t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = s[3].rotate_left(45);
-        result
+        self.generator.next_u64()
     }
 
     /// Uniform on [0, 1): the top 53 bits times 2⁻⁵³ (exact).
