@@ -2,7 +2,10 @@
 //! the dataset (a CSV of the export layout, or the farm database through the export's in-memory
 //! table), run the grid on a pool of threads with a progress bar, append every finished fit to
 //! `DIR/results.jsonl` (a rerun with the same options resumes from it), write each point fit's
-//! model under `DIR/models/`, then the tables, figures and report.
+//! model under `DIR/models/`, then the tables, figures and report. With `--farm`, the same work
+//! items run as fit jobs on `worker --url …` processes instead of local threads
+//! (`coordinator::fit_farm`): the fit study is served from `DIR/fits.sqlite`, and
+//! `--local-workers N` starts N workers on this machine.
 
 use std::fs::{self, File, OpenOptions};
 use std::io::{IsTerminal, Write};
@@ -74,6 +77,34 @@ pub struct AnalyzeArgs {
     /// Start every bootstrap/jackknife refit at fitrgp's initial values, not the point fit's θ̂
     #[arg(long)]
     cold_replicates: bool,
+    /// Hand the fits to farm workers as jobs (served from DIR/fits.sqlite; workers connect with
+    /// `worker --url $(cat DIR/fits.sqlite.url) --token-file DIR/fits.sqlite.token`)
+    #[arg(long)]
+    farm: bool,
+    /// With --farm: the address the fits are served on (port 0 picks a free one)
+    #[arg(long, default_value = "127.0.0.1:0", requires = "farm")]
+    listen: std::net::SocketAddr,
+    /// With --farm: start this many workers on this machine as well
+    #[arg(long, default_value_t = 0, requires = "farm")]
+    local_workers: usize,
+    /// With --farm: compute slots of each local worker (default: the worker's own choice)
+    #[arg(long, requires = "farm")]
+    slots_per_worker: Option<usize>,
+    /// With --farm: bootstrap and jackknife fits per job (point fits go one to a job)
+    #[arg(long, default_value_t = 20, requires = "farm")]
+    fits_per_job: usize,
+    /// With --farm: attempts per fit job before its fits are reported as failed
+    #[arg(long, default_value_t = 3, requires = "farm")]
+    max_attempts: u32,
+    /// With --farm: seconds a lease lasts without a heartbeat
+    #[arg(long, default_value_t = 60.0, requires = "farm")]
+    lease_ttl_s: f64,
+    /// With --farm: seconds between a worker's heartbeats
+    #[arg(long, default_value_t = 15.0, requires = "farm")]
+    heartbeat_interval_s: f64,
+    /// With --farm: seconds between reaper passes over expired leases
+    #[arg(long, default_value_t = 5.0, requires = "farm")]
+    reaper_interval_s: f64,
 }
 
 fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
@@ -233,8 +264,12 @@ fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
         }
         Ok(())
     };
-    let records = run(&dataset, &models, &options, threads, previous, &mut |d, t| bar.update(d, t), &mut handle)
-        .map_err(|e| e.to_string())?;
+    let records = if args.farm {
+        on_farm(&args, &dataset, &models, &options, previous, &mut bar, &mut handle)?
+    } else {
+        run(&dataset, &models, &options, threads, previous, &mut |d, t| bar.update(d, t), &mut handle)
+            .map_err(|e| e.to_string())?
+    };
     bar.finish();
     let summaries = summarise(&models, &records, &options);
     let context = ReportContext { dataset_source: source, threads, options };
@@ -252,6 +287,103 @@ fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
         println!("{problems} model(s) with failed fits or no interval: see report.html, section Problems");
     }
     Ok(())
+}
+
+/// Local workers of `--farm --local-workers N`, stopped (SIGTERM, the drain signal) when dropped.
+struct LocalWorkers(Vec<std::process::Child>);
+
+impl Drop for LocalWorkers {
+    fn drop(&mut self) {
+        for child in &self.0 {
+            crate::run_command::terminate(child);
+        }
+        for child in &mut self.0 {
+            let _ = child.wait();
+        }
+    }
+}
+
+fn start_local_workers(args: &AnalyzeArgs, serving: &coordinator::fit_farm::Serving) -> Result<LocalWorkers, String> {
+    let mut workers = LocalWorkers(Vec::new());
+    if args.local_workers == 0 {
+        return Ok(workers);
+    }
+    let (_, worker_bin) = crate::run_command::binaries()?;
+    let logs = args.out.join("logs");
+    fs::create_dir_all(&logs).map_err(|e| format!("{}: {e}", logs.display()))?;
+    for i in 0..args.local_workers {
+        let log = logs.join(format!("fit-worker-{i}.log"));
+        let mut command = std::process::Command::new(&worker_bin);
+        command
+            .arg("--url")
+            .arg(&serving.url)
+            .arg("--token-file")
+            .arg(&serving.token_file)
+            .arg("--spool")
+            .arg(args.out.join("spool").join(format!("fit-worker-{i}")))
+            .stdout(crate::run_command::log_file(&log)?)
+            .stderr(crate::run_command::log_file(&log.with_extension("stderr.log"))?);
+        if let Some(slots) = args.slots_per_worker {
+            command.arg("--slots").arg(slots.max(1).to_string());
+        }
+        let child = command.spawn().map_err(|e| format!("cannot start {}: {e}", worker_bin.display()))?;
+        workers.0.push(child);
+    }
+    eprintln!("analyze: {} local workers started (logs in {})", args.local_workers, logs.display());
+    Ok(workers)
+}
+
+/// The grid's fits as farm jobs, served until they are done.
+fn on_farm(
+    args: &AnalyzeArgs,
+    dataset: &Dataset,
+    models: &[analysis::runner::PlannedModel],
+    options: &EvaluationOptions,
+    previous: Vec<analysis::work::ResultRecord>,
+    bar: &mut ProgressBar,
+    handle: &mut dyn FnMut(&CompletedWork) -> Result<(), String>,
+) -> Result<Vec<analysis::work::ResultRecord>, String> {
+    let mut farm =
+        coordinator::fit_farm::FitFarmOptions::new(coordinator::fit_farm::fit_database(&args.out), args.listen);
+    farm.fits_per_job = args.fits_per_job.max(1);
+    farm.max_attempts = args.max_attempts.max(1);
+    farm.settings.lease_ttl_s = args.lease_ttl_s;
+    farm.settings.heartbeat_interval_s = args.heartbeat_interval_s;
+    farm.reaper_interval_s = args.reaper_interval_s;
+    if !(args.lease_ttl_s > 0.0 && args.heartbeat_interval_s > 0.0 && args.heartbeat_interval_s < args.lease_ttl_s) {
+        return Err(format!(
+            "--heartbeat-interval-s {} must be positive and shorter than --lease-ttl-s {}",
+            args.heartbeat_interval_s, args.lease_ttl_s
+        ));
+    }
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| format!("the async runtime: {e}"))?;
+    let mut workers = None;
+    let mut serving = |serving: &coordinator::fit_farm::Serving| -> Result<(), String> {
+        eprintln!(
+            "analyze: fits served on {} — workers: worker --url {} --token-file {}",
+            serving.url,
+            serving.url,
+            serving.token_file.display()
+        );
+        workers = Some(start_local_workers(args, serving)?);
+        Ok(())
+    };
+    let records = runtime.block_on(coordinator::fit_farm::run_on_farm(
+        &farm,
+        dataset,
+        models,
+        options,
+        previous,
+        &mut serving,
+        &mut |d, t| bar.update(d, t),
+        handle,
+    ));
+    drop(workers);
+    records
 }
 
 pub fn analyze(args: AnalyzeArgs) -> ExitCode {

@@ -14,6 +14,7 @@
 pub mod api;
 pub mod bench;
 pub mod export;
+pub mod fit_farm;
 pub mod queue;
 pub mod serve;
 

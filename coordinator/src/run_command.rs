@@ -48,7 +48,7 @@ pub struct RunArgs {
 type RunError = String;
 
 /// This binary and the `worker` binary beside it (or `PULSEFARM_WORKER_BIN`).
-fn binaries() -> Result<(PathBuf, PathBuf), RunError> {
+pub(crate) fn binaries() -> Result<(PathBuf, PathBuf), RunError> {
     let me = std::env::current_exe().map_err(|e| format!("cannot locate the coordinator binary: {e}"))?;
     let worker = match std::env::var_os("PULSEFARM_WORKER_BIN") {
         Some(path) => PathBuf::from(path),
@@ -63,7 +63,7 @@ fn binaries() -> Result<(PathBuf, PathBuf), RunError> {
     Ok((me, worker))
 }
 
-fn log_file(path: &Path) -> Result<Stdio, RunError> {
+pub(crate) fn log_file(path: &Path) -> Result<Stdio, RunError> {
     let file = fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
     Ok(Stdio::from(file))
 }
@@ -76,7 +76,7 @@ fn tail(path: &Path, lines: usize) -> String {
 }
 
 /// Sends SIGTERM (the drain signal of the farm's processes) to a child.
-fn terminate(child: &Child) {
+pub(crate) fn terminate(child: &Child) {
     // SAFETY: kill(2) on a child's pid that this process has not yet reaped.
     unsafe {
         libc::kill(child.id() as libc::pid_t, libc::SIGTERM);

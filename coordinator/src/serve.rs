@@ -161,7 +161,7 @@ async fn shutdown_signal() {
     }
 }
 
-fn spawn_reaper(store: Store, interval_s: f64) -> tokio::task::JoinHandle<()> {
+pub fn spawn_reaper(store: Store, interval_s: f64) -> tokio::task::JoinHandle<()> {
     tokio::spawn(async move {
         let mut ticker = tokio::time::interval(Duration::from_secs_f64(interval_s.max(0.05)));
         ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);

@@ -12,40 +12,6 @@ mod common;
 
 const COORDINATOR: &str = env!("CARGO_BIN_EXE_coordinator");
 
-/// SplitMix64 on [0, 1): portable test data.
-fn uniform(state: &mut u64) -> f64 {
-    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-}
-
-/// A dataset with the LCA columns only: aPWV follows the foot PTT, SV and DBP follow HR.
-fn synthetic_csv(train: usize, test: usize) -> String {
-    let mut state = 5;
-    let mut text = String::from(
-        "subject,split,accepted,hr_bpm,apwv_m_s,dbp_mmhg,sbp_mmhg,sv_ml,LCA_ptt_ff_ms,LCA_ptt_p_ms,LCA_ptt_d_ms,LCA_ptt_dat_ms\n",
-    );
-    for i in 0..train + test {
-        let mut u = || uniform(&mut state);
-        let (ff, hr) = (40.0 + 80.0 * u(), 55.0 + 55.0 * u());
-        let split = if i < train { "train" } else { "test" };
-        let accepted = i % 10 != 9;
-        text.push_str(&format!(
-            "{i},{split},{accepted},{hr},{},{},{},{},{ff},{},{},{}\n",
-            12.0 - 0.05 * ff + 0.1 * u(),
-            50.0 + 0.4 * hr + 3.0 * u(),
-            100.0 + 40.0 * u(),
-            130.0 - 0.8 * hr + 2.0 * u(),
-            100.0 + 100.0 * u(),
-            50.0 + 80.0 * u(),
-            250.0 + 100.0 * u(),
-        ));
-    }
-    text
-}
-
 fn coordinator(args: &[&str]) -> Output {
     Command::new(COORDINATOR).args(args).output().expect("the coordinator runs")
 }
@@ -58,7 +24,7 @@ fn text(path: &Path) -> String {
 fn analyze_writes_every_output_resumes_and_its_models_predict() {
     let dir = tempfile::tempdir().unwrap();
     let dataset = dir.path().join("subjects.csv");
-    std::fs::write(&dataset, synthetic_csv(40, 20)).unwrap();
+    std::fs::write(&dataset, common::synthetic_csv(40, 20)).unwrap();
     let out = dir.path().join("out");
     let args = [
         "analyze",
@@ -129,7 +95,7 @@ fn analyze_writes_every_output_resumes_and_its_models_predict() {
 fn analyze_refuses_a_bad_dataset_and_unknown_setups() {
     let dir = tempfile::tempdir().unwrap();
     let dataset = dir.path().join("subjects.csv");
-    let mut csv = synthetic_csv(4, 2);
+    let mut csv = common::synthetic_csv(4, 2);
     csv.push_str("7,train,maybe,70,6,80,120,70,50,1,2,x\n");
     std::fs::write(&dataset, csv).unwrap();
     let out = dir.path().join("out");
@@ -139,7 +105,7 @@ fn analyze_refuses_a_bad_dataset_and_unknown_setups() {
     assert!(message.contains("line 8, column `accepted`: `maybe`"), "{message}");
     assert!(message.contains("line 8, column `LCA_ptt_dat_ms`: `x` is not a number"), "{message}");
 
-    std::fs::write(&dataset, synthetic_csv(4, 2)).unwrap();
+    std::fs::write(&dataset, common::synthetic_csv(4, 2)).unwrap();
     let absent = coordinator(&[
         "analyze",
         "--dataset",

@@ -7,6 +7,7 @@
 //! deadline. `teeth` shows the suite can fail: the coordinator's test-only faults (a racy claim,
 //! an unfenced heartbeat) must be caught.
 
+mod fit_jobs;
 mod harness;
 mod http;
 mod lifecycle;

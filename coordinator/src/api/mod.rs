@@ -4,6 +4,7 @@
 
 mod auth;
 mod body;
+mod datasets;
 mod error;
 mod health;
 mod jobs;
@@ -42,6 +43,7 @@ pub fn app(state: AppState) -> Router {
     let protected = Router::new()
         .merge(lease::router())
         .merge(jobs::router())
+        .merge(datasets::router())
         .route_layer(axum::middleware::from_fn_with_state(state.clone(), auth::require_token));
     Router::new()
         .merge(protected)

@@ -3,7 +3,7 @@
 //! duplicate (recorded on its attempt, its checksum compared); a late result from an expired
 //! lease still counts if it is first, since the simulation is deterministic.
 
-use protocol::farm::{CompleteOutcome, JobResult};
+use protocol::farm::{CompleteOutcome, FitResult, FitSpec, JobResult, JobSpec};
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 use sqlx::{Sqlite, Transaction};
@@ -21,6 +21,8 @@ pub struct PreparedResult {
     kind: &'static str,
     /// HR, SV, aPWV, DBP, SBP, MBP of a simulate result (the histograms' columns).
     measures: Option<[f64; 6]>,
+    /// A fit result's records (model files left out), to check them against the job's items.
+    fit: Option<FitResult>,
 }
 
 /// The Fig. 5 measures of a result; MBP is the summary's aortic mean pressure, or the one-third
@@ -57,7 +59,7 @@ impl PreparedResult {
             object.remove("waveforms");
         }
         let (accepted, rejections, waveforms) = match result {
-            JobResult::Noop(_) => (None, Vec::new(), None),
+            JobResult::Noop(_) | JobResult::Fit(_) => (None, Vec::new(), None),
             JobResult::Simulate(simulate) => {
                 let waveforms = &simulate.waveforms;
                 let names: Vec<&str> = waveforms.sites.iter().map(|s| s.name.as_str()).collect();
@@ -84,7 +86,18 @@ impl PreparedResult {
             kind: result.kind(),
             measures: match result {
                 JobResult::Simulate(simulate) => Some(measures(simulate)),
-                JobResult::Noop(_) => None,
+                JobResult::Noop(_) | JobResult::Fit(_) => None,
+            },
+            fit: match result {
+                JobResult::Fit(fit) => Some(FitResult {
+                    provenance: fit.provenance.clone(),
+                    fits: fit
+                        .fits
+                        .iter()
+                        .map(|f| protocol::farm::FitOutput { record: f.record.clone(), model_file: None })
+                        .collect(),
+                }),
+                _ => None,
             },
         }
     }
@@ -149,13 +162,19 @@ async fn record_first(
     result: &PreparedResult,
     now: Millis,
 ) -> Result<(), QueueError> {
-    let (state, kind): (String, String) =
-        sqlx::query_as("SELECT state, kind FROM jobs WHERE id = ?").bind(job_id).fetch_one(&mut **tx).await?;
+    let (state, kind, spec): (String, String, String) =
+        sqlx::query_as("SELECT state, kind, spec_json FROM jobs WHERE id = ?")
+            .bind(job_id)
+            .fetch_one(&mut **tx)
+            .await?;
     if state == "cancelled" {
         return Err(QueueError::LeaseLost { job_id });
     }
     if kind != result.kind {
         return Err(QueueError::WrongKind(format!("result.kind: a {} result for {kind} job {job_id}", result.kind)));
+    }
+    if let Some(fit) = &result.fit {
+        check_fit_answers(job_id, &spec, fit)?;
     }
     // A live lease held by another token is superseded by this (earlier, expired) lease's result.
     sqlx::query(
@@ -181,6 +200,21 @@ async fn record_first(
     .execute(&mut **tx)
     .await?;
     insert_result(tx, job_id, token, result, now).await
+}
+
+/// A fit result must answer its job's items one by one (a worker bug otherwise, refused as a 400).
+fn check_fit_answers(job_id: i64, spec: &str, fit: &FitResult) -> Result<(), QueueError> {
+    let spec: FitSpec = match serde_json::from_str(spec) {
+        Ok(JobSpec::Fit(spec)) => spec,
+        Ok(_) => return Err(QueueError::Corrupt(format!("job {job_id} is a fit job without a fit spec"))),
+        Err(e) => return Err(QueueError::Corrupt(format!("the spec of job {job_id}: {e}"))),
+    };
+    let problems = fit.problems_against(&spec);
+    if problems.is_empty() {
+        return Ok(());
+    }
+    let listed: Vec<String> = problems.iter().take(10).map(|p| p.to_string()).collect();
+    Err(QueueError::WrongKind(format!("the result does not answer job {job_id}: {}", listed.join("; "))))
 }
 
 async fn insert_result(

@@ -104,8 +104,8 @@ async fn record_attempt(
     Ok(())
 }
 
-/// `wait` while anything is queued or leased (with the time until the next backoff ends), else
-/// `done`.
+/// `wait` while anything is queued or leased (with the time until the next backoff ends) or the
+/// study is still open for jobs to come (a fit study between phases), else `done`.
 async fn nothing_runnable(tx: &mut Transaction<'static, Sqlite>, now: Millis) -> Result<LeaseResponse, QueueError> {
     let (open, next_ms): (i64, Option<i64>) = sqlx::query_as(
         "SELECT COUNT(*), MIN(CASE WHEN state = 'queued' THEN not_before_ms END) FROM jobs \
@@ -114,7 +114,12 @@ async fn nothing_runnable(tx: &mut Transaction<'static, Sqlite>, now: Millis) ->
     .fetch_one(&mut **tx)
     .await?;
     if open == 0 {
-        return Ok(LeaseResponse::Done);
+        let study_open: Option<i64> =
+            sqlx::query_scalar("SELECT open FROM study WHERE id = 1").fetch_optional(&mut **tx).await?;
+        if study_open.unwrap_or(0) == 0 {
+            return Ok(LeaseResponse::Done);
+        }
+        return Ok(LeaseResponse::Wait { retry_after_s: WAIT_CAP_S });
     }
     let until_next = next_ms.map_or(WAIT_CAP_S, |next| now.seconds_until(Millis(next)));
     Ok(LeaseResponse::Wait { retry_after_s: until_next.clamp(1.0, WAIT_CAP_S) })

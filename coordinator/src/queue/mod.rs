@@ -17,6 +17,7 @@ mod cancel;
 mod check;
 mod complete;
 mod fail;
+mod fit;
 mod heartbeat;
 mod lease;
 mod reap;
@@ -32,6 +33,10 @@ pub use cancel::cancel;
 pub use check::{check_invariants, Violation};
 pub use complete::{complete, PreparedResult};
 pub use fail::fail;
+pub use fit::{
+    close_fit_study, create_fit_study, dataset_csv, enqueue_fit_jobs, fit_backlog, fit_result, fit_result_ids,
+    reopen_fit_study, FitBacklog,
+};
 pub use heartbeat::heartbeat;
 pub use lease::lease;
 pub use reap::{grant_grace, reap, Reaped, EXPIRED_ERROR};
@@ -136,7 +141,7 @@ pub enum QueueError {
     /// The request conflicts with the job's state (cancelling a finished job, a result for a
     /// cancelled job).
     Conflict(String),
-    /// A result of another kind than its job's.
+    /// A result of another kind than its job's, or a fit result that does not answer its job's items.
     WrongKind(String),
     /// The study file or the stored study is wrong.
     Study(String),
@@ -184,5 +189,7 @@ pub fn retry_backoff_s(base_s: f64, failures: u32) -> f64 {
     (base_s * 2f64.powi(exponent) * jitter).min(MAX_BACKOFF_S)
 }
 
+#[cfg(test)]
+mod fit_tests;
 #[cfg(test)]
 mod tests;

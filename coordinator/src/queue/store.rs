@@ -1,12 +1,16 @@
 //! Opening the database: WAL, `synchronous=NORMAL`, `busy_timeout`, foreign keys, the
 //! migrations of `migrations/`, one writer connection and a few readers.
+//!
+//! The migrations run on a connection of their own with foreign keys off, which SQLite's
+//! table-rebuild procedure needs (migration 0005 rebuilds `jobs`, which `attempts` and `results`
+//! reference); the foreign keys are checked afterwards, and every other connection enforces them.
 
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 use std::time::Duration;
 
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
-use sqlx::{Sqlite, SqlitePool, Transaction};
+use sqlx::{Connection, Sqlite, SqlitePool, Transaction};
 
 use super::{QueueError, QueueSettings};
 
@@ -32,15 +36,34 @@ fn options(path: &Path) -> Result<SqliteConnectOptions, QueueError> {
     Ok(options)
 }
 
+/// Creates the database if needed and applies the pending migrations (see the module docs).
+async fn migrate(path: &Path) -> Result<(), QueueError> {
+    let mut connection =
+        sqlx::SqliteConnection::connect_with(&options(path)?.create_if_missing(true).foreign_keys(false)).await?;
+    MIGRATOR.run(&mut connection).await.map_err(|e| QueueError::Database(e.into()))?;
+    let dangling: Vec<(String, i64, String)> =
+        sqlx::query_as("SELECT \"table\", rowid, parent FROM pragma_foreign_key_check")
+            .fetch_all(&mut connection)
+            .await?;
+    connection.close().await?;
+    if let Some((table, rowid, parent)) = dangling.first() {
+        return Err(QueueError::Corrupt(format!(
+            "{} rows point at missing parents after the migrations, the first: {table} row {rowid} → {parent}",
+            dangling.len()
+        )));
+    }
+    Ok(())
+}
+
 impl Store {
     /// Opens (creating if needed) the database at `path` and applies the migrations.
     pub async fn open(path: &Path, settings: QueueSettings) -> Result<Store, QueueError> {
+        migrate(path).await?;
         let writer = SqlitePoolOptions::new()
             .max_connections(1)
             .acquire_timeout(Duration::from_secs(60))
-            .connect_with(options(path)?.create_if_missing(true))
+            .connect_with(options(path)?)
             .await?;
-        MIGRATOR.run(&writer).await.map_err(|e| QueueError::Database(e.into()))?;
         let reader = SqlitePoolOptions::new()
             .max_connections(4)
             .acquire_timeout(Duration::from_secs(60))

@@ -25,6 +25,8 @@ pub struct TestStudy {
 pub enum StudyKind {
     Simulate(StudyFile),
     Noop(TestStudy),
+    /// The final stage's fits (`coordinator analyze --farm`): its configuration as stored.
+    Fit(Value),
 }
 
 /// Whether creation wrote anything.
@@ -129,6 +131,9 @@ pub async fn create_study(store: &Store, study: &StudyFile, clock: &dyn Clock) -
             StudyKind::Noop(_) => {
                 Err(QueueError::Study("the database holds a noop test study, not a study file".into()))
             }
+            StudyKind::Fit(_) => {
+                Err(QueueError::Study("the database holds the fits of an analysis, not a study file".into()))
+            }
         };
     }
     let spec = population_spec(study)?;
@@ -153,7 +158,13 @@ pub async fn create_study(store: &Store, study: &StudyFile, clock: &dyn Clock) -
             time_step_s: study.time_step_s,
             subject: protocol::subject_to_json(&drawn.subject),
         });
-        let job = NewJob { index, split, kind: "simulate", spec: &spec, variables: variables_json(&drawn.variables) };
+        let job = NewJob {
+            index,
+            split: Some(split),
+            kind: "simulate",
+            spec: &spec,
+            variables: variables_json(&drawn.variables),
+        };
         insert_job(&mut tx, &job, study.max_attempts, now).await?;
     }
     tx.commit().await?;
@@ -183,7 +194,7 @@ pub async fn create_test_study(store: &Store, study: &TestStudy, clock: &dyn Clo
     for index in 0..study.jobs {
         let fail = study.failures.iter().find(|(i, _)| *i == index).map(|(_, f)| *f);
         let spec = JobSpec::Noop(NoopSpec { payload_bytes: study.payload_bytes, fail });
-        let job = NewJob { index, split: Split::Train, kind: "noop", spec: &spec, variables: json!({}) };
+        let job = NewJob { index, split: Some(Split::Train), kind: "noop", spec: &spec, variables: json!({}) };
         insert_job(&mut tx, &job, study.max_attempts, now).await?;
     }
     tx.commit().await?;
@@ -198,7 +209,9 @@ pub async fn load_study(store: &Store) -> Result<Option<StudyKind>, QueueError> 
     row.map(|(kind, config)| parse_study(&kind, &config)).transpose()
 }
 
-async fn stored_config(tx: &mut Transaction<'static, Sqlite>) -> Result<Option<(String, Value)>, QueueError> {
+pub(super) async fn stored_config(
+    tx: &mut Transaction<'static, Sqlite>,
+) -> Result<Option<(String, Value)>, QueueError> {
     let row: Option<(String, String)> =
         sqlx::query_as("SELECT kind, config_json FROM study WHERE id = 1").fetch_optional(&mut **tx).await?;
     match row {
@@ -222,6 +235,9 @@ fn parse_study(kind: &str, config: &str) -> Result<StudyKind, QueueError> {
         return Ok(StudyKind::Simulate(serde_json::from_str(config).map_err(corrupt)?));
     }
     let value: Value = serde_json::from_str(config).map_err(corrupt)?;
+    if kind == "fit" {
+        return Ok(StudyKind::Fit(value));
+    }
     let number = |key: &str| value.get(key).and_then(Value::as_u64).unwrap_or(0);
     let failures = value["failures"]
         .as_array()
@@ -245,7 +261,7 @@ fn parse_failure(entry: &Value) -> Option<(u64, NoopFailure)> {
     Some((entry["subject"].as_u64()?, failure))
 }
 
-async fn insert_study(
+pub(super) async fn insert_study(
     tx: &mut Transaction<'static, Sqlite>,
     name: &str,
     kind: &str,
@@ -263,15 +279,16 @@ async fn insert_study(
     Ok(())
 }
 
-struct NewJob<'a> {
-    index: u64,
-    split: Split,
-    kind: &'static str,
-    spec: &'a JobSpec,
-    variables: Value,
+pub(super) struct NewJob<'a> {
+    pub(super) index: u64,
+    /// None for a fit job.
+    pub(super) split: Option<Split>,
+    pub(super) kind: &'static str,
+    pub(super) spec: &'a JobSpec,
+    pub(super) variables: Value,
 }
 
-async fn insert_job(
+pub(super) async fn insert_job(
     tx: &mut Transaction<'static, Sqlite>,
     job: &NewJob<'_>,
     max_attempts: u32,
@@ -283,7 +300,7 @@ async fn insert_job(
          updated_ms) VALUES (?, ?, ?, ?, ?, 'queued', ?, ?, ?)",
     )
     .bind(job.index as i64)
-    .bind(job.split.as_str())
+    .bind(job.split.map(Split::as_str))
     .bind(job.kind)
     .bind(spec)
     .bind(job.variables.to_string())

@@ -44,6 +44,13 @@ fn study_summary(kind: Option<StudyKind>, created_ms: i64) -> StudySummary {
         Some(StudyKind::Noop(t)) => {
             StudySummary { name: "test-jobs".into(), seed: 0, train_subjects: t.jobs, test_subjects: 0, created_at }
         }
+        Some(StudyKind::Fit(config)) => StudySummary {
+            name: config["name"].as_str().unwrap_or("analysis").to_string(),
+            seed: config["seed"].as_u64().unwrap_or(0),
+            train_subjects: 0,
+            test_subjects: 0,
+            created_at,
+        },
         None => StudySummary { name: String::new(), seed: 0, train_subjects: 0, test_subjects: 0, created_at },
     }
 }
@@ -121,7 +128,7 @@ struct JobRow {
     kind: String,
     attempts: i64,
     max_attempts: i64,
-    split: String,
+    split: Option<String>,
     subject_index: i64,
     created_ms: i64,
     updated_ms: i64,

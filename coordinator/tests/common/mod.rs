@@ -1,4 +1,6 @@
 //! Shared by the coordinator's integration tests: results in the documented JSON shapes.
+// Each test crate uses part of this module.
+#![allow(dead_code)]
 
 use std::collections::BTreeMap;
 
@@ -31,4 +33,38 @@ pub fn simulate_result(samples: usize, site_lengths: [usize; 2]) -> Value {
                           "reflection_coefficient": 0.05},
            "path_length_cm": {"LCA": 17.0}, "hr_bpm": 72.0,
            "waveforms": {"sample_interval_s": 0.001, "samples": samples, "sites": sites}})
+}
+
+/// SplitMix64 on [0, 1): portable test data.
+pub fn uniform(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// A dataset with the LCA columns only: aPWV follows the foot PTT, SV and DBP follow HR.
+pub fn synthetic_csv(train: usize, test: usize) -> String {
+    let mut state = 5;
+    let mut text = String::from(
+        "subject,split,accepted,hr_bpm,apwv_m_s,dbp_mmhg,sbp_mmhg,sv_ml,LCA_ptt_ff_ms,LCA_ptt_p_ms,LCA_ptt_d_ms,LCA_ptt_dat_ms\n",
+    );
+    for i in 0..train + test {
+        let mut u = || uniform(&mut state);
+        let (ff, hr) = (40.0 + 80.0 * u(), 55.0 + 55.0 * u());
+        let split = if i < train { "train" } else { "test" };
+        let accepted = i % 10 != 9;
+        text.push_str(&format!(
+            "{i},{split},{accepted},{hr},{},{},{},{},{ff},{},{},{}\n",
+            12.0 - 0.05 * ff + 0.1 * u(),
+            50.0 + 0.4 * hr + 3.0 * u(),
+            100.0 + 40.0 * u(),
+            130.0 - 0.8 * hr + 2.0 * u(),
+            100.0 + 100.0 * u(),
+            50.0 + 80.0 * u(),
+            250.0 + 100.0 * u(),
+        ));
+    }
+    text
 }

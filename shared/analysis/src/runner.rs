@@ -149,7 +149,20 @@ pub fn run(
         })
         .sum();
     progress(finished, total);
-    let point_items: Vec<WorkItem> = models
+    let point_items = point_items(models, options, &done);
+    run_phase(dataset, &point_items, options, threads, &mut records, &mut finished, total, progress, handle)?;
+    let replicate_items = replicate_items(models, options, &records, &done);
+    run_phase(dataset, &replicate_items, options, threads, &mut records, &mut finished, total, progress, handle)?;
+    Ok(records)
+}
+
+/// The point fits not yet `done`, one per model (phase one).
+pub fn point_items(
+    models: &[PlannedModel],
+    options: &EvaluationOptions,
+    done: &HashSet<(String, WorkKind)>,
+) -> Vec<WorkItem> {
+    models
         .iter()
         .filter(|m| !done.contains(&(m.key.name(), WorkKind::Point)))
         .map(|m| WorkItem {
@@ -158,15 +171,23 @@ pub fn run(
             study_seed: options.study_seed,
             warm_start: None,
         })
-        .collect();
-    run_phase(dataset, &point_items, options, threads, &mut records, &mut finished, total, progress, handle)?;
+        .collect()
+}
+
+/// The bootstrap and jackknife reps not yet `done` (phase two), each warm-started from its
+/// model's point fit among `records` when the options say so.
+pub fn replicate_items(
+    models: &[PlannedModel],
+    options: &EvaluationOptions,
+    records: &[ResultRecord],
+    done: &HashSet<(String, WorkKind)>,
+) -> Vec<WorkItem> {
     let warm_starts: HashMap<&str, _> = records
         .iter()
         .filter_map(|r| Some((r.model.as_str(), r.point.as_ref()?.hyperparameters.clone())))
         .filter(|_| options.warm_start_replicates)
         .collect();
-    let done = &done;
-    let replicate_items: Vec<WorkItem> = models
+    models
         .iter()
         .flat_map(|m| {
             let name = m.key.name();
@@ -180,9 +201,7 @@ pub fn run(
                 },
             )
         })
-        .collect();
-    run_phase(dataset, &replicate_items, options, threads, &mut records, &mut finished, total, progress, handle)?;
-    Ok(records)
+        .collect()
 }
 
 /// One phase: workers take items in order from a shared counter and send results back here.

@@ -7,12 +7,14 @@
 //! cannot (finite numbers, equal lengths, the doc's bounds) and lists every problem with its
 //! JSON path, so a worker bug shows up as one clear 400 rather than a corrupt database row.
 
+pub mod fit;
 pub mod result;
 pub mod study;
 pub mod views;
 
 use serde::{Deserialize, Serialize};
 
+pub use fit::{FitOutput, FitResult, FitSettings, FitSpec, FIT_DISCRETIZATION};
 pub use result::{
     Acceptance, AcceptanceReason, Differences, JobResult, NoopResult, Provenance, SimulateResult, SiteTimings,
     SiteWaveform, Targets, Timing, ValidationProblem, Waveforms, DIFFERENCE_NAMES, MAX_SAMPLES, MAX_SITES, MIN_SAMPLES,
@@ -82,6 +84,8 @@ pub enum LeaseResponse {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum JobSpec {
     Simulate(SimulateSpec),
+    /// A batch of the final stage's fits (`coordinator analyze --farm`).
+    Fit(FitSpec),
     Noop(NoopSpec),
 }
 

@@ -17,6 +17,9 @@ use serde::de::DeserializeOwned;
 use serde::Serialize;
 use serde_json::{json, Value};
 
+/// How long the dataset download may take (JSON calls: the client's 60 s).
+const DATASET_TIMEOUT: Duration = Duration::from_secs(300);
+
 /// How a request to the coordinator went wrong, sorted by what the worker does next.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ApiError {
@@ -117,41 +120,62 @@ impl Coordinator {
         self.post(&format!("/api/v1/jobs/{job_id}/release"), &body).await
     }
 
+    /// The canonical CSV text of the dataset `fingerprint` names (`GET /api/v1/datasets/{fingerprint}`).
+    /// An unknown fingerprint is a 404: [`ApiError::Rejected`] with the coordinator's message.
+    pub async fn dataset(&self, fingerprint: &str) -> Result<String, ApiError> {
+        let request = format!("GET /api/v1/datasets/{fingerprint}");
+        let url = format!("{}/api/v1/datasets/{fingerprint}", self.base_url);
+        // Megabytes at paper scale, to many workers at once: more time than a JSON call.
+        let builder = self.http.get(&url).bearer_auth(&self.token).timeout(DATASET_TIMEOUT);
+        let (status, bytes) = self.send(&request, builder).await?;
+        String::from_utf8(bytes).map_err(|e| ApiError::Rejected {
+            status,
+            code: "unexpected_answer".into(),
+            message: format!("{request}: the dataset is not UTF-8 text: {e}"),
+        })
+    }
+
     async fn post<B: Serialize, R: DeserializeOwned>(&self, path: &str, body: &B) -> Result<R, ApiError> {
+        let request = format!("POST {path}");
         let url = format!("{}{path}", self.base_url);
-        let sent = self.http.post(&url).bearer_auth(&self.token).json(body).send().await;
-        let response = match sent {
+        let (status, bytes) = self.send(&request, self.http.post(&url).bearer_auth(&self.token).json(body)).await?;
+        serde_json::from_slice(&bytes).map_err(|e| ApiError::Rejected {
+            status,
+            code: "unexpected_answer".into(),
+            message: format!("{request}: the answer is not what docs/farm-api.md says: {e}"),
+        })
+    }
+
+    /// Sends the request and reads the whole answer: a 2xx status and its body, or the error.
+    async fn send(&self, request: &str, builder: reqwest::RequestBuilder) -> Result<(u16, Vec<u8>), ApiError> {
+        let response = match builder.send().await {
             Ok(response) => response,
             Err(e) => {
                 self.reachability.record(false);
-                return Err(ApiError::Unreachable(format!("POST {path}: {}", error_chain(&e))));
+                return Err(ApiError::Unreachable(format!("{request}: {}", error_chain(&e))));
             }
         };
         let status = response.status();
         let bytes = response.bytes().await.map_err(|e| {
             self.reachability.record(false);
-            ApiError::Unreachable(format!("POST {path}: reading the answer: {}", error_chain(&e)))
+            ApiError::Unreachable(format!("{request}: reading the answer: {}", error_chain(&e)))
         })?;
         self.reachability.record(!status.is_server_error());
         if status.is_success() {
-            return serde_json::from_slice(&bytes).map_err(|e| ApiError::Rejected {
-                status: status.as_u16(),
-                code: "unexpected_answer".into(),
-                message: format!("POST {path}: the answer is not what docs/farm-api.md says: {e}"),
-            });
+            return Ok((status.as_u16(), Vec::from(bytes)));
         }
-        Err(classify_error(path, status.as_u16(), &bytes))
+        Err(classify_error(request, status.as_u16(), &bytes))
     }
 }
 
-/// Sorts a non-2xx answer by its status and `code`.
-pub fn classify_error(path: &str, status: u16, body: &[u8]) -> ApiError {
+/// Sorts a non-2xx answer to `request` (`POST /api/v1/lease`) by its status and `code`.
+pub fn classify_error(request: &str, status: u16, body: &[u8]) -> ApiError {
     let parsed: Option<ApiErrorBody> = serde_json::from_slice(body).ok();
     let (code, message) = match parsed {
         Some(body) => (body.code, body.message),
         None => ("unknown".to_string(), String::from_utf8_lossy(&body[..body.len().min(300)]).into_owned()),
     };
-    let message = format!("POST {path}: {message}");
+    let message = format!("{request}: {message}");
     match status {
         401 => ApiError::Unauthorized(message),
         403 => ApiError::Quarantined(message),
@@ -185,7 +209,7 @@ mod tests {
 
     #[test]
     fn answers_are_sorted_by_status_and_code() {
-        let path = "/api/v1/lease";
+        let path = "POST /api/v1/lease";
         assert!(matches!(classify_error(path, 401, &body("unauthorized", "no")), ApiError::Unauthorized(_)));
         assert!(matches!(classify_error(path, 403, &body("worker_quarantined", "q")), ApiError::Quarantined(_)));
         assert!(matches!(classify_error(path, 409, &body("lease_lost", "gone")), ApiError::LeaseLost(_)));

@@ -1,6 +1,7 @@
 //! One lease, start to finish: compute (heartbeating meanwhile), spool, upload; or fail, or
 //! release. Every coordinator answer is handled here by what it means for this job.
 
+use std::future::Future;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -11,6 +12,7 @@ use tokio::sync::OwnedSemaphorePermit;
 use super::backoff::Backoff;
 use super::client::ApiError;
 use super::compute::{CancelFlag, TaskEnd};
+use super::fit::{self, DatasetUnavailable};
 use super::log::JobLog;
 use super::session::{reached, sleep_unless, ExitReason, Farm, Stop};
 use super::spool::SpooledResult;
@@ -31,6 +33,9 @@ pub async fn run_lease(farm: Arc<Farm>, lease: Lease, slot: OwnedSemaphorePermit
     let log = JobLog::default();
     let kind = match &lease.spec {
         JobSpec::Simulate(spec) => format!("simulate subject {} ({})", spec.subject_index, spec.split.as_str()),
+        JobSpec::Fit(spec) => {
+            format!("fit {} item(s) of study {} on dataset {}", spec.items.len(), spec.study, spec.dataset)
+        }
         JobSpec::Noop(_) => "noop".to_string(),
     };
     log.line(&format!(
@@ -51,7 +56,7 @@ pub async fn run_lease(farm: Arc<Farm>, lease: Lease, slot: OwnedSemaphorePermit
             }
             None => noop_result(spec, &farm.identity),
         },
-        JobSpec::Simulate(_) => match compute_with_heartbeats(&farm, &lease, &log).await {
+        JobSpec::Simulate(_) | JobSpec::Fit(_) => match compute_with_heartbeats(&farm, &lease, &log).await {
             Some(outcome) => outcome,
             None => return,
         },
@@ -87,39 +92,80 @@ pub async fn run_lease(farm: Arc<Farm>, lease: Lease, slot: OwnedSemaphorePermit
     }
 }
 
-/// Runs the simulation on the pool and heartbeats until it ends. `None`: the job was stopped
-/// (lease lost, cancelled, drain) and there is nothing to report.
+/// Runs the job's computation on the pool (a fit job first gets its dataset) and heartbeats
+/// until it ends. `None`: the job was stopped (lease lost, cancelled, drain) and there is nothing
+/// to report.
 async fn compute_with_heartbeats(farm: &Arc<Farm>, lease: &Lease, log: &JobLog) -> Option<WorkOutcome> {
-    let JobSpec::Simulate(spec) = lease.spec.clone() else { return None };
     let cancel = CancelFlag::default();
-    let mut answer = {
-        let (identity, log, cancel) = (farm.identity.clone(), log.clone(), cancel.clone());
-        farm.pool.submit(move || simulate_job(&spec, &identity, &log, &cancel))
-    };
     let interval = Duration::from_secs_f64(lease.heartbeat_interval_s.clamp(0.05, 3600.0));
     let mut heartbeat = tokio::time::interval_at(tokio::time::Instant::now() + interval, interval);
+    let (identity, task_log, task_cancel) = (farm.identity.clone(), log.clone(), cancel.clone());
+    let mut answer = match lease.spec.clone() {
+        JobSpec::Simulate(spec) => farm.pool.submit(move || simulate_job(&spec, &identity, &task_log, &task_cancel)),
+        JobSpec::Fit(spec) => {
+            if let Some(problem) = fit::fingerprint_problem(&spec.dataset) {
+                return Some(WorkOutcome::Failed { permanent: true, error: problem });
+            }
+            let fetched = {
+                // A stopped job drops its download (another job waiting on it takes over).
+                let fingerprint = spec.dataset.as_str();
+                let mut download =
+                    Box::pin(farm.datasets.get(fingerprint, || download_dataset(farm, fingerprint, log)));
+                keep_alive(farm, lease, log, &cancel, &mut heartbeat, &mut download).await?
+            };
+            let dataset = match fetched {
+                Ok(dataset) => dataset,
+                Err(DatasetUnavailable { permanent, error }) => return Some(WorkOutcome::Failed { permanent, error }),
+            };
+            let id = lease.job_id;
+            farm.pool.submit(move || fit::fit_job(id, &spec, &dataset, &identity, &task_log, &task_cancel))
+        }
+        JobSpec::Noop(_) => return None,
+    };
+    match keep_alive(farm, lease, log, &cancel, &mut heartbeat, &mut answer).await {
+        Some(Ok(TaskEnd::Finished(outcome))) => Some(outcome),
+        Some(Ok(TaskEnd::Panicked(message))) => {
+            Some(WorkOutcome::Failed { permanent: false, error: format!("the worker panicked: {message}") })
+        }
+        Some(Ok(TaskEnd::Cancelled) | Err(_)) => {
+            Some(WorkOutcome::Failed { permanent: false, error: "the compute task vanished".into() })
+        }
+        // Stopped: the slot stays taken until the computation has unwound (within one progress
+        // report of a simulation, or the fit in progress).
+        None => {
+            let _ = answer.await;
+            None
+        }
+    }
+}
+
+/// Heartbeats until `work` ends and gives its output; `None` when the job was stopped meanwhile
+/// (`cancel` is then set, and a cancelled or drained job released). `work` is not awaited after
+/// a stop: the caller decides whether to wait for it.
+async fn keep_alive<W: Future + Unpin>(
+    farm: &Arc<Farm>,
+    lease: &Lease,
+    log: &JobLog,
+    cancel: &CancelFlag,
+    heartbeat: &mut tokio::time::Interval,
+    work: &mut W,
+) -> Option<W::Output> {
     let mut stop = farm.subscribe();
     let id = lease.job_id;
     loop {
         tokio::select! {
-            end = &mut answer => return Some(match end {
-                Ok(TaskEnd::Finished(outcome)) => outcome,
-                Ok(TaskEnd::Panicked(message)) => WorkOutcome::Failed { permanent: false, error: format!("the worker panicked: {message}") },
-                Ok(TaskEnd::Cancelled) | Err(_) => WorkOutcome::Failed { permanent: false, error: "the compute task vanished".into() },
-            }),
+            end = &mut *work => return Some(end),
             _ = heartbeat.tick() => match farm.coordinator.heartbeat(id, &lease.lease_token).await {
                 Ok(reply) if reply.cancel => {
                     log.line(&format!("job {id}: cancelled by the coordinator; stopping and releasing"));
                     cancel.cancel();
                     release(farm, lease, log).await;
-                    let _ = answer.await;
                     return None;
                 }
                 Ok(_) => {}
                 Err(ApiError::LeaseLost(message)) => {
                     log.line(&format!("job {id}: lease lost, stopping; the result will not be used ({message})"));
                     cancel.cancel();
-                    let _ = answer.await;
                     return None;
                 }
                 Err(refused @ (ApiError::Unauthorized(_) | ApiError::Quarantined(_))) => {
@@ -130,15 +176,52 @@ async fn compute_with_heartbeats(farm: &Arc<Farm>, lease: &Lease, log: &JobLog) 
                 Err(error) => log.line(&format!("job {id}: heartbeat failed: {error}")),
             },
             _ = reached(&mut stop, Stop::Draining) => {
-                // Released first, so that the job is back in the queue while the simulation
-                // unwinds (within one progress report) rather than after.
+                // Released first, so that the job is back in the queue while the computation
+                // unwinds rather than after.
                 cancel.cancel();
                 if farm.stopping() == Stop::Draining {
-                    log.line(&format!("job {id}: draining; stopping the simulation and releasing"));
+                    log.line(&format!("job {id}: draining; stopping the computation and releasing"));
                     release(farm, lease, log).await;
                 }
-                let _ = answer.await;
                 return None;
+            }
+        }
+    }
+}
+
+/// The dataset's CSV text, asking again while the coordinator is unreachable (as every call does).
+/// A 404 is retryable: that coordinator does not serve this dataset now, but the job's attempts
+/// decide, not this worker.
+async fn download_dataset(farm: &Farm, fingerprint: &str, log: &JobLog) -> Result<String, DatasetUnavailable> {
+    let mut backoff = Backoff::for_coordinator();
+    loop {
+        let started = std::time::Instant::now();
+        match farm.coordinator.dataset(fingerprint).await {
+            Ok(text) => {
+                log.line(&format!(
+                    "dataset {fingerprint}: {:.1} MB fetched in {:.1} s",
+                    text.len() as f64 / 1e6,
+                    started.elapsed().as_secs_f64()
+                ));
+                return Ok(text);
+            }
+            Err(ApiError::Unreachable(message)) if farm.stopping() < Stop::Exit => {
+                let delay = backoff.next_delay();
+                log.line(&format!(
+                    "dataset {fingerprint}: fetch failed, retrying in {:.1} s: {message}",
+                    delay.as_secs_f64()
+                ));
+                sleep_unless(farm, delay, Stop::Exit).await;
+            }
+            Err(error) => {
+                if matches!(error, ApiError::Unauthorized(_) | ApiError::Quarantined(_)) {
+                    farm.stop(Stop::Exit, ExitReason::BadConfiguration);
+                }
+                let what = match &error {
+                    ApiError::Rejected { status: 404, .. } => "the coordinator does not know the dataset",
+                    _ => "cannot fetch the dataset",
+                };
+                return Err(DatasetUnavailable::retryable(format!("{what} {fingerprint}: {error}")));
             }
         }
     }

@@ -1,8 +1,9 @@
 //! `worker --url URL --token-file F`: the farm worker (docs/farm-api.md is the contract).
 //!
 //! One lease per free compute slot, no prefetch; heartbeats from the async runtime while the
-//! simulation runs on the compute pool; the result spooled to disk before it is uploaded and
-//! resent with the same token until acknowledged; SIGTERM/SIGINT drain.
+//! job — a simulation, or a batch of fits (`fit.rs`, the dataset fetched once per process) —
+//! runs on the compute pool; the result spooled to disk before it is uploaded and resent with
+//! the same token until acknowledged; SIGTERM/SIGINT drain.
 //!
 //! Drain policy: on the first signal the worker stops leasing, cancels the simulations that have
 //! not finished and releases their jobs at once (back to the queue without using an attempt:
@@ -19,6 +20,9 @@ mod allocation;
 mod backoff;
 mod client;
 mod compute;
+#[cfg(test)]
+mod fake_coordinator;
+mod fit;
 mod job;
 mod log;
 mod session;

@@ -12,6 +12,7 @@ use super::allocation::{detect_allocation, AllocationInputs};
 use super::backoff::Backoff;
 use super::client::{ApiError, Coordinator};
 use super::compute::ComputePool;
+use super::fit::DatasetCache;
 use super::job::{run_lease, upload_result, Lease};
 use super::log::log_line;
 use super::spool::Spool;
@@ -56,11 +57,29 @@ pub struct Farm {
     pub spool: Spool,
     pub pool: ComputePool,
     pub identity: Identity,
+    /// The fit jobs' datasets, fetched once per fingerprint.
+    pub datasets: DatasetCache,
     stop: watch::Sender<Stop>,
     reason: std::sync::Mutex<Option<ExitReason>>,
 }
 
 impl Farm {
+    /// A session's shared state without a session (no signal handlers, no watchdog), for tests
+    /// that drive job tasks against a fake coordinator.
+    #[cfg(test)]
+    pub fn for_tests(coordinator: Coordinator, spool: Spool, slots: usize, identity: Identity) -> Arc<Farm> {
+        let (stop, _) = watch::channel(Stop::Running);
+        Arc::new(Farm {
+            coordinator,
+            spool,
+            pool: ComputePool::new(slots),
+            identity,
+            datasets: DatasetCache::default(),
+            stop,
+            reason: std::sync::Mutex::new(None),
+        })
+    }
+
     /// Moves the session forward (never back) and remembers the first reason given.
     pub fn stop(&self, stop: Stop, reason: ExitReason) {
         self.reason.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(reason);
@@ -134,6 +153,7 @@ pub async fn run_session(config: FarmConfig) -> ExitReason {
         spool,
         pool: ComputePool::new(allocation.slots),
         identity,
+        datasets: DatasetCache::default(),
         stop,
         reason: std::sync::Mutex::new(None),
     });

@@ -20,6 +20,7 @@ pub const MAX_SITES: usize = 32;
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum JobResult {
     Simulate(SimulateResult),
+    Fit(super::fit::FitResult),
     Noop(NoopResult),
 }
 
@@ -188,16 +189,22 @@ impl std::fmt::Display for ValidationProblem {
 
 /// Collects problems as a validation walks the result.
 #[derive(Default)]
-struct Problems(Vec<ValidationProblem>);
+pub(super) struct Problems(pub(super) Vec<ValidationProblem>);
 
 impl Problems {
-    fn push(&mut self, path: impl Into<String>, problem: impl Into<String>) {
+    pub(super) fn push(&mut self, path: impl Into<String>, problem: impl Into<String>) {
         self.0.push(ValidationProblem { path: path.into(), problem: problem.into() });
     }
 
-    fn finite(&mut self, path: impl FnOnce() -> String, value: f64) {
+    pub(super) fn finite(&mut self, path: impl FnOnce() -> String, value: f64) {
         if !value.is_finite() {
             self.push(path(), format!("{value} is not a finite number"));
+        }
+    }
+
+    pub(super) fn positive(&mut self, path: impl FnOnce() -> String, value: f64) {
+        if !(value.is_finite() && value > 0.0) {
+            self.push(path(), format!("{value} is not a positive finite number"));
         }
     }
 
@@ -220,6 +227,7 @@ impl JobResult {
     pub fn provenance(&self) -> &Provenance {
         match self {
             JobResult::Simulate(result) => &result.provenance,
+            JobResult::Fit(result) => &result.provenance,
             JobResult::Noop(result) => &result.provenance,
         }
     }
@@ -227,6 +235,7 @@ impl JobResult {
     pub fn kind(&self) -> &'static str {
         match self {
             JobResult::Simulate(_) => "simulate",
+            JobResult::Fit(_) => "fit",
             JobResult::Noop(_) => "noop",
         }
     }
@@ -237,12 +246,13 @@ impl JobResult {
         match self {
             JobResult::Noop(result) => validate_provenance(&mut problems, &result.provenance),
             JobResult::Simulate(result) => validate_simulate(&mut problems, result),
+            JobResult::Fit(result) => super::fit::validate_fit(&mut problems, result),
         }
         problems.0
     }
 }
 
-fn validate_provenance(problems: &mut Problems, provenance: &Provenance) {
+pub(super) fn validate_provenance(problems: &mut Problems, provenance: &Provenance) {
     problems.finite(|| "result.provenance.wall_time_s".into(), provenance.wall_time_s);
     problems.finite(|| "result.provenance.time_step_s".into(), provenance.time_step_s);
     if provenance.wall_time_s < 0.0 {

@@ -69,7 +69,9 @@ pub struct JobInfo {
     pub kind: String,
     pub attempts: u32,
     pub max_attempts: u32,
-    pub split: String,
+    /// `train` or `test`; null for a fit job.
+    pub split: Option<String>,
+    /// The subject's index, or a fit job's ordinal.
     pub subject_index: u64,
     pub created_at: String,
     pub updated_at: String,
