@@ -117,6 +117,37 @@ fn interval(
         }
         _ => JackknifeScale::Raw,
     };
-    bca_interval(estimate, replicates, jackknife, options.level, options.quantile_rule, scale)
-        .map_err(|e| format!("interval: {e}"))
+    bca_interval(estimate, replicates, jackknife, options.level, options.quantile_rule, scale).map_err(|e| {
+        match one_sided(estimate, replicates, options) {
+            Some(fallback) => format!("interval: {e}; {fallback}"),
+            None => format!("interval: {e}"),
+        }
+    })
+}
+
+/// When every replicate lies on one side of the estimate, BCa's bias correction z₀ = Φ⁻¹(0 or 1)
+/// is infinite and the interval undefined: scipy.stats.bootstrap returns NaN with a warning, and
+/// MATLAB's bootci NaN or an end of the replicates, depending on the acceleration's sign. We
+/// report no interval (the tables leave it empty) and say, for the reader, where the replicates
+/// lie and their percentile interval, which is not a BCa interval and is not put in the tables.
+/// It happens to near-perfect predictors: every refit on a resampled training set scores below
+/// the point fit.
+fn one_sided(estimate: f64, replicates: &[f64], options: &EvaluationOptions) -> Option<String> {
+    let side = if replicates.iter().all(|&t| t < estimate) {
+        "below"
+    } else if replicates.iter().all(|&t| t > estimate) {
+        "above"
+    } else {
+        return None;
+    };
+    let mut sorted = replicates.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let tail = (1.0 - options.level) / 2.0;
+    let low = learn::bootstrap::quantile(&sorted, tail, options.quantile_rule);
+    let high = learn::bootstrap::quantile(&sorted, 1.0 - tail, options.quantile_rule);
+    Some(format!(
+        "BCa is undefined when every replicate lies {side} the estimate (reported as no interval, as \
+         scipy does); for information, the replicates' {:.0} % percentile interval is [{low:.4}, {high:.4}]",
+        100.0 * options.level
+    ))
 }

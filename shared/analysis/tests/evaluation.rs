@@ -135,3 +135,25 @@ fn the_handler_can_stop_a_run() {
         run(&dataset, &models, &small_options(0, 0), 1, Vec::new(), &mut |_, _| {}, &mut |_| Err("disk full".into()));
     assert_eq!(outcome.unwrap_err().to_string(), "stopped: disk full");
 }
+
+#[test]
+fn one_sided_replicates_give_no_bca_interval_and_say_where_the_replicates_lie() {
+    let dataset = synthetic_dataset(40, 20, 9, 1);
+    let models = plan(&dataset, &[key("ff", Target::AorticPulseWaveVelocity)]).unwrap();
+    let options = small_options(20, 5);
+    let name = models[0].key.name();
+    let record = |kind, r: f64| ResultRecord { model: name.clone(), kind, r: Some(r), error: None, point: None };
+    let mut records = vec![record(WorkKind::Point, 0.99)];
+    records.extend((0..20).map(|rep| record(WorkKind::Bootstrap { rep }, 0.90 + 0.004 * rep as f64)));
+    records.extend(
+        (0..5).map(|rep| record(WorkKind::Jackknife { rep, left_out: rep as usize }, 0.985 + 0.001 * rep as f64)),
+    );
+    let summary = &summarise(&models, &records, &options)[0];
+    assert_eq!(summary.r, Some(0.99));
+    assert!(summary.interval.is_none(), "BCa is undefined here: {:?}", summary.interval);
+    let problem = summary.problems.join("; ");
+    assert!(problem.contains("all 20 replicates lie on one side of the estimate 0.99"), "{problem}");
+    assert!(problem.contains("every replicate lies below the estimate"), "{problem}");
+    // MATLAB type 5 on 20 sorted values: 2.5 % → index 0 (0.900), 97.5 % → index 19 (0.976).
+    assert!(problem.contains("95 % percentile interval is [0.9000, 0.9760]"), "{problem}");
+}
