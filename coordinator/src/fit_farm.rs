@@ -137,10 +137,13 @@ impl Farm<'_> {
     async fn enqueue(&self, items: Vec<WorkItem>, per_job: usize, close: bool) -> Result<usize, String> {
         let backlog = queue::fit_backlog(&self.store).await.map_err(|e| e.to_string())?;
         let wanted: HashSet<(String, WorkKind)> = items.iter().map(|item| (item.model.clone(), item.kind)).collect();
-        for (job_id, error, items) in &backlog.ended_without_result {
-            let again = items.iter().filter(|k| wanted.contains(*k) && !self.done.contains(*k)).count();
+        for ended in &backlog.ended_without_result {
+            let again = ended.items.iter().filter(|k| wanted.contains(*k) && !self.done.contains(*k)).count();
             if again > 0 {
-                log(&format!("fit job {job_id} ended without a result ({error}); its {again} fits are queued again"));
+                log(&format!(
+                    "fit job {} ended without a result ({}); its {again} fits are queued again",
+                    ended.job_id, ended.error
+                ));
             }
         }
         let items: Vec<WorkItem> = items
@@ -215,8 +218,8 @@ async fn unanswered(
             .ended_without_result
             .iter()
             .rev()
-            .find(|(_, _, items)| items.contains(&key))
-            .map(|(job_id, error, _)| format!("fit job {job_id} failed on the farm: {error}"))
+            .find(|ended| ended.items.contains(&key))
+            .map(|ended| format!("fit job {} failed on the farm: {}", ended.job_id, ended.error))
             .unwrap_or_else(|| "no fit job answered this item".to_string());
         records.push(ResultRecord {
             model: item.model.clone(),

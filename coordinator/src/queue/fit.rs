@@ -163,8 +163,18 @@ pub async fn fit_result(store: &Store, job_id: i64) -> Result<FitResult, QueueEr
 pub struct FitBacklog {
     /// (model, fit) of every item of a queued or leased job.
     pub in_flight: HashSet<(String, WorkKind)>,
-    /// Jobs that ended without a result (failed or cancelled): id, last error, their items.
-    pub ended_without_result: Vec<(i64, String, Vec<(String, WorkKind)>)>,
+    /// Jobs that ended without a result (failed or cancelled).
+    pub ended_without_result: Vec<EndedJob>,
+}
+
+/// A fit job that ended without a result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EndedJob {
+    pub job_id: i64,
+    /// Its last error, or how it ended.
+    pub error: String,
+    /// (model, fit) of its items.
+    pub items: Vec<(String, WorkKind)>,
 }
 
 pub async fn fit_backlog(store: &Store) -> Result<FitBacklog, QueueError> {
@@ -186,7 +196,7 @@ pub async fn fit_backlog(store: &Store) -> Result<FitBacklog, QueueError> {
             backlog.in_flight.extend(items);
         } else {
             let error = error.unwrap_or_else(|| format!("the job was {state}"));
-            backlog.ended_without_result.push((job_id, error, items.collect()));
+            backlog.ended_without_result.push(EndedJob { job_id, error, items: items.collect() });
         }
     }
     Ok(backlog)

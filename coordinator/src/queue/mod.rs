@@ -35,7 +35,7 @@ pub use complete::{complete, PreparedResult};
 pub use fail::fail;
 pub use fit::{
     close_fit_study, create_fit_study, dataset_csv, enqueue_fit_jobs, fit_backlog, fit_result, fit_result_ids,
-    reopen_fit_study, FitBacklog,
+    reopen_fit_study, EndedJob, FitBacklog,
 };
 pub use heartbeat::heartbeat;
 pub use lease::lease;
