@@ -47,6 +47,8 @@ enum Command {
     Check(serve_command::CheckArgs),
     /// Write one row per subject (CSV or Parquet) and the waveforms.
     Export(serve_command::ExportArgs),
+    /// Bring a database written by an older coordinator up to this one's schema.
+    Migrate(serve_command::MigrateArgs),
     /// The final stage: fit the paper's grid of regressors, BCa intervals, tables, figures, report.
     Analyze(analyze_command::AnalyzeArgs),
     /// Apply a saved model (DIR/models/…) to a timings CSV: prints `prediction,sd` per row.
@@ -88,6 +90,7 @@ fn main() -> ExitCode {
         Command::Serve(args) => serve_command::serve(args),
         Command::Check(args) => serve_command::check(args),
         Command::Export(args) => serve_command::export(args),
+        Command::Migrate(args) => serve_command::migrate(args),
         Command::Analyze(args) => analyze_command::analyze(args),
         Command::Predict(args) => predict_command::predict(args),
         Command::BenchQueue(args) => serve_command::bench(args),

@@ -71,3 +71,38 @@ fn bad_flags_and_a_bad_study_file_are_refused_with_their_reasons() {
     let stderr = String::from_utf8_lossy(&refused.stderr);
     assert!(stderr.contains("name:") && stderr.contains("beats:"), "{stderr}");
 }
+
+/// A database written before the latest migration: read-only commands refuse it, naming
+/// `coordinator migrate`, which brings it up to date; then they read it.
+#[test]
+fn an_older_database_is_refused_by_reads_until_migrated() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("old.sqlite");
+    tokio::runtime::Runtime::new().unwrap().block_on(async {
+        use sqlx::Connection;
+        let options = sqlx::sqlite::SqliteConnectOptions::new()
+            .filename(&db)
+            .create_if_missing(true)
+            .journal_mode(sqlx::sqlite::SqliteJournalMode::Wal);
+        let mut connection = sqlx::SqliteConnection::connect_with(&options).await.unwrap();
+        let older = sqlx::migrate::Migrator {
+            migrations: std::borrow::Cow::Owned(coordinator::queue::MIGRATOR.migrations[..4].to_vec()),
+            ..sqlx::migrate::Migrator::DEFAULT
+        };
+        older.run(&mut connection).await.unwrap();
+        connection.close().await.unwrap();
+    });
+    let db_arg = db.to_str().unwrap();
+    let refused = coordinator().args(["check", "--db", db_arg]).output().unwrap();
+    let message = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(message.contains("written by an older coordinator (4 of 5 schema migrations applied)"), "{message}");
+    assert!(message.contains(&format!("coordinator migrate --db {db_arg}")), "{message}");
+    let migrated = coordinator().args(["migrate", "--db", db_arg]).output().unwrap();
+    assert!(migrated.status.success(), "{}", String::from_utf8_lossy(&migrated.stderr));
+    assert!(String::from_utf8_lossy(&migrated.stdout).contains("1 migration(s) applied, now at schema version 5"));
+    let again = coordinator().args(["migrate", "--db", db_arg]).output().unwrap();
+    assert!(String::from_utf8_lossy(&again.stdout).contains("already at schema version 5"));
+    let checked = coordinator().args(["check", "--db", db_arg]).output().unwrap();
+    assert!(checked.status.success(), "{}", String::from_utf8_lossy(&checked.stdout));
+}

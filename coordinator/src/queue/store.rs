@@ -98,16 +98,43 @@ impl Store {
         Ok(self.writer.begin_with("BEGIN IMMEDIATE").await?)
     }
 
-    /// Whether the database answers and every migration is applied (for `/readyz`).
+    /// Whether the database answers and every migration is applied (for `/readyz`, and before a
+    /// read-only command reads it).
     pub async fn ready(&self) -> Result<(), QueueError> {
         let applied: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM _sqlx_migrations WHERE success = 1")
             .fetch_one(&self.reader)
             .await?;
         let expected = MIGRATOR.iter().count() as i64;
         if applied < expected {
-            return Err(QueueError::Corrupt(format!("{applied} of {expected} migrations applied")));
+            return Err(QueueError::Study(format!(
+                "{} was written by an older coordinator ({applied} of {expected} schema migrations applied): run \
+                 `coordinator migrate --db {}` first (while no coordinator serves it), or serve it with this one",
+                self.path.display(),
+                self.path.display()
+            )));
         }
         Ok(())
+    }
+
+    /// How many migrations a database has applied (0 for a file without the table).
+    pub async fn applied_migrations(path: &Path) -> Result<usize, QueueError> {
+        // Plain options: setting WAL would write to a database still in another journal mode.
+        let plain = SqliteConnectOptions::from_str(&format!("sqlite://{}", path.display()))?.read_only(true);
+        let mut connection = sqlx::SqliteConnection::connect_with(&plain).await?;
+        let table: Option<String> =
+            sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table' AND name = '_sqlx_migrations'")
+                .fetch_optional(&mut connection)
+                .await?;
+        let applied: i64 = match table {
+            Some(_) => {
+                sqlx::query_scalar("SELECT COUNT(*) FROM _sqlx_migrations WHERE success = 1")
+                    .fetch_one(&mut connection)
+                    .await?
+            }
+            None => 0,
+        };
+        connection.close().await?;
+        Ok(applied as usize)
     }
 
     /// Closes both pools (checkpointing the WAL on the last connection).
