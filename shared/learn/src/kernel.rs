@@ -26,28 +26,45 @@ impl MaternArd {
         self.signal_variance
     }
 
-    /// The inputs divided column by column by ℓ, row-major: distances are then plain Euclidean.
-    pub(crate) fn scale(&self, x: &Inputs) -> Vec<f64> {
-        let d = x.columns();
-        x.values().iter().enumerate().map(|(k, v)| v * self.inverse_length_scales[k % d]).collect()
+    /// The scaled difference (a_m − b_m)/ℓ_m of two rows in column m. The difference is taken
+    /// before scaling: a length scale driven towards 0 overflows a scaled input to ±∞, and two of
+    /// those would differ by ∞ − ∞; a scaled difference only overflows to ±∞ (distant rows, where
+    /// the covariance is 0), and equal values stay 0 (duplicated rows, where it is σ_f²).
+    pub(crate) fn scaled_difference(&self, a: &[f64], b: &[f64], m: usize) -> f64 {
+        let difference = a[m] - b[m];
+        if difference == 0.0 {
+            0.0
+        } else {
+            difference * self.inverse_length_scales[m]
+        }
     }
 
-    /// k as a function of the scaled distance r.
+    /// The scaled distance r of two rows: r² = Σ_m (a_m − b_m)²/ℓ_m².
+    pub(crate) fn distance(&self, a: &[f64], b: &[f64]) -> f64 {
+        (0..a.len()).map(|m| self.scaled_difference(a, b, m).powi(2)).sum::<f64>().sqrt()
+    }
+
+    /// k as a function of the scaled distance r. Beyond the range of e^{−√3 r} the covariance is
+    /// its limit, 0: a length scale driven towards 0 (a bootstrap resample's duplicated rows can
+    /// make that the likelihood's optimum) puts distant rows at r = ∞, where (1 + s)·e^{−s} would
+    /// read ∞ · 0.
     pub(crate) fn covariance_at(&self, r: f64) -> f64 {
-        let s = SQRT_3 * r;
-        self.signal_variance * (1.0 + s) * (-s).exp()
+        let decay = decay(r);
+        if decay == 0.0 {
+            return 0.0;
+        }
+        self.signal_variance * (1.0 + SQRT_3 * r) * decay
     }
 
     /// The full n×n covariance of the rows of `x` plus `noise_variance` on the diagonal.
     pub(crate) fn training_covariance(&self, x: &Inputs, noise_variance: f64) -> Mat<f64> {
-        let scaled = self.scale(x);
-        let (n, d) = (x.rows(), x.columns());
+        let (n, d, values) = (x.rows(), x.columns(), x.values());
         let mut v = Mat::<f64>::zeros(n, n);
         for j in 0..n {
-            let zj = &scaled[j * d..(j + 1) * d];
+            let zj = &values[j * d..(j + 1) * d];
             v[(j, j)] = self.signal_variance + noise_variance;
             for i in j + 1..n {
-                let k = self.covariance_at(distance(&scaled[i * d..(i + 1) * d], zj));
+                let k = self.covariance_at(self.distance(&values[i * d..(i + 1) * d], zj));
                 v[(i, j)] = k;
                 v[(j, i)] = k;
             }
@@ -55,18 +72,14 @@ impl MaternArd {
         v
     }
 
-    /// The m×n cross-covariance k(x_new, x_train) from already scaled rows.
-    pub(crate) fn cross_covariance(&self, scaled_new: &[f64], scaled_train: &[f64], d: usize) -> Mat<f64> {
-        let (m, n) = (scaled_new.len() / d, scaled_train.len() / d);
-        Mat::from_fn(m, n, |i, j| {
-            self.covariance_at(distance(&scaled_new[i * d..(i + 1) * d], &scaled_train[j * d..(j + 1) * d]))
+    /// The m×n cross-covariance k(x_new, x_train).
+    pub(crate) fn cross_covariance(&self, new: &Inputs, train: &Inputs) -> Mat<f64> {
+        let d = new.columns();
+        let (new, train_values) = (new.values(), train.values());
+        Mat::from_fn(new.len() / d, train.rows(), |i, j| {
+            self.covariance_at(self.distance(&new[i * d..(i + 1) * d], &train_values[j * d..(j + 1) * d]))
         })
     }
-}
-
-/// Euclidean distance of two scaled rows.
-pub(crate) fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum::<f64>().sqrt()
 }
 
 /// e^{−√3 r}, the factor shared by the kernel's derivatives.

@@ -10,7 +10,7 @@
 //! and ∂V/∂γ = 2σe^γ I. V⁻¹ is formed once and each trace is an element-wise sum over the lower
 //! triangle, so one evaluation costs O(n³ + d n²).
 
-use crate::kernel::{decay, distance, linear_basis, MaternArd};
+use crate::kernel::{decay, linear_basis, MaternArd};
 use crate::linalg::{cholesky_lower, column, inverse_from_factor, product, solve_lower, solve_lower_transpose};
 use crate::{Hyperparameters, Inputs, LearnError};
 use faer::{Mat, Par};
@@ -112,22 +112,27 @@ impl<'a> LikelihoodProblem<'a> {
     ) -> Vec<f64> {
         let inverse = inverse_from_factor(factor, self.par);
         let (n, d) = (self.x.rows(), self.x.columns());
-        let scaled = kernel.scale(self.x);
+        let values = self.x.values();
         let signal_variance = kernel.signal_variance();
         // Off-diagonal sums: Σ_{i>j} W_ij ∂V_ij for the length scales, Σ_{i>j} W_ij K_ij for σ_f.
         let mut length_sums = vec![0.0; d];
         let mut signal_sum = 0.0;
         let mut difference = vec![0.0; d];
         for j in 0..n {
-            let zj = &scaled[j * d..(j + 1) * d];
+            let zj = &values[j * d..(j + 1) * d];
             for i in j + 1..n {
-                let zi = &scaled[i * d..(i + 1) * d];
+                let zi = &values[i * d..(i + 1) * d];
                 let w = inverse[(i, j)] - alpha[(i, 0)] * alpha[(j, 0)];
-                for m in 0..d {
-                    difference[m] = zi[m] - zj[m];
+                for (m, scaled) in difference.iter_mut().enumerate() {
+                    *scaled = kernel.scaled_difference(zi, zj, m);
                 }
-                let r = distance(zi, zj);
-                let weight = w * 3.0 * signal_variance * decay(r);
+                let r = difference.iter().map(|v| v * v).sum::<f64>().sqrt();
+                let decay = decay(r);
+                if decay == 0.0 {
+                    // Both derivatives vanish with e^{−√3 r} (and would read ∞ · 0 at r = ∞).
+                    continue;
+                }
+                let weight = w * 3.0 * signal_variance * decay;
                 for m in 0..d {
                     length_sums[m] += weight * difference[m] * difference[m];
                 }

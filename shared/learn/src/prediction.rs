@@ -84,15 +84,13 @@ impl GaussianProcess {
     pub fn predict(&self, x: &Inputs) -> Result<Vec<Prediction>, LearnError> {
         self.check_prediction_inputs(x)?;
         let kernel = self.kernel();
-        let d = x.columns();
-        let scaled_train = kernel.scale(&self.training_inputs);
         let noise_variance = self.hyperparameters.noise_sd.powi(2);
         let mut predictions = Vec::with_capacity(x.rows());
         // Blocks of rows bound the n × block workspace of the variance solve.
         for block_start in (0..x.rows()).step_by(PREDICTION_BLOCK_ROWS) {
             let rows: Vec<usize> = (block_start..(block_start + PREDICTION_BLOCK_ROWS).min(x.rows())).collect();
             let block = x.select_rows(&rows);
-            let cross = kernel.cross_covariance(&kernel.scale(&block), &scaled_train, d);
+            let cross = kernel.cross_covariance(&block, &self.training_inputs);
             let means = self.means_from_cross_covariance(&block, &cross);
             let mut whitened = cross.transpose().to_owned();
             solve_lower(&self.factor, &mut whitened, self.par);
@@ -112,12 +110,11 @@ impl GaussianProcess {
     pub fn predict_mean(&self, x: &Inputs) -> Result<Vec<f64>, LearnError> {
         self.check_prediction_inputs(x)?;
         let kernel = self.kernel();
-        let scaled_train = kernel.scale(&self.training_inputs);
         let mut means = Vec::with_capacity(x.rows());
         for block_start in (0..x.rows()).step_by(PREDICTION_BLOCK_ROWS) {
             let rows: Vec<usize> = (block_start..(block_start + PREDICTION_BLOCK_ROWS).min(x.rows())).collect();
             let block = x.select_rows(&rows);
-            let cross = kernel.cross_covariance(&kernel.scale(&block), &scaled_train, x.columns());
+            let cross = kernel.cross_covariance(&block, &self.training_inputs);
             means.extend(self.means_from_cross_covariance(&block, &cross));
         }
         if let Some(row) = means.iter().position(|m| !m.is_finite()) {

@@ -183,3 +183,32 @@ fn bad_data_is_refused_with_what_and_where() {
     let model = fit(&constant_column.select_rows(&[0, 1, 2, 3]), &[0.0, 1.0, 3.0, 2.0], &FitOptions::default());
     assert!(model.is_err(), "a constant column is refused on a subset too");
 }
+
+/// A length scale driven towards 0 (an optimum a bootstrap resample with duplicated rows can
+/// have: 2.4·10⁻³⁰⁶ in a pilot's refit) puts distant rows at r = ∞: the covariance there is its
+/// limit 0, so a prediction is the basis part Hβ̂, finite — not (1 + ∞)·0 = NaN, nor the ∞ − ∞ of
+/// inputs that overflow once divided by ℓ (400/10⁻³⁰⁶).
+#[test]
+fn a_vanishing_length_scale_predicts_the_basis_part_far_away_not_nan() {
+    let z = |i: usize| 400.0 + i as f64;
+    let x = Inputs::from_rows(&(0..10).map(|i| vec![z(i)]).collect::<Vec<_>>()).unwrap();
+    let y: Vec<f64> = (0..10).map(|i| 3.0 + 0.5 * z(i) + if i % 2 == 0 { 0.2 } else { -0.2 }).collect();
+    let mut file = fit(&x, &y, &FitOptions::default()).unwrap().to_model_file();
+    let (signal, noise) = (file.hyperparameters.signal_sd, file.hyperparameters.noise_sd);
+    file.hyperparameters.length_scales = vec![1e-306];
+    // Distinct training rows are uncorrelated at this ℓ: V = (σ_f² + σ²) I, α = (y − Hβ̂) / that.
+    let variance = signal * signal + noise * noise;
+    let beta = file.beta.clone();
+    file.alpha = (0..10).map(|i| (y[i] - beta[0] - beta[1] * z(i)) / variance).collect();
+    let model = GaussianProcess::from_model_file(&file).unwrap();
+    let far = Inputs::from_rows(&[vec![1000.5], vec![-2.0e3], vec![404.5]]).unwrap();
+    let means = model.predict_mean(&far).unwrap();
+    for (mean, at) in means.iter().zip([1000.5, -2.0e3, 404.5]) {
+        assert!(mean.is_finite());
+        assert!((mean - (beta[0] + beta[1] * at)).abs() < 1e-9 * mean.abs().max(1.0), "{mean} at {at}");
+    }
+    // At a training row the kernel part is back: k = σ_f² there, 0 elsewhere.
+    let at_row = model.predict_mean(&Inputs::from_rows(&[vec![z(3)]]).unwrap()).unwrap()[0];
+    let expected = beta[0] + beta[1] * z(3) + signal * signal * file.alpha[3];
+    assert!((at_row - expected).abs() < 1e-9 * expected.abs(), "{at_row} vs {expected}");
+}

@@ -100,8 +100,13 @@ pub(super) fn validate_fit(problems: &mut Problems, result: &FitResult) {
             }
             (Some(point), true) => {
                 let h = &point.hyperparameters;
+                // A length scale may reach 0: the optimum's limit when duplicated inputs make a
+                // white-noise kernel the likeliest (learn's kernel takes the limit there).
                 for (j, v) in h.length_scales.iter().enumerate() {
-                    problems.positive(|| format!("{path}.record.point.hyperparameters.length_scales[{j}]"), *v);
+                    if !(v.is_finite() && *v >= 0.0) {
+                        let path = format!("{path}.record.point.hyperparameters.length_scales[{j}]");
+                        problems.push(path, format!("{v} is not a finite length scale ≥ 0"));
+                    }
                 }
                 problems.positive(|| format!("{path}.record.point.hyperparameters.signal_sd"), h.signal_sd);
                 problems.positive(|| format!("{path}.record.point.hyperparameters.noise_sd"), h.noise_sd);
