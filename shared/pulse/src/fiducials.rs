@@ -6,8 +6,12 @@
 //! beat whose samples start at the R-wave (t = 0):
 //! - peak: the maximum of the beat;
 //! - steepest rise: the maximum of the first derivative before the peak;
-//! - foot: the minimum before the steepest rise (the paper's valley); the intersecting-tangent
-//!   foot (the tangent at the steepest rise meets the level of the valley) is offered as well;
+//! - foot: the valley the upstroke starts from — walking back from the steepest rise, the lowest
+//!   point before the signal rises again by more than the noise (the paper's valley); not the
+//!   beat's lowest point before the rise, which at high heart rates can be an earlier diastolic
+//!   trough with a small wave between it and the upstroke (femoral PPGs of a pilot database:
+//!   PTT 9 ms instead of ≈ 110 ms). The intersecting-tangent foot (the tangent at the steepest
+//!   rise meets the level of the valley) is offered as well;
 //! - dicrotic notch: the highest lobe of the second derivative between the peak and
 //!   `max_ejection_s` after the foot (the notch follows the foot by the ejection time, which
 //!   stays under 0.45 s at any heart rate), counted only where the decline resumes after it
@@ -214,8 +218,8 @@ pub fn locate(waveform: &Waveform, options: &FiducialOptions) -> Result<Fiducial
         });
     }
     let steepest_rise = finder.extremum(&finder.slope, rise_index, (0, peak_index), 1.0);
-    let foot_index = finder.argmin(&finder.signal, 0, rise_index);
-    let foot = finder.extremum(&finder.signal, foot_index, (0, rise_index), -1.0);
+    let (foot_index, valley_start) = finder.valley_before(rise_index);
+    let foot = finder.extremum(&finder.signal, foot_index, (valley_start, rise_index), -1.0);
     let tangent_foot = finder.tangent_foot(&steepest_rise, &foot);
     let dicrotic_notch = finder.dicrotic_notch(peak_index, foot_index);
     Ok(Fiducials {
@@ -328,8 +332,22 @@ impl Finder {
         (low..=high).max_by(|&a, &b| series.values[a].total_cmp(&series.values[b])).unwrap_or(low)
     }
 
-    fn argmin(&self, series: &Series, low: usize, high: usize) -> usize {
-        (low..=high).min_by(|&a, &b| series.values[a].total_cmp(&series.values[b])).unwrap_or(low)
+    /// The valley an upstroke starts from: walking back from `rise_index`, the lowest sample
+    /// reached before the signal stands more than k σ above it (a wave before the valley, or
+    /// the start of the beat); returns (valley, where the walk stopped).
+    fn valley_before(&self, rise_index: usize) -> (usize, usize) {
+        let values = &self.signal.values;
+        let tolerance = self.detection_sigmas * self.signal.point_std;
+        let (mut valley, mut j) = (rise_index, rise_index);
+        while j > 0 {
+            j -= 1;
+            if values[j] < values[valley] {
+                valley = j;
+            } else if values[j] > values[valley] + tolerance {
+                break;
+            }
+        }
+        (valley, j)
     }
 
     /// The extremum of `series` (a maximum for sign +1, a minimum for −1) at the best sample

@@ -354,3 +354,32 @@ fn transit_and_arrival_times_are_measured_from_valve_opening_and_r_wave() {
     assert_eq!(transit_time(found.peak, Err(Missing::AtWindowEdge)), Err(Missing::NoValveOpening));
     assert_eq!(transit_time(Err(Missing::NoNotch), opening), Err(Missing::NoNotch));
 }
+
+/// The shape of a femoral PPG at a high heart rate in the pilot database (docs/results.md): the
+/// previous beat's tail falls to a trough early in the beat, a small wave follows, and the
+/// upstroke starts from the shallower valley after it. The foot is that valley — the one the
+/// upstroke starts from — not the deeper trough before the small wave (which gave a femoral
+/// PTT of 9 ms instead of ≈ 110 ms).
+#[test]
+fn the_foot_is_the_valley_the_upstroke_starts_from_not_an_earlier_trough() {
+    let pulse = Pulse {
+        tail: 0.3,
+        tau: 0.02,
+        gaussians: vec![
+            Gaussian { a: 0.05, mu: 0.13, sigma: 0.02 },
+            Gaussian { a: 1.0, mu: 0.30, sigma: 0.045 },
+            Gaussian { a: 0.3, mu: 0.40, sigma: 0.05 },
+        ],
+        shift_s: 0.0,
+    };
+    let rise = pulse.extremum(1, 0.2, pulse.extremum(0, 0.2, 0.5, 1.0), 1.0);
+    let trough = pulse.extremum(0, 0.02, 0.12, -1.0);
+    let valley = pulse.extremum(0, 0.14, rise, -1.0);
+    assert!(pulse.derivative(0, trough) < pulse.derivative(0, valley), "the test pulse needs the deeper trough first");
+    for interval_s in [1e-4, 1e-3] {
+        let found = locate(&pulse.ppg(interval_s), &FiducialOptions::default()).unwrap();
+        let foot = time_of(found.foot);
+        assert!((foot - valley).abs() <= 0.05 * MS, "Δt {interval_s}: foot at {foot} s, the valley at {valley} s");
+        assert!(time_of(found.tangent_foot) > valley);
+    }
+}
