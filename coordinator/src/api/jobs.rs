@@ -35,7 +35,12 @@ async fn heartbeat(
 ) -> Result<Json<HeartbeatResponse>, ApiError> {
     let job_id = body::job_id(path)?;
     let request: HeartbeatRequest = body::json(&body::bytes(bytes)?)?;
-    let answer = queue::heartbeat(&state.store, job_id, &request.lease_token, state.clock.as_ref()).await;
+    let (store, clock) = (state.store.clone(), state.clock.clone());
+    let answer =
+        super::to_completion(
+            async move { queue::heartbeat(&store, job_id, &request.lease_token, clock.as_ref()).await },
+        )
+        .await;
     state.metrics.count("pulsefarm_heartbeats_total", if answer.is_ok() { "accepted" } else { "refused" });
     Ok(Json(answer?))
 }
@@ -64,7 +69,10 @@ async fn complete(
         .await
         .map_err(|e| ApiError::Internal(format!("the result's preparation stopped: {e}")))?;
     let (token, prepared) = prepared.inspect_err(|e| state.metrics.count_error(e.code()))?;
-    let outcome = queue::complete(&state.store, job_id, &token, &prepared, state.clock.as_ref()).await;
+    let (store, clock) = (state.store.clone(), state.clock.clone());
+    let outcome =
+        super::to_completion(async move { queue::complete(&store, job_id, &token, &prepared, clock.as_ref()).await })
+            .await;
     let label = match &outcome {
         Ok(CompleteOutcome::Recorded) => "recorded",
         Ok(CompleteOutcome::Replay) => "replay",
@@ -82,7 +90,9 @@ async fn fail(State(state): State<AppState>, path: JobPath, bytes: Body) -> Resu
     if request.log_tail.len() > 4 * MAX_LOG_TAIL_BYTES {
         return Err(ApiError::InvalidRequest(format!("log_tail: more than {} bytes", 4 * MAX_LOG_TAIL_BYTES)));
     }
-    let outcome = queue::fail(&state.store, job_id, &request, state.clock.as_ref()).await;
+    let (store, clock) = (state.store.clone(), state.clock.clone());
+    let outcome =
+        super::to_completion(async move { queue::fail(&store, job_id, &request, clock.as_ref()).await }).await;
     let label = match &outcome {
         Ok(FailOutcome::RetryScheduled { .. }) => "retry_scheduled",
         Ok(FailOutcome::Failed) => "failed",
@@ -95,12 +105,16 @@ async fn fail(State(state): State<AppState>, path: JobPath, bytes: Body) -> Resu
 async fn release(State(state): State<AppState>, path: JobPath, bytes: Body) -> Result<Json<ReleaseOutcome>, ApiError> {
     let job_id = body::job_id(path)?;
     let request: ReleaseRequest = body::json(&body::bytes(bytes)?)?;
-    let outcome = queue::release(&state.store, job_id, &request.lease_token, state.clock.as_ref()).await;
+    let (store, clock) = (state.store.clone(), state.clock.clone());
+    let outcome =
+        super::to_completion(async move { queue::release(&store, job_id, &request.lease_token, clock.as_ref()).await })
+            .await;
     state.metrics.count("pulsefarm_releases_total", if outcome.is_ok() { "released" } else { "refused" });
     Ok(Json(outcome?))
 }
 
 async fn cancel(State(state): State<AppState>, path: JobPath) -> Result<Json<CancelOutcome>, ApiError> {
     let job_id = body::job_id(path)?;
-    Ok(Json(queue::cancel(&state.store, job_id, state.clock.as_ref()).await?))
+    let (store, clock) = (state.store.clone(), state.clock.clone());
+    Ok(Json(super::to_completion(async move { queue::cancel(&store, job_id, clock.as_ref()).await }).await?))
 }

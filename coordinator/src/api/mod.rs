@@ -22,6 +22,22 @@ pub use metrics::Metrics;
 
 use crate::queue::{Clock, Store};
 
+/// Runs a queue write to its end even if the client goes away. axum drops a handler's future
+/// when its connection closes; a write transaction dropped between two of its statements leaves
+/// the single writer connection at a non-zero transaction depth in sqlx, and every later write
+/// would then fail ("begin_with at non-zero transaction depth": seen once in the reliability
+/// suite, when a worker aborted itself while its upload was in flight).
+pub(crate) async fn to_completion<T, F>(work: F) -> Result<T, crate::queue::QueueError>
+where
+    F: std::future::Future<Output = Result<T, crate::queue::QueueError>> + Send + 'static,
+    T: Send + 'static,
+{
+    match tokio::spawn(work).await {
+        Ok(result) => result,
+        Err(e) => Err(crate::queue::QueueError::Corrupt(format!("a queue operation stopped: {e}"))),
+    }
+}
+
 /// What every handler shares.
 #[derive(Clone)]
 pub struct AppState {
@@ -52,4 +68,34 @@ pub fn app(state: AppState) -> Router {
         .fallback(|| async { ApiError::NotFound("no such endpoint".into()) })
         .layer(DefaultBodyLimit::max(protocol::farm::MAX_BODY_BYTES))
         .with_state(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+
+    /// A handler dropped mid-request (its client gone) must not stop the queue write it started.
+    #[tokio::test]
+    async fn a_queue_write_runs_to_its_end_when_its_caller_is_dropped() {
+        let (release, released) = tokio::sync::oneshot::channel::<()>();
+        let finished = Arc::new(AtomicBool::new(false));
+        let marker = finished.clone();
+        let caller = tokio::spawn(super::to_completion(async move {
+            let _ = released.await;
+            marker.store(true, Ordering::SeqCst);
+            Ok::<_, crate::queue::QueueError>(())
+        }));
+        tokio::task::yield_now().await;
+        caller.abort(); // the handler's future, dropped as axum drops it on a closed connection
+        let _ = caller.await;
+        release.send(()).unwrap();
+        for _ in 0..100 {
+            if finished.load(Ordering::SeqCst) {
+                return;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+        }
+        panic!("the write stopped with its caller");
+    }
 }
