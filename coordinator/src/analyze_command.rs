@@ -313,21 +313,16 @@ fn start_local_workers(args: &AnalyzeArgs, serving: &coordinator::fit_farm::Serv
     fs::create_dir_all(&logs).map_err(|e| format!("{}: {e}", logs.display()))?;
     for i in 0..args.local_workers {
         let log = logs.join(format!("fit-worker-{i}.log"));
-        let mut command = std::process::Command::new(&worker_bin);
-        command
-            .arg("--url")
-            .arg(&serving.url)
-            .arg("--token-file")
-            .arg(&serving.token_file)
-            .arg("--spool")
-            .arg(args.out.join("spool").join(format!("fit-worker-{i}")))
-            .stdout(crate::run_command::log_file(&log)?)
-            .stderr(crate::run_command::log_file(&log.with_extension("stderr.log"))?);
-        if let Some(slots) = args.slots_per_worker {
-            command.arg("--slots").arg(slots.max(1).to_string());
-        }
-        let child = command.spawn().map_err(|e| format!("cannot start {}: {e}", worker_bin.display()))?;
-        workers.0.push(child);
+        let spool = args.out.join("spool").join(format!("fit-worker-{i}"));
+        let (url, token_file) = (&serving.url, &serving.token_file);
+        workers.0.push(crate::run_command::spawn_worker(
+            &worker_bin,
+            url,
+            token_file,
+            args.slots_per_worker,
+            &spool,
+            &log,
+        )?);
     }
     eprintln!("analyze: {} local workers started (logs in {})", args.local_workers, logs.display());
     Ok(workers)

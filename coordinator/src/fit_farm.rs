@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
-use analysis::runner::{point_items, replicate_items, total_items, EvaluationOptions, JackknifeChoice, PlannedModel};
+use analysis::runner::{planned_keys, point_items, replicate_items, total_items, EvaluationOptions, PlannedModel};
 use analysis::work::{CompletedWork, ResultRecord, WorkItem, WorkKind};
 use analysis::Dataset;
 use protocol::farm::{FitSettings, FitSpec};
@@ -71,16 +71,12 @@ pub struct Serving {
 /// The study configuration: what decides the numbers (a fit database of another analysis is
 /// refused, naming the differing fields).
 fn study_config(fingerprint: &str, options: &EvaluationOptions) -> serde_json::Value {
-    let jackknife = match options.jackknife {
-        JackknifeChoice::Full => "full".to_string(),
-        JackknifeChoice::Partial { reps, .. } => format!("partial:{reps}"),
-    };
     json!({
         "name": "analysis",
         "dataset": fingerprint,
         "seed": options.study_seed,
         "bootstrap_reps": options.bootstrap_reps,
-        "jackknife": jackknife,
+        "jackknife": options.jackknife.label(),
         "warm_start_replicates": options.warm_start_replicates,
         "fit": FitSettings::from_options(&options.fit),
     })
@@ -282,15 +278,7 @@ pub async fn run_on_farm(
     let token_file = beside(&farm.db, ".token");
     log(&format!("serving the analysis's fits on {url} (token in {})", token_file.display()));
 
-    let planned: HashSet<(String, WorkKind)> = models
-        .iter()
-        .flat_map(|m| {
-            std::iter::once(WorkKind::Point)
-                .chain(analysis::runner::replicate_kinds(m, options))
-                .map(|k| (m.key.name(), k))
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let planned: HashSet<(String, WorkKind)> = planned_keys(models, options).into_iter().collect();
     let mut state = Farm {
         store: store.clone(),
         fingerprint,

@@ -68,6 +68,28 @@ pub(crate) fn log_file(path: &Path) -> Result<Stdio, RunError> {
     Ok(Stdio::from(file))
 }
 
+/// Starts `worker --url URL --token-file F --spool DIR [--slots N]` with its standard output in
+/// `log` and its standard error beside it (`<log>.stderr.log`).
+pub(crate) fn spawn_worker(
+    worker_bin: &Path,
+    url: &str,
+    token_file: &Path,
+    slots: Option<usize>,
+    spool: &Path,
+    log: &Path,
+) -> Result<Child, RunError> {
+    let mut command = Command::new(worker_bin);
+    command.arg("--url").arg(url).arg("--token-file").arg(token_file).arg("--spool").arg(spool);
+    if let Some(slots) = slots {
+        command.arg("--slots").arg(slots.max(1).to_string());
+    }
+    command
+        .stdout(log_file(log)?)
+        .stderr(log_file(&log.with_extension("stderr.log"))?)
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", worker_bin.display()))
+}
+
 /// The last lines of a log, for an error message.
 fn tail(path: &Path, lines: usize) -> String {
     let text = fs::read_to_string(path).unwrap_or_default();
@@ -182,23 +204,12 @@ fn start_farm(args: &RunArgs, out: &Path, db: &Path, workers: usize) -> Result<(
     let mut farm = Farm { coordinator, workers: Vec::new() };
     for i in 0..workers {
         let log = logs.join(format!("worker-{i}.log"));
-        let spawned = Command::new(&worker_bin)
-            .arg("--url")
-            .arg(&url)
-            .arg("--token-file")
-            .arg(&token_file)
-            .arg("--slots")
-            .arg(args.slots_per_worker.max(1).to_string())
-            .arg("--spool")
-            .arg(out.join("spool").join(format!("worker-{i}")))
-            .stdout(log_file(&log)?)
-            .stderr(log_file(&log.with_extension("stderr.log"))?)
-            .spawn();
-        match spawned {
+        let spool = out.join("spool").join(format!("worker-{i}"));
+        match spawn_worker(&worker_bin, &url, &token_file, Some(args.slots_per_worker), &spool, &log) {
             Ok(child) => farm.workers.push((child, log.with_extension("stderr.log"))),
             Err(e) => {
                 farm.stop();
-                return Err(format!("cannot start {}: {e}", worker_bin.display()));
+                return Err(e);
             }
         }
     }

@@ -35,11 +35,10 @@ async fn heartbeat(
 ) -> Result<Json<HeartbeatResponse>, ApiError> {
     let job_id = body::job_id(path)?;
     let request: HeartbeatRequest = body::json(&body::bytes(bytes)?)?;
-    let (store, clock) = (state.store.clone(), state.clock.clone());
-    let answer =
-        super::to_completion(
-            async move { queue::heartbeat(&store, job_id, &request.lease_token, clock.as_ref()).await },
-        )
+    let answer = state
+        .write(move |store, clock| async move {
+            queue::heartbeat(&store, job_id, &request.lease_token, clock.as_ref()).await
+        })
         .await;
     state.metrics.count("pulsefarm_heartbeats_total", if answer.is_ok() { "accepted" } else { "refused" });
     Ok(Json(answer?))
@@ -69,10 +68,11 @@ async fn complete(
         .await
         .map_err(|e| ApiError::Internal(format!("the result's preparation stopped: {e}")))?;
     let (token, prepared) = prepared.inspect_err(|e| state.metrics.count_error(e.code()))?;
-    let (store, clock) = (state.store.clone(), state.clock.clone());
-    let outcome =
-        super::to_completion(async move { queue::complete(&store, job_id, &token, &prepared, clock.as_ref()).await })
-            .await;
+    let outcome = state
+        .write(
+            move |store, clock| async move { queue::complete(&store, job_id, &token, &prepared, clock.as_ref()).await },
+        )
+        .await;
     let label = match &outcome {
         Ok(CompleteOutcome::Recorded) => "recorded",
         Ok(CompleteOutcome::Replay) => "replay",
@@ -90,9 +90,9 @@ async fn fail(State(state): State<AppState>, path: JobPath, bytes: Body) -> Resu
     if request.log_tail.len() > 4 * MAX_LOG_TAIL_BYTES {
         return Err(ApiError::InvalidRequest(format!("log_tail: more than {} bytes", 4 * MAX_LOG_TAIL_BYTES)));
     }
-    let (store, clock) = (state.store.clone(), state.clock.clone());
-    let outcome =
-        super::to_completion(async move { queue::fail(&store, job_id, &request, clock.as_ref()).await }).await;
+    let outcome = state
+        .write(move |store, clock| async move { queue::fail(&store, job_id, &request, clock.as_ref()).await })
+        .await;
     let label = match &outcome {
         Ok(FailOutcome::RetryScheduled { .. }) => "retry_scheduled",
         Ok(FailOutcome::Failed) => "failed",
@@ -105,9 +105,11 @@ async fn fail(State(state): State<AppState>, path: JobPath, bytes: Body) -> Resu
 async fn release(State(state): State<AppState>, path: JobPath, bytes: Body) -> Result<Json<ReleaseOutcome>, ApiError> {
     let job_id = body::job_id(path)?;
     let request: ReleaseRequest = body::json(&body::bytes(bytes)?)?;
-    let (store, clock) = (state.store.clone(), state.clock.clone());
     let outcome =
-        super::to_completion(async move { queue::release(&store, job_id, &request.lease_token, clock.as_ref()).await })
+        state
+            .write(move |store, clock| async move {
+                queue::release(&store, job_id, &request.lease_token, clock.as_ref()).await
+            })
             .await;
     state.metrics.count("pulsefarm_releases_total", if outcome.is_ok() { "released" } else { "refused" });
     Ok(Json(outcome?))
@@ -115,6 +117,5 @@ async fn release(State(state): State<AppState>, path: JobPath, bytes: Body) -> R
 
 async fn cancel(State(state): State<AppState>, path: JobPath) -> Result<Json<CancelOutcome>, ApiError> {
     let job_id = body::job_id(path)?;
-    let (store, clock) = (state.store.clone(), state.clock.clone());
-    Ok(Json(super::to_completion(async move { queue::cancel(&store, job_id, clock.as_ref()).await }).await?))
+    Ok(Json(state.write(move |store, clock| async move { queue::cancel(&store, job_id, clock.as_ref()).await }).await?))
 }

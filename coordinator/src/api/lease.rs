@@ -35,8 +35,8 @@ async fn lease(
 ) -> Result<Json<LeaseResponse>, ApiError> {
     let request: LeaseRequest = body::json(&body::bytes(bytes)?)?;
     check(&request)?;
-    let (store, clock) = (state.store.clone(), state.clock.clone());
-    let response = super::to_completion(async move { queue::lease(&store, &request, clock.as_ref()).await }).await;
+    let response =
+        state.write(move |store, clock| async move { queue::lease(&store, &request, clock.as_ref()).await }).await;
     let label = match &response {
         Ok(LeaseResponse::Leased { .. }) => "leased",
         Ok(LeaseResponse::Wait { .. }) => "wait",

@@ -49,6 +49,16 @@ pub struct AppState {
 }
 
 impl AppState {
+    /// A queue write on this state's store and clock, run to its end (see [`to_completion`]).
+    pub(crate) async fn write<T, F, Fut>(&self, work: F) -> Result<T, crate::queue::QueueError>
+    where
+        F: FnOnce(Store, Arc<dyn Clock>) -> Fut,
+        Fut: std::future::Future<Output = Result<T, crate::queue::QueueError>> + Send + 'static,
+        T: Send + 'static,
+    {
+        to_completion(work(self.store.clone(), self.clock.clone())).await
+    }
+
     pub fn new(store: Store, token: String, clock: Arc<dyn Clock>) -> AppState {
         AppState { store, token: Arc::new(token), clock, metrics: Arc::new(Metrics::default()) }
     }

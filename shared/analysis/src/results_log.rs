@@ -4,7 +4,7 @@
 //! dataset or other options is refused rather than mixed in; a torn last line (a run killed
 //! mid-write) is dropped and its item simply runs again.
 
-use crate::runner::{EvaluationOptions, JackknifeChoice};
+use crate::runner::EvaluationOptions;
 use crate::work::ResultRecord;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -28,16 +28,12 @@ pub struct LogHeader {
 
 impl LogHeader {
     pub fn new(dataset_fingerprint: &str, options: &EvaluationOptions) -> LogHeader {
-        let jackknife = match options.jackknife {
-            JackknifeChoice::Full => "full".to_string(),
-            JackknifeChoice::Partial { reps, .. } => format!("partial:{reps}"),
-        };
         LogHeader {
             format: RESULTS_LOG_FORMAT.to_string(),
             dataset_fingerprint: dataset_fingerprint.to_string(),
             study_seed: options.study_seed,
             bootstrap_reps: options.bootstrap_reps,
-            jackknife,
+            jackknife: options.jackknife.label(),
             warm_start_replicates: options.warm_start_replicates,
             active_set_size: options.fit.active_set_size,
             max_iterations: options.fit.max_iterations,

@@ -26,6 +26,17 @@ pub enum JackknifeChoice {
     Partial { reps: usize, corrected: bool },
 }
 
+impl JackknifeChoice {
+    /// `full` or `partial:<k>`: what decides the fits (the correction is applied when intervals
+    /// are formed, not to the fits, so it is not part of the label).
+    pub fn label(&self) -> String {
+        match self {
+            JackknifeChoice::Full => "full".to_string(),
+            JackknifeChoice::Partial { reps, .. } => format!("partial:{reps}"),
+        }
+    }
+}
+
 /// Everything that decides the numbers (the results log's header records it).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EvaluationOptions {
@@ -103,6 +114,17 @@ pub fn replicate_kinds(model: &PlannedModel, options: &EvaluationOptions) -> Vec
     kinds
 }
 
+/// (model, fit) of every item of the plan.
+pub fn planned_keys(models: &[PlannedModel], options: &EvaluationOptions) -> Vec<(String, WorkKind)> {
+    models
+        .iter()
+        .flat_map(|m| {
+            let name = m.key.name();
+            std::iter::once(WorkKind::Point).chain(replicate_kinds(m, options)).map(move |k| (name.clone(), k))
+        })
+        .collect()
+}
+
 /// How many items the whole plan holds.
 pub fn total_items(models: &[PlannedModel], options: &EvaluationOptions) -> usize {
     models.iter().map(|m| 1 + replicate_kinds(m, options).len()).sum()
@@ -139,15 +161,7 @@ pub fn run(
     let done: HashSet<(String, WorkKind)> = previous.iter().map(|r| (r.model.clone(), r.kind)).collect();
     let mut records = previous;
     let total = total_items(models, options);
-    let mut finished = models
-        .iter()
-        .map(|m| {
-            std::iter::once(WorkKind::Point)
-                .chain(replicate_kinds(m, options))
-                .filter(|k| done.contains(&(m.key.name(), *k)))
-                .count()
-        })
-        .sum();
+    let mut finished = planned_keys(models, options).iter().filter(|key| done.contains(*key)).count();
     progress(finished, total);
     let point_items = point_items(models, options, &done);
     run_phase(dataset, &point_items, options, threads, &mut records, &mut finished, total, progress, handle)?;

@@ -49,7 +49,11 @@ impl MaternArd {
     /// make that the likelihood's optimum) puts distant rows at r = ∞, where (1 + s)·e^{−s} would
     /// read ∞ · 0.
     pub(crate) fn covariance_at(&self, r: f64) -> f64 {
-        let decay = decay(r);
+        self.covariance_with_decay(r, decay(r))
+    }
+
+    /// k at r from its already computed factor e^{−√3 r} (0 where that underflows).
+    pub(crate) fn covariance_with_decay(&self, r: f64, decay: f64) -> f64 {
         if decay == 0.0 {
             return 0.0;
         }

@@ -136,7 +136,7 @@ impl<'a> LikelihoodProblem<'a> {
                 for m in 0..d {
                     length_sums[m] += weight * difference[m] * difference[m];
                 }
-                signal_sum += w * kernel.covariance_at(r);
+                signal_sum += w * kernel.covariance_with_decay(r, decay);
             }
         }
         let trace_w: f64 = (0..n).map(|i| inverse[(i, i)] - alpha[(i, 0)] * alpha[(i, 0)]).sum();

@@ -174,14 +174,13 @@ pub fn fit_job(
 /// What would make the coordinator refuse the result, as one line; `None` when it can be posted.
 /// Anything here is a bug of this worker (or of `analysis`), reported rather than posted.
 fn postable_problems(spec: &FitSpec, result: &FitResult) -> Option<String> {
-    let wire = JobResult::Fit(result.clone());
-    let problems: Vec<ValidationProblem> = wire.validate().into_iter().chain(result.problems_against(spec)).collect();
+    let problems: Vec<ValidationProblem> = result.problems().into_iter().chain(result.problems_against(spec)).collect();
     if !problems.is_empty() {
         let list: Vec<String> = problems.iter().take(10).map(|p| p.to_string()).collect();
         return Some(format!("the fit result is not valid ({} problem(s)): {}", problems.len(), list.join("; ")));
     }
-    // The request wraps the result with its lease token: leave room for that.
-    let bytes = serde_json::to_vec(&wire).map_or(usize::MAX, |json| json.len());
+    // The request wraps the result with its kind tag and lease token: leave room for those.
+    let bytes = serde_json::to_vec(result).map_or(usize::MAX, |json| json.len());
     (bytes > MAX_BODY_BYTES - 4096).then(|| {
         format!(
             "the fit result is {bytes} bytes of JSON, over the coordinator's {MAX_BODY_BYTES}-byte limit on a request \

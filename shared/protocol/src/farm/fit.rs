@@ -157,6 +157,14 @@ fn validate_model_file(problems: &mut Problems, path: &str, file: &ModelFile) {
 }
 
 impl FitResult {
+    /// Every problem of the result on its own (what [`super::JobResult::validate`] lists for a fit
+    /// result), each with its JSON path.
+    pub fn problems(&self) -> Vec<super::ValidationProblem> {
+        let mut problems = Problems::default();
+        validate_fit(&mut problems, self);
+        problems.0
+    }
+
     /// Whether the result answers `spec`: one output per item, each for that item's model and fit.
     /// Every mismatch, by JSON path.
     pub fn problems_against(&self, spec: &FitSpec) -> Vec<super::ValidationProblem> {
