@@ -8,6 +8,19 @@
 //! dm/dc = (4/b)(A/c)(v − c) and dH/dc = (4ρ/b)(c − v). The Jacobian is an arrowhead (the mass
 //! row and the column of end 0), so each step costs O(N). Warm-started from the previous time
 //! step, it usually stops after one step.
+//!
+//! A junction can choke. When a narrow, collapsing vein drains into a wide one whose outgoing
+//! characteristic draws more than the narrow end can deliver at subsonic speed, the narrow end's
+//! total pressure has a minimum at the sonic state (v = c, where both dm/dc and dH/dc vanish)
+//! that lies above the common total pressure the other ends need: the system has no solution,
+//! and Newton circles the fold (found at the superior vena cava's lower inlet of a sampled
+//! subject, residual ~10⁻⁵ after 50 iterations). That is the transonic case of the Riemann
+//! problem, whose interface state is the sonic one. So when Newton fails, the junction tries each
+//! end with outflow as *choked*: held at its sonic state c* (v* = c*, on its own outgoing
+//! characteristic), delivering its maximum flow, while the other ends share mass and total
+//! pressure among themselves. The choked solution is accepted only if the choked end's total
+//! pressure is at least the others' (the choke loses energy, never gains it). Mass is conserved
+//! exactly either way.
 
 use super::{
     Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals, NEWTON_MAX_ITERATIONS,
@@ -31,6 +44,8 @@ pub(crate) struct Junction {
     inverse_pressure_scale: f64,
     diagnostics: CouplingDiagnostics,
     scratch: Vec<EndResidual>,
+    /// The warm start of the current solve, kept for the choked fallback.
+    warm_start: Vec<f64>,
 }
 
 impl Junction {
@@ -42,12 +57,14 @@ impl Junction {
             inverse_pressure_scale: 0.0,
             diagnostics: CouplingDiagnostics::default(),
             scratch: vec![EndResidual::default(); ends],
+            warm_start: vec![0.0; ends],
         }
     }
 
     /// Evaluates every end at the current wave speeds; returns the scaled residual of
-    /// Σ m_k + source = 0 (a valve delivering `source` into the node) and of the total pressures.
-    fn evaluate(&mut self, ends: &[EndTrace], density: f64, source: f64) -> f64 {
+    /// Σ m_k + source = 0 (a valve delivering `source` into the node) and of the total pressures
+    /// of the ends other than `choked`.
+    fn evaluate(&mut self, ends: &[EndTrace], density: f64, source: f64, choked: Option<usize>) -> f64 {
         for ((slot, end), &c) in self.scratch.iter_mut().zip(ends).zip(&self.wave_speeds) {
             let law = &end.law;
             let area = law.area_at_wave_speed(c);
@@ -59,24 +76,32 @@ impl Junction {
                 dtotal_pressure: law.four_over_b() * density * (c - v),
             };
         }
+        let pivot = pivot_end(choked);
         let mut mass = source;
         let mut pressure_mismatch = 0.0f64;
-        let h0 = self.scratch[0].total_pressure;
-        for slot in &self.scratch {
+        let h0 = self.scratch[pivot].total_pressure;
+        for (k, slot) in self.scratch.iter().enumerate() {
             mass += slot.mass;
-            pressure_mismatch = pressure_mismatch.max((slot.total_pressure - h0).abs());
+            if Some(k) != choked {
+                pressure_mismatch = pressure_mismatch.max((slot.total_pressure - h0).abs());
+            }
         }
         (mass.abs() * self.inverse_flow_scale).max(pressure_mismatch * self.inverse_pressure_scale)
     }
 
-    /// One Newton step of the arrowhead system; false if it is singular.
-    fn newton_step(&mut self, source: f64) -> bool {
-        let first = self.scratch[0];
-        let mut mass = first.mass + source;
+    /// One Newton step of the arrowhead system over the ends other than `choked` (whose flow
+    /// counts as a source); false if it is singular.
+    fn newton_step(&mut self, source: f64, choked: Option<usize>) -> bool {
+        let pivot = pivot_end(choked);
+        let first = self.scratch[pivot];
+        let mut mass = source;
         let mut coefficient = first.dmass;
         let mut right_side = 0.0;
-        for r in &self.scratch[1..] {
+        for (k, r) in self.scratch.iter().enumerate() {
             mass += r.mass;
+            if k == pivot || Some(k) == choked {
+                continue;
+            }
             coefficient += first.dtotal_pressure * r.dmass / r.dtotal_pressure;
             right_side += r.dmass * (r.total_pressure - first.total_pressure) / r.dtotal_pressure;
         }
@@ -85,8 +110,10 @@ impl Junction {
             return false;
         }
         for (k, (c, r)) in self.wave_speeds.iter_mut().zip(&self.scratch).enumerate() {
-            let step = if k == 0 {
+            let step = if k == pivot {
                 step0
+            } else if Some(k) == choked {
+                continue;
             } else {
                 (first.total_pressure - r.total_pressure + first.dtotal_pressure * step0) / r.dtotal_pressure
             };
@@ -95,9 +122,62 @@ impl Junction {
         }
         true
     }
-}
 
-impl Junction {
+    /// Newton from the current wave speeds until converged; the iterations, or why it failed.
+    fn iterate(&mut self, ends: &[EndTrace], source: f64, choked: Option<usize>) -> Result<usize, CouplingFailure> {
+        let density = ends[0].law.density_kg_m3();
+        let mut iterations = 0;
+        loop {
+            iterations += 1;
+            let residual = self.evaluate(ends, density, source, choked);
+            if !residual.is_finite() {
+                return Err(CouplingFailure { iterations, residual, reason: "non-finite residual" });
+            }
+            if residual <= NEWTON_TOLERANCE {
+                return Ok(iterations);
+            }
+            if iterations >= NEWTON_MAX_ITERATIONS {
+                return Err(CouplingFailure { iterations, residual, reason: "Newton did not converge" });
+            }
+            if !self.newton_step(source, choked) {
+                return Err(CouplingFailure { iterations, residual, reason: "singular Newton step" });
+            }
+        }
+    }
+
+    /// After Newton failed: the solution with one end choked at its sonic outflow, from the
+    /// solve's warm start, trying the ends nearest to sonic first. Leaves the wave speeds at the
+    /// accepted solution and returns its iterations; `None` if no end gives a consistent one.
+    fn solve_choked(&mut self, ends: &[EndTrace], source: f64) -> Option<usize> {
+        if ends.len() < 2 {
+            return None;
+        }
+        let mut candidates: Vec<(f64, usize, f64)> = Vec::new();
+        for (k, (end, &c)) in ends.iter().zip(&self.warm_start).enumerate() {
+            let law = &end.law;
+            let four_over_b = law.four_over_b();
+            // v = ω − (4/b)(c − c0) = c.
+            let sonic = (end.outgoing + four_over_b * law.reference().wave_speed_m_s) / (1.0 + four_over_b);
+            if sonic > 0.0 && sonic.is_finite() {
+                let v = end.outgoing - law.characteristic_integral_at_wave_speed(c);
+                candidates.push(((v - c).abs() / c, k, sonic));
+            }
+        }
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let slack = NEWTON_TOLERANCE / self.inverse_pressure_scale;
+        for (_, k, sonic) in candidates {
+            self.wave_speeds.copy_from_slice(&self.warm_start);
+            self.wave_speeds[k] = sonic;
+            let Ok(iterations) = self.iterate(ends, source, Some(k)) else { continue };
+            let choked_total_pressure = self.scratch[k].total_pressure;
+            let common_total_pressure = self.scratch[pivot_end(Some(k))].total_pressure;
+            if choked_total_pressure + slack >= common_total_pressure {
+                return Some(iterations);
+            }
+        }
+        None
+    }
+
     /// The node's states when `source` (m³/s) flows into the node from elsewhere (a valve);
     /// zero for a plain junction.
     pub fn solve_with_source(
@@ -117,24 +197,17 @@ impl Junction {
             self.inverse_pressure_scale = 1.0 / (ends[0].law.density_kg_m3() * c0 * c0);
             self.started = true;
         }
-        let density = ends[0].law.density_kg_m3();
-        let mut iterations = 0;
-        loop {
-            iterations += 1;
-            let residual = self.evaluate(ends, density, source);
-            if !residual.is_finite() {
-                return Err(CouplingFailure { iterations, residual, reason: "non-finite residual" });
-            }
-            if residual <= NEWTON_TOLERANCE {
-                break;
-            }
-            if iterations >= NEWTON_MAX_ITERATIONS {
-                return Err(CouplingFailure { iterations, residual, reason: "Newton did not converge" });
-            }
-            if !self.newton_step(source) {
-                return Err(CouplingFailure { iterations, residual, reason: "singular Newton step" });
-            }
-        }
+        self.warm_start.copy_from_slice(&self.wave_speeds);
+        let iterations = match self.iterate(ends, source, None) {
+            Ok(iterations) => iterations,
+            Err(failure) => match self.solve_choked(ends, source) {
+                Some(choked_iterations) => {
+                    self.diagnostics.choked_solves += 1;
+                    failure.iterations + choked_iterations
+                }
+                None => return Err(failure),
+            },
+        };
         self.diagnostics.newton_iterations += iterations as u64;
         self.diagnostics.solves += 1;
         let mut net = source;
@@ -148,6 +221,15 @@ impl Junction {
         diagnostics.max_net_outflow_m3_s = diagnostics.max_net_outflow_m3_s.max(net.abs());
         diagnostics.max_throughput_m3_s = diagnostics.max_throughput_m3_s.max(0.5 * total);
         Ok(())
+    }
+}
+
+/// The end whose total pressure the others are compared with: end 0, or end 1 if 0 is choked.
+fn pivot_end(choked: Option<usize>) -> usize {
+    if choked == Some(0) {
+        1
+    } else {
+        0
     }
 }
 
@@ -168,5 +250,74 @@ impl Coupling for Junction {
 
     fn diagnostics(&self) -> CouplingDiagnostics {
         self.diagnostics.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tube_law::{TubeLaw, TubeLawExponent, WallReference};
+
+    const DENSITY: f64 = 1060.0;
+
+    fn end(area0: f64, wave_speed0: f64, outgoing: f64) -> EndTrace {
+        let reference = WallReference { area_m2: area0, wave_speed_m_s: wave_speed0, pressure_pa: 666.611937075 };
+        EndTrace { law: TubeLaw::new(reference, TubeLawExponent::One, DENSITY), outgoing }
+    }
+
+    fn total_pressure(trace: &EndTrace, state: &EndState) -> f64 {
+        trace.law.pressure(state.area) + 0.5 * DENSITY * state.outward_velocity * state.outward_velocity
+    }
+
+    /// The superior vena cava's lower inlet of subject 44 of seed 777 at t = 0.1632 s (Δt 10⁻⁵ s):
+    /// a narrow collapsing vein (end 0) and a tributary drain into the vena cava (end 2), whose
+    /// outgoing characteristic draws more than end 0 can deliver subsonically.
+    fn choking_vena_cava() -> [EndTrace; 3] {
+        [
+            end(5.679328548028589e-5, 0.9609928744123335, 0.3744817677597643),
+            end(3.7491473024312217e-4, 0.8749495196335988, -0.05302503709393319),
+            end(4.092262465776248e-4, 0.8791836003643066, -0.18343331304521246),
+        ]
+    }
+
+    #[test]
+    fn a_choking_junction_has_no_subsonic_solution_and_is_solved_with_its_narrow_end_sonic() {
+        let ends = choking_vena_cava();
+        // Plain Newton (after a first solve has set the residuals' scales) cannot converge from
+        // the reference state: no state has equal total pressures.
+        let mut junction = Junction::new(3);
+        let _ = junction.solve_with_source(&ends, &mut [EndState::default(); 3], 0.0);
+        junction.wave_speeds = ends.iter().map(|e| e.law.reference().wave_speed_m_s).collect();
+        assert!(junction.iterate(&ends, 0.0, None).is_err(), "the unchoked system should have no solution");
+
+        let mut states = [EndState::default(); 3];
+        let mut junction = Junction::new(3);
+        junction.solve_with_source(&ends, &mut states, 0.0).expect("the choked solution is found");
+        assert_eq!(junction.diagnostics().choked_solves, 1);
+        // Mass to round-off.
+        let net: f64 = states.iter().map(EndState::outflow).sum();
+        let throughput: f64 = states.iter().map(|s| s.outflow().abs()).sum();
+        assert!(net.abs() <= 1e-13 * throughput, "net {net:e} of {throughput:e}");
+        // The narrow end leaves at the speed of sound, on its own characteristic.
+        let c = ends[0].law.wave_speed(states[0].area);
+        assert!((states[0].outward_velocity - c).abs() < 1e-12 * c, "v {} c {c}", states[0].outward_velocity);
+        assert!(states[0].outflow() > 0.0);
+        // The others share one total pressure, at most the choked end's (the choke loses energy).
+        let common = total_pressure(&ends[1], &states[1]);
+        assert!((total_pressure(&ends[2], &states[2]) - common).abs() < 1e-9 * common);
+        assert!(total_pressure(&ends[0], &states[0]) >= common - 1e-9);
+    }
+
+    #[test]
+    fn a_subsonic_junction_is_solved_without_choking() {
+        let ends = [end(4e-4, 5.0, 0.3), end(2e-4, 5.5, -0.1), end(2e-4, 5.5, -0.12)];
+        let mut states = [EndState::default(); 3];
+        let mut junction = Junction::new(3);
+        junction.solve_with_source(&ends, &mut states, 0.0).unwrap();
+        assert_eq!(junction.diagnostics().choked_solves, 0);
+        let common = total_pressure(&ends[0], &states[0]);
+        for (trace, state) in ends.iter().zip(&states) {
+            assert!((total_pressure(trace, state) - common).abs() < 1e-9 * common);
+        }
     }
 }

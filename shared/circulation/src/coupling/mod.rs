@@ -82,6 +82,9 @@ pub struct CouplingDiagnostics {
     /// Newton iterations over the run.
     pub newton_iterations: u64,
     pub solves: u64,
+    /// Solves in which an end was choked at its sonic outflow (junctions only, see
+    /// `junction.rs`): the system of mass and total pressure had no solution.
+    pub choked_solves: u64,
 }
 
 impl CouplingDiagnostics {
