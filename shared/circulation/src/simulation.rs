@@ -1,5 +1,7 @@
 //! The time loop of the paper's section 2.2: DG in space on every segment, couplings at the
-//! segment ends, second-order Adams–Bashforth with a fixed Δt.
+//! segment ends, second-order Adams–Bashforth with a fixed Δt — or, with local time stepping
+//! (`local_time_stepping.rs`), a fixed network step Δt within which each segment and coupling
+//! takes its own power-of-two number of substeps.
 
 use std::fmt;
 use std::ops::Range;
@@ -10,6 +12,7 @@ use crate::coupling::{
     PrescribedFlow, PrescribedPressure, ReflectionFree, SegmentValve, Signals, Windkessel,
 };
 use crate::legendre::legendre_values;
+use crate::local_time_stepping::{segment_substeps, EndExchange, LocalTimeStepping};
 use crate::network::{ComponentKind, End, Network, SegmentEnd, SegmentId};
 use crate::segment::{
     adams_bashforth_update, interface_pass, physical_flux, volume_pass, KernelConstants, SegmentMesh, SegmentState,
@@ -26,12 +29,20 @@ pub struct SimulationSettings {
     pub initial_pressure_pa: Option<f64>,
     /// Which element kernels to use; they give bit-identical results.
     pub kernels: Kernels,
+    /// `None`: every segment steps with Δt. Otherwise Δt is the network's step and each segment
+    /// takes as many substeps (a power of two) as its stability estimate needs.
+    pub local_time_stepping: Option<LocalTimeStepping>,
 }
 
 impl SimulationSettings {
-    /// Settings with the fastest kernels this processor has.
+    /// Settings with the fastest kernels this processor has, one step for all segments.
     pub fn new(time_step_s: f64, initial_pressure_pa: Option<f64>) -> Self {
-        SimulationSettings { time_step_s, initial_pressure_pa, kernels: Kernels::Fastest }
+        SimulationSettings { time_step_s, initial_pressure_pa, kernels: Kernels::Fastest, local_time_stepping: None }
+    }
+
+    /// The same settings with local time stepping.
+    pub fn with_local_time_stepping(self, local_time_stepping: LocalTimeStepping) -> Self {
+        SimulationSettings { local_time_stepping: Some(local_time_stepping), ..self }
     }
 }
 
@@ -125,7 +136,26 @@ pub struct Simulation {
     time_step_s: f64,
     steps: u64,
     boundary_inflow_m3: f64,
-    previous_boundary_inflow_m3_s: f64,
+    /// Per coupling, its boundary inflow at its last substep (boundaries only).
+    previous_boundary_inflow_m3_s: Vec<f64>,
+    /// Substeps per network step: of each segment, of each coupling (its fastest segment's),
+    /// and the most of any.
+    segment_substeps: Vec<u32>,
+    coupling_substeps: Vec<u32>,
+    max_substeps: u32,
+    /// Per end slot, the exchange with a coupling faster than its segment.
+    exchanges: Vec<EndExchange>,
+    /// Per substep of the fastest segment, who takes part in it.
+    schedule: Vec<Substep>,
+}
+
+/// The work of one substep: the segments and couplings whose steps start at it, and the
+/// segments whose steps end with it.
+#[derive(Clone, Debug, Default)]
+struct Substep {
+    starting_segments: Vec<usize>,
+    starting_couplings: Vec<usize>,
+    ending_segments: Vec<usize>,
 }
 
 impl Simulation {
@@ -138,6 +168,8 @@ impl Simulation {
         if settings.initial_pressure_pa.is_some_and(|p| !p.is_finite()) {
             return Err(SimulationError::InvalidSettings { message: "the initial pressure must be finite".into() });
         }
+        let segment_substeps = segment_substeps(network, settings.time_step_s, settings.local_time_stepping.as_ref())
+            .map_err(|message| SimulationError::InvalidSettings { message })?;
         let fluid = network.fluid;
         let meshes: Vec<SegmentMesh> = network.segments.iter().map(|s| SegmentMesh::new(s, &fluid)).collect();
         let mut states = Vec::with_capacity(meshes.len());
@@ -170,7 +202,12 @@ impl Simulation {
             time_step_s: settings.time_step_s,
             steps: 0,
             boundary_inflow_m3: 0.0,
-            previous_boundary_inflow_m3_s: 0.0,
+            previous_boundary_inflow_m3_s: Vec::new(),
+            max_substeps: segment_substeps.iter().copied().max().unwrap_or(1),
+            segment_substeps,
+            coupling_substeps: Vec::new(),
+            exchanges: Vec::new(),
+            schedule: Vec::new(),
         };
         for component in &network.components {
             let density = fluid.density_kg_m3;
@@ -212,7 +249,33 @@ impl Simulation {
             let label = format!("junction {}", junction.name);
             simulation.add_coupling(Box::new(Junction::new(junction.ends.len())), label, &junction.ends);
         }
+        simulation.schedule = simulation.build_schedule();
         Ok(simulation)
+    }
+
+    /// Who takes part in each substep: an entity with r substeps per step starts its steps at
+    /// the substeps that are multiples of stride = max/r and ends them one substep before.
+    fn build_schedule(&self) -> Vec<Substep> {
+        let max = self.max_substeps;
+        let mut schedule = vec![Substep::default(); max as usize];
+        for (k, work) in schedule.iter_mut().enumerate() {
+            let k = k as u32;
+            for (i, &r) in self.segment_substeps.iter().enumerate() {
+                let stride = max / r;
+                if k % stride == 0 {
+                    work.starting_segments.push(i);
+                }
+                if (k + 1) % stride == 0 {
+                    work.ending_segments.push(i);
+                }
+            }
+            for (c, &r) in self.coupling_substeps.iter().enumerate() {
+                if k % (max / r) == 0 {
+                    work.starting_couplings.push(c);
+                }
+            }
+        }
+        schedule
     }
 
     /// The tube law at a segment end.
@@ -240,30 +303,53 @@ impl Simulation {
         if coupling.is_boundary() {
             self.boundary_slots.extend(start..self.ends.len());
         }
+        let substeps = ends.iter().map(|end| self.segment_substeps[end.segment.0]).max().unwrap_or(1);
+        for &end in ends {
+            let multirate = substeps > self.segment_substeps[end.segment.0];
+            self.exchanges.push(EndExchange { multirate, ..Default::default() });
+        }
+        self.coupling_substeps.push(substeps);
+        self.previous_boundary_inflow_m3_s.push(0.0);
         self.couplings.push(coupling);
         self.coupling_labels.push(label);
         self.coupling_ends.push(start..self.ends.len());
     }
 
-    /// One time step of length Δt, in the order of the paper's section 2.2.
+    /// One time step of length Δt, in the order of the paper's section 2.2 — once per substep
+    /// of the fastest segment, each segment and coupling taking part in the substeps that start
+    /// (and end) its own steps.
     pub fn step(&mut self) -> Result<(), SimulationError> {
-        let time = self.time_s();
-        // The weak form `eq:DGproblem` on every element: volume and friction integrals, traces.
-        self.evaluate_element_integrals(time)?;
-        // The characteristic problem at every segment end (`eq:Wfb_condition`): boundaries and
-        // junctions give the upwind states (A*, U*).
-        self.solve_couplings(time)?;
-        // The upwind fluxes F* = F(A*, U*) at element interfaces and segment ends.
-        self.add_interface_fluxes(time)?;
-        // Second-order Adams–Bashforth for the 1D coefficients; the couplings' own lumped
-        // states advance by their own schemes.
-        self.advance_in_time();
+        let start = self.time_s();
+        for substep in 0..self.max_substeps {
+            let time = start + substep as f64 * self.time_step_s / self.max_substeps as f64;
+            // The weak form `eq:DGproblem` on every element: volume and friction integrals, traces.
+            self.evaluate_element_integrals(time, substep)?;
+            // The characteristic problem at every segment end (`eq:Wfb_condition`): boundaries
+            // and junctions give the upwind states (A*, U*).
+            self.solve_couplings(time, substep)?;
+            // The upwind fluxes F* = F(A*, U*) at element interfaces and segment ends.
+            self.add_interface_fluxes(time, substep)?;
+            // Second-order Adams–Bashforth for the 1D coefficients; the couplings' own lumped
+            // states advance by their own schemes.
+            self.advance_in_time(substep);
+        }
+        self.steps += 1;
         Ok(())
     }
 
-    fn evaluate_element_integrals(&mut self, time: f64) -> Result<(), SimulationError> {
-        for (i, (mesh, state)) in self.meshes.iter().zip(self.states.iter_mut()).enumerate() {
-            if !volume_pass(mesh, state, self.constants) {
+    /// Substeps of the fastest segment per step of an entity with `substeps`.
+    fn stride(&self, substeps: u32) -> u32 {
+        self.max_substeps / substeps
+    }
+
+    /// Whether an entity with `substeps` starts one of its steps at `substep`.
+    fn starts_at(&self, substeps: u32, substep: u32) -> bool {
+        substep % self.stride(substeps) == 0
+    }
+
+    fn evaluate_element_integrals(&mut self, time: f64, substep: u32) -> Result<(), SimulationError> {
+        for &i in &self.schedule[substep as usize].starting_segments {
+            if !volume_pass(&self.meshes[i], &mut self.states[i], self.constants) {
                 return Err(SimulationError::NonFinite {
                     time_s: time,
                     segment: self.network.segments[i].name.clone(),
@@ -273,23 +359,42 @@ impl Simulation {
         Ok(())
     }
 
-    fn solve_couplings(&mut self, time: f64) -> Result<(), SimulationError> {
-        for (slot, end) in self.ends.iter().enumerate() {
-            let state = &self.states[end.segment.0];
-            let trace = &mut self.end_traces[slot];
-            let (area, outward_velocity) = match end.end {
-                End::Inlet => (state.traces.left_area[0], -state.traces.left_velocity[0]),
-                End::Outlet => {
-                    let last = state.traces.right_area.len() - 1;
-                    (state.traces.right_area[last], state.traces.right_velocity[last])
-                }
-            };
-            trace.outgoing = outward_velocity + trace.law.characteristic_integral(area);
-        }
-        for (index, coupling) in self.couplings.iter_mut().enumerate() {
+    /// ω = σU + Ψ(A) at an end from its segment's traces.
+    fn fresh_outgoing(&self, slot: usize) -> f64 {
+        let end = self.ends[slot];
+        let state = &self.states[end.segment.0];
+        let (area, outward_velocity) = match end.end {
+            End::Inlet => (state.traces.left_area[0], -state.traces.left_velocity[0]),
+            End::Outlet => {
+                let last = state.traces.right_area.len() - 1;
+                (state.traces.right_area[last], state.traces.right_velocity[last])
+            }
+        };
+        outward_velocity + self.end_traces[slot].law.characteristic_integral(area)
+    }
+
+    fn solve_couplings(&mut self, time: f64, substep: u32) -> Result<(), SimulationError> {
+        let first = self.steps == 0 && substep == 0;
+        for position in 0..self.schedule[substep as usize].starting_couplings.len() {
+            let index = self.schedule[substep as usize].starting_couplings[position];
+            let substeps = self.coupling_substeps[index];
             let range = self.coupling_ends[index].clone();
-            coupling
-                .solve(time, &self.end_traces[range.clone()], &mut self.end_states[range], &mut self.signals)
+            for slot in range.clone() {
+                let segment_substeps = self.segment_substeps[self.ends[slot].segment.0];
+                // A segment as fast as its coupling starts a step whenever the coupling does.
+                let outgoing = if !self.exchanges[slot].multirate || self.starts_at(segment_substeps, substep) {
+                    let fresh = self.fresh_outgoing(slot);
+                    self.exchanges[slot].record_outgoing(fresh, first);
+                    fresh
+                } else {
+                    let stride = self.stride(segment_substeps);
+                    let fraction = (substep % stride) as f64 / stride as f64;
+                    self.exchanges[slot].extrapolated_outgoing(fraction)
+                };
+                self.end_traces[slot].outgoing = outgoing;
+            }
+            self.couplings[index]
+                .solve(time, &self.end_traces[range.clone()], &mut self.end_states[range.clone()], &mut self.signals)
                 .map_err(|failure| SimulationError::NotConverged {
                     time_s: time,
                     component: self.coupling_labels[index].clone(),
@@ -297,19 +402,47 @@ impl Simulation {
                     residual: failure.residual,
                     reason: failure.reason.to_string(),
                 })?;
+            let dt = self.time_step_s / substeps as f64;
+            for slot in range {
+                if self.exchanges[slot].multirate {
+                    let flux = self.end_flux(slot);
+                    self.exchanges[slot].accumulate(flux, dt);
+                }
+            }
         }
         Ok(())
     }
 
-    fn add_interface_fluxes(&mut self, time: f64) -> Result<(), SimulationError> {
+    /// F* = F(A*, U*) at an end from its coupling's state (U* = σ v*).
+    fn end_flux(&self, slot: usize) -> (f64, f64) {
+        let state = self.end_states[slot];
+        let velocity = match self.ends[slot].end {
+            End::Inlet => -state.outward_velocity,
+            End::Outlet => state.outward_velocity,
+        };
+        physical_flux(&self.end_traces[slot].law, state.area, velocity, self.constants.inverse_density)
+    }
+
+    fn add_interface_fluxes(&mut self, time: f64, substep: u32) -> Result<(), SimulationError> {
         let inverse_density = self.constants.inverse_density;
-        for (i, (mesh, state)) in self.meshes.iter().zip(self.states.iter_mut()).enumerate() {
-            let inlet = self.end_states[self.inlet_slot[i]];
-            let outlet = self.end_states[self.outlet_slot[i]];
+        for &i in &self.schedule[substep as usize].starting_segments {
+            let (mesh, state) = (&self.meshes[i], &mut self.states[i]);
+            let (inlet_slot, outlet_slot) = (self.inlet_slot[i], self.outlet_slot[i]);
+            let inlet = self.end_states[inlet_slot];
+            let outlet = self.end_states[outlet_slot];
             let inlet_law = &mesh.interface_laws[0];
             let outlet_law = &mesh.interface_laws[mesh.elements];
-            let inlet_flux = physical_flux(inlet_law, inlet.area, -inlet.outward_velocity, inverse_density);
-            let outlet_flux = physical_flux(outlet_law, outlet.area, outlet.outward_velocity, inverse_density);
+            // An end whose coupling steps faster gets its flux as an integral at the step's end.
+            let inlet_flux = if self.exchanges[inlet_slot].multirate {
+                (0.0, 0.0)
+            } else {
+                physical_flux(inlet_law, inlet.area, -inlet.outward_velocity, inverse_density)
+            };
+            let outlet_flux = if self.exchanges[outlet_slot].multirate {
+                (0.0, 0.0)
+            } else {
+                physical_flux(outlet_law, outlet.area, outlet.outward_velocity, inverse_density)
+            };
             if !interface_pass(mesh, state, inlet_flux, outlet_flux, self.constants) {
                 return Err(SimulationError::NonFinite {
                     time_s: time,
@@ -320,22 +453,41 @@ impl Simulation {
         Ok(())
     }
 
-    fn advance_in_time(&mut self) {
-        let dt = self.time_step_s;
-        let first_step = self.steps == 0;
-        for state in &mut self.states {
-            adams_bashforth_update(state, dt, first_step);
+    fn advance_in_time(&mut self, substep: u32) {
+        let work = &self.schedule[substep as usize];
+        for &i in &work.ending_segments {
+            let substeps = self.segment_substeps[i];
+            let stride = self.stride(substeps);
+            let dt = self.time_step_s / substeps as f64;
+            let first_step = self.steps == 0 && substep + 1 == stride;
+            adams_bashforth_update(&mut self.states[i], dt, first_step);
+            for (slot, end) in [(self.inlet_slot[i], End::Inlet), (self.outlet_slot[i], End::Outlet)] {
+                if self.exchanges[slot].multirate {
+                    let integral = self.exchanges[slot].take_integral();
+                    add_end_flux_integral(&self.meshes[i], &mut self.states[i], end, integral);
+                }
+            }
         }
-        for (index, coupling) in self.couplings.iter_mut().enumerate() {
-            coupling.advance(dt, &self.end_states[self.coupling_ends[index].clone()]);
+        let first = self.steps == 0 && substep == 0;
+        for &index in &work.starting_couplings {
+            let substeps = self.coupling_substeps[index];
+            let dt = self.time_step_s / substeps as f64;
+            let range = self.coupling_ends[index].clone();
+            self.couplings[index].advance(dt, &self.end_states[range.clone()]);
+            if self.couplings[index].is_boundary() {
+                // The boundary inflow integrated with the same weights as the coefficients, so
+                // that the volume balance holds to round-off.
+                let inflow: f64 = range.map(|slot| -self.end_states[slot].outflow()).sum();
+                let previous = self.previous_boundary_inflow_m3_s[index];
+                self.boundary_inflow_m3 += if first { dt * inflow } else { dt * (1.5 * inflow - 0.5 * previous) };
+                self.previous_boundary_inflow_m3_s[index] = inflow;
+            }
         }
-        // The boundary inflow integrated with the same weights as the coefficients, so that the
-        // volume balance holds to round-off.
-        let inflow: f64 = self.boundary_slots.iter().map(|&slot| -self.end_states[slot].outflow()).sum();
-        self.boundary_inflow_m3 +=
-            if first_step { dt * inflow } else { dt * (1.5 * inflow - 0.5 * self.previous_boundary_inflow_m3_s) };
-        self.previous_boundary_inflow_m3_s = inflow;
-        self.steps += 1;
+    }
+
+    /// Substeps per network step of a segment (1 without local time stepping).
+    pub fn substeps(&self, segment: SegmentId) -> u32 {
+        self.segment_substeps[segment.0]
     }
 
     pub fn time_s(&self) -> f64 {
@@ -450,6 +602,29 @@ impl Simulation {
                 h / (c * (2.0 * p + 1.0))
             })
             .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Adds ∫F* dt at one end to the end element's coefficients, as the flux term of
+/// `eq:DGproblem` would have: (2i+1)/h · (−1)^i ∫F*_l at the inlet, −(2i+1)/h · ∫F*_r at the
+/// outlet.
+fn add_end_flux_integral(mesh: &SegmentMesh, state: &mut SegmentState, end: End, integral: (f64, f64)) {
+    let m = mesh.modes();
+    let (element, inlet) = match end {
+        End::Inlet => (0, true),
+        End::Outlet => (mesh.elements - 1, false),
+    };
+    for i in 0..m {
+        let sign = if !inlet {
+            -1.0
+        } else if i % 2 == 0 {
+            1.0
+        } else {
+            -1.0
+        };
+        let weight = sign * mesh.mode_scale[i];
+        state.area[element * m + i] += weight * integral.0;
+        state.velocity[element * m + i] += weight * integral.1;
     }
 }
 

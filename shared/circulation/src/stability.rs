@@ -1,0 +1,140 @@
+//! How large a time step a network allows, segment by segment, and the plan that uses it: one
+//! step Δt for the network, and for each segment the number of substeps (a power of two) it
+//! takes within it (local time stepping, `simulation.rs`).
+//!
+//! Second-order Adams–Bashforth with upwind modal DG of order p on elements of length h is stable
+//! for λΔt/h ≤ ν_p, λ = c + |U| the fastest characteristic speed. ν_p is the largest Courant
+//! number at which no eigenvalue of the semi-discrete operator (linear advection, periodic mesh,
+//! our basis and quadrature) grows by more than 10⁻³ per step under AB2 (computed once, see
+//! [`ab2_courant_limit`]); AB2 amplifies the well-resolved modes by 1 + O((kΔt)⁴) at any step, so
+//! "stable" is a matter of a threshold, and above ν_p the growth jumps to O(1) per step.
+//!
+//! The wave speed rises with pressure: for the tube law `eq:ptoArelationship`,
+//! c² = c0² + b(p − P0)/(2ρ). A segment's fastest speed is taken at the [`StabilityBounds`]' peak
+//! pressure and speed at whichever end has the larger c0 (the narrower end of a taper).
+
+use crate::network::Network;
+
+/// What the estimate assumes of the flow, and how much of the limit it uses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StabilityBounds {
+    /// The highest pressure any segment reaches, Pa.
+    pub peak_pressure_pa: f64,
+    /// The highest blood speed |U| in any segment, m/s.
+    pub peak_velocity_m_s: f64,
+    /// The fraction of the AB2 limit used, in (0, 1].
+    pub safety_factor: f64,
+}
+
+impl StabilityBounds {
+    /// Every problem with the bounds, each naming its field.
+    pub fn problems(&self) -> Vec<String> {
+        let mut problems = Vec::new();
+        if !(self.peak_pressure_pa.is_finite() && self.peak_pressure_pa > 0.0) {
+            problems.push(format!("peak_pressure_pa: {} — expected a positive pressure", self.peak_pressure_pa));
+        }
+        if !(self.peak_velocity_m_s.is_finite() && self.peak_velocity_m_s >= 0.0) {
+            problems.push(format!("peak_velocity_m_s: {} — expected a speed ≥ 0", self.peak_velocity_m_s));
+        }
+        if !(self.safety_factor > 0.0 && self.safety_factor <= 1.0) {
+            problems.push(format!("safety_factor: {} — expected a fraction in (0, 1]", self.safety_factor));
+        }
+        problems
+    }
+}
+
+/// ν_p, the AB2 Courant limit of upwind modal DG of order p (1–5), from the eigenvalues of the
+/// semi-discrete operator of linear advection on 64 periodic elements: the largest λΔt/h at
+/// which no mode grows by more than 10⁻³ per step.
+pub fn ab2_courant_limit(order: usize) -> f64 {
+    match order {
+        1 => 0.1668,
+        2 => 0.0845,
+        3 => 0.0522,
+        4 => 0.0359,
+        _ => 0.0265,
+    }
+}
+
+/// The largest stable Δt of every segment under `bounds`, in the network's order.
+pub fn segment_stable_time_steps(network: &Network, bounds: &StabilityBounds) -> Vec<f64> {
+    let density = network.fluid.density_kg_m3;
+    network
+        .segments
+        .iter()
+        .map(|segment| {
+            let b = segment.tube_law_exponent;
+            let rise = (bounds.peak_pressure_pa - segment.reference_pressure_pa).max(0.0);
+            let fastest = [0.0, 1.0]
+                .iter()
+                .map(|&s| {
+                    let c0 = segment.wall.reference_wave_speed(segment.radius_at(s), s, density);
+                    (c0 * c0 + b * rise / (2.0 * density)).sqrt()
+                })
+                .fold(0.0f64, f64::max)
+                + bounds.peak_velocity_m_s;
+            let h = segment.length_m / segment.elements as f64;
+            bounds.safety_factor * ab2_courant_limit(segment.order) * h / fastest
+        })
+        .collect()
+}
+
+/// The substeps of a segment whose stable step is `stable_s` within a network step `step_s`:
+/// the smallest power of two r with step_s / r ≤ stable_s.
+pub fn substeps_for(step_s: f64, stable_s: f64) -> u32 {
+    let mut substeps = 1u32;
+    // The tolerance keeps a step planned as exactly r × stable_s at r substeps.
+    while step_s / substeps as f64 > stable_s * (1.0 + 1e-12) && substeps < (1 << 20) {
+        substeps *= 2;
+    }
+    substeps
+}
+
+/// A network step and the substeps of each segment within it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TimeStepPlan {
+    pub time_step_s: f64,
+    /// Per segment, in the network's order: a power of two.
+    pub substeps: Vec<u32>,
+    /// Element-steps per simulated second, the plan's cost measure.
+    pub element_steps_per_s: f64,
+}
+
+/// The cheapest plan with a network step of at most `largest_step_s` and at most
+/// `max_substeps` substeps in any segment (a power of two; 1 plans one step for all). The
+/// candidates are every segment's stable step times a power of two; the cost is the element
+/// steps per simulated second. `None` if `largest_step_s` is not positive.
+pub fn plan_time_steps(
+    network: &Network,
+    bounds: &StabilityBounds,
+    largest_step_s: f64,
+    max_substeps: u32,
+) -> Option<TimeStepPlan> {
+    if !(largest_step_s > 0.0 && largest_step_s.is_finite()) {
+        return None;
+    }
+    let stable = segment_stable_time_steps(network, bounds);
+    let plan_for = |step: f64| {
+        let substeps: Vec<u32> = stable.iter().map(|&s| substeps_for(step, s)).collect();
+        if substeps.iter().any(|&r| r > max_substeps.max(1)) {
+            return None;
+        }
+        let work: f64 =
+            network.segments.iter().zip(&substeps).map(|(s, &r)| (s.elements as u64 * r as u64) as f64).sum();
+        Some(TimeStepPlan { time_step_s: step, substeps, element_steps_per_s: work / step })
+    };
+    let mut candidates = vec![largest_step_s];
+    for &s in &stable {
+        let mut r = 1u32;
+        while r <= max_substeps.max(1) {
+            let step = s * r as f64;
+            if step <= largest_step_s {
+                candidates.push(step);
+            }
+            r *= 2;
+        }
+    }
+    candidates.into_iter().filter_map(plan_for).min_by(|a, b| {
+        a.element_steps_per_s.total_cmp(&b.element_steps_per_s).then(b.time_step_s.total_cmp(&a.time_step_s))
+    })
+}
