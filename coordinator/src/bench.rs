@@ -48,6 +48,7 @@ fn noop_result(worker_id: &str, payload_bytes: u64) -> JobResult {
             time_step_s: 0.0,
             beats: 0,
             elements: 0,
+            stability_retries: 0,
         },
         payload: "x".repeat(payload_bytes as usize),
     })

@@ -115,6 +115,7 @@ fn stand_in_worker(worker: StandIn, name: String) {
             time_step_s: 0.0,
             beats: 0,
             elements: fits.len() as u64,
+            stability_retries: 0,
         };
         let post = |fits: Vec<FitOutput>| {
             let result = JobResult::Fit(FitResult { provenance: provenance.clone(), fits });

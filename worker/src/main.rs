@@ -7,6 +7,7 @@
 //! `worker --url URL --token-file F` (or `worker run --url …`) is the farm worker: it leases
 //! jobs from a coordinator until the study is done (see `farm`).
 
+mod compare;
 mod database_row;
 mod farm;
 mod progress;
@@ -36,6 +37,9 @@ enum Command {
     Verify(verify::VerifyArgs),
     /// Simulate one virtual subject (11 beats of the whole circulation) and summarise its last beat.
     Simulate(simulate::SimulateArgs),
+    /// Run one subject at two presets and compare every summary quantity against fast mode's
+    /// tolerances (exit 2 if one is outside).
+    Compare(compare::CompareArgs),
     /// Print a subject file (JSON) to standard output: `worker subject baseline > subject.json`.
     Subject {
         /// `baseline`, or a subject file to check and print back
@@ -50,6 +54,7 @@ fn main() -> ExitCode {
         Some(Command::Run(args)) => return farm::run(args),
         Some(Command::Verify(args)) => verify::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
+        Some(Command::Compare(args)) => compare::run(args),
         Some(Command::Subject { name }) => simulate::load_subject(&name).map(|subject| {
             let value = protocol::subject_to_json(&subject);
             println!("{}", serde_json::to_string_pretty(&value).expect("a subject serialises"));

@@ -7,18 +7,29 @@ use std::time::Instant;
 
 use anatomy::Subject;
 use circulation::heart::BeatSpec;
+use clap::builder::PossibleValue;
 use clap::{Args, ValueEnum};
-use protocol::farm::Discretization;
-use simulate::{run_subject, RunSettings, SubjectRun};
+use simulate::{run_subject, Preset, RunSettings, SubjectRun};
 
 use crate::progress::ProgressBar;
 
-#[derive(Clone, Copy, ValueEnum)]
-enum DiscretizationChoice {
-    /// Orders 3/2 (arteries/veins), Δt 2·10⁻⁶ s: the paper's training set.
-    PaperTrain,
-    /// Orders 4/3, Δt 0.5·10⁻⁶ s: the paper's test set.
-    PaperTest,
+/// A preset on the command line, by the names `simulate` gives them.
+#[derive(Clone, Copy)]
+pub struct PresetChoice(pub Preset);
+
+impl ValueEnum for PresetChoice {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[
+            PresetChoice(Preset::PaperTrain),
+            PresetChoice(Preset::PaperTest),
+            PresetChoice(Preset::FastTrain),
+            PresetChoice(Preset::FastTest),
+        ]
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        Some(PossibleValue::new(self.0.name()).help(self.0.description()))
+    }
 }
 
 #[derive(Args)]
@@ -31,8 +42,9 @@ pub struct SimulateArgs {
     #[arg(long)]
     beats: Option<usize>,
     #[arg(long, value_enum, default_value = "paper-train")]
-    discretization: DiscretizationChoice,
-    /// Override the discretization's time step (s), e.g. for a quick look
+    discretization: PresetChoice,
+    /// Override a paper preset's fixed time step (s), e.g. for a quick look (the fast presets
+    /// choose theirs per subject)
     #[arg(long, allow_hyphen_values = true)]
     time_step: Option<f64>,
     /// Directory for summary.json and the CSV waveforms (created if missing)
@@ -45,39 +57,59 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode, String> {
     if let Some(beats) = args.beats {
         subject = with_beats(subject, beats)?;
     }
-    let discretization = match args.discretization {
-        DiscretizationChoice::PaperTrain => Discretization::PaperTrain,
-        DiscretizationChoice::PaperTest => Discretization::PaperTest,
-    };
-    let settings = run_settings(discretization, args.time_step)?;
-    fs::create_dir_all(&args.out).map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    let settings = run_settings(args.discretization.0, args.time_step).map_err(|e| format!("--time-step: {e}"))?;
+    // The estimate is conservative (it allows for 250 mmHg everywhere): a step above it may
+    // still run for this subject, so it is a warning here; a study is refused (`coordinator serve`).
+    if let Err(warning) = check_stability(&subject, &settings) {
+        eprintln!("worker: warning: --time-step {warning}");
+    }
+    let (summary, wall_time) = simulate_into(&subject, &settings, &format!("subject {}", args.subject), &args.out)?;
+    for (key, value) in summary {
+        println!("{key:>26} = {value:.4}");
+    }
+    println!("{:>26} = {wall_time:.1}", "wall_time_s");
+    println!("wrote {}", args.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `subject` with `settings` and writes `out/summary.json` and the waveforms, drawing a
+/// progress bar labelled `label`: the haemodynamic summary's entries and the wall time.
+pub fn simulate_into(
+    subject: &Subject,
+    settings: &RunSettings,
+    label: &str,
+    out: &Path,
+) -> Result<(Vec<(&'static str, f64)>, f64), String> {
+    fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let started = Instant::now();
-    let mut bar = ProgressBar::new(&format!("subject {}", args.subject));
-    let result = run_subject(&subject, &settings, &mut |f| bar.update(f));
+    let mut bar = ProgressBar::new(label);
+    let result = run_subject(subject, settings, &mut |f| bar.update(f));
     bar.finish();
     let run = result.map_err(|e| format!("the simulation failed: {e}"))?;
     let wall_time = started.elapsed().as_secs_f64();
     let summary = pulse::haemodynamics::summarise(&run).map_err(|e| format!("cannot summarise the run: {e}"))?;
-    write_waveforms(&args.out, &run)?;
+    write_waveforms(out, &run)?;
     let mut json = serde_json::Map::new();
     for (key, value) in summary.entries() {
         json.insert(key.into(), serde_json::json!(value));
     }
     json.insert("wall_time_s".into(), serde_json::json!(wall_time));
     json.insert("elements".into(), serde_json::json!(run.elements));
-    json.insert("time_step_s".into(), serde_json::json!(settings.time_step_s));
+    json.insert("discretization".into(), serde_json::json!(settings.preset.name()));
+    json.insert("time_step_s".into(), serde_json::json!(run.time_step_s));
+    json.insert("max_substeps".into(), serde_json::json!(run.max_substeps));
+    json.insert("element_steps_per_s".into(), serde_json::json!(run.element_steps_per_s));
+    json.insert("stability_retries".into(), serde_json::json!(run.stability_retries));
+    if let Some(failure) = &run.first_failure {
+        json.insert("first_failure".into(), serde_json::json!(failure));
+    }
     json.insert("beats".into(), serde_json::json!(subject.beats.len()));
     let tables = anatomy::Tables::load().map_err(|e| format!("the network tables: {e}"))?;
-    json.extend(crate::database_row::database_row(&run, &subject, &tables)?.to_json());
+    json.extend(crate::database_row::database_row(&run, subject, &tables)?.to_json());
     let text = serde_json::to_string_pretty(&serde_json::Value::Object(json)).map_err(|e| e.to_string())?;
-    let path = args.out.join("summary.json");
+    let path = out.join("summary.json");
     fs::write(&path, text + "\n").map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-    for (key, value) in summary.entries() {
-        println!("{key:>26} = {value:.4}");
-    }
-    println!("{:>26} = {wall_time:.1}", "wall_time_s");
-    println!("wrote {}", args.out.display());
-    Ok(ExitCode::SUCCESS)
+    Ok((summary.entries(), wall_time))
 }
 
 /// The subject with `beats` beats: extra beats repeat its last one, fewer drop the tail.
@@ -92,19 +124,21 @@ pub fn with_beats(mut subject: Subject, beats: usize) -> Result<Subject, String>
     Ok(subject)
 }
 
-/// The discretization's settings, with its time step overridden if asked.
-pub fn run_settings(discretization: Discretization, time_step_s: Option<f64>) -> Result<RunSettings, String> {
-    let mut settings = match discretization {
-        Discretization::PaperTrain => RunSettings::paper_train(),
-        Discretization::PaperTest => RunSettings::paper_test(),
-    };
-    if let Some(dt) = time_step_s {
-        if !(dt.is_finite() && dt > 0.0 && dt <= settings.sample_interval_s) {
-            return Err(format!("--time-step must be positive and at most {} s, got {dt}", settings.sample_interval_s));
-        }
-        settings.time_step_s = dt;
+/// The preset's settings, with its fixed time step overridden if asked: the problem otherwise
+/// (without the caller's name for the option).
+pub fn run_settings(preset: Preset, time_step_s: Option<f64>) -> Result<RunSettings, String> {
+    let settings = preset.settings();
+    match time_step_s {
+        Some(dt) => settings.with_time_step(dt),
+        None => Ok(settings),
     }
-    Ok(settings)
+}
+
+/// A fixed time step against the subject's stability limit ([`RunSettings::check_stability`]).
+pub fn check_stability(subject: &Subject, settings: &RunSettings) -> Result<(), String> {
+    let tables = anatomy::Tables::load().map_err(|e| format!("the network tables: {e}"))?;
+    let network = anatomy::adult_circulation(&tables, subject, &settings.mesh).map_err(|e| e.to_string())?;
+    settings.check_stability(&network)
 }
 
 /// `baseline`, or a subject file.

@@ -41,6 +41,7 @@ fn answer(spec: &FitSpec) -> JobResult {
             time_step_s: 0.0,
             beats: 0,
             elements: spec.items.len() as u64,
+            stability_retries: 0,
         },
         fits: spec
             .items

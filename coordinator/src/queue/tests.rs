@@ -35,6 +35,7 @@ pub(crate) fn noop_result(worker: &str) -> JobResult {
             time_step_s: 0.0,
             beats: 0,
             elements: 0,
+            stability_retries: 0,
         },
         payload: "xxxx".into(),
     })

@@ -25,18 +25,31 @@ use circulation::{End, Fluid, InvalidNetwork, Network, NetworkBuilder, SegmentSp
 use crate::subject::{CoronaryLayerScaling, Subject};
 use crate::tables::{SegmentRow, Tables, VesselKind};
 
-/// Polynomial orders and element density (the paper: 3/2 for training, 4/3 for testing,
-/// N_el = ⌈0.5 L[cm]⌉).
+/// The spatial discretization of a subject's network: polynomial orders and element counts
+/// (the paper: 3/2 for training, 4/3 for testing, N_el = ⌈0.5 L[cm]⌉).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Discretization {
+pub struct Mesh {
     pub artery_order: usize,
     pub vein_order: usize,
     pub elements_per_cm: f64,
+    pub element_lengths: ElementLengths,
 }
 
-impl Discretization {
-    pub const PAPER_TRAIN: Discretization = Discretization { artery_order: 3, vein_order: 2, elements_per_cm: 0.5 };
-    pub const PAPER_TEST: Discretization = Discretization { artery_order: 4, vein_order: 3, elements_per_cm: 0.5 };
+/// Which length N_el = ⌈elements_per_cm · L⌉ counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ElementLengths {
+    /// The subject's own segment lengths (the paper: the mesh follows each subject).
+    Subject,
+    /// The tables' (baseline) lengths: every subject has the same element counts, so subjects
+    /// can share one mesh structure; elements stretch with the subject's lengths.
+    Baseline,
+}
+
+impl Mesh {
+    pub const PAPER_TRAIN: Mesh =
+        Mesh { artery_order: 3, vein_order: 2, elements_per_cm: 0.5, element_lengths: ElementLengths::Subject };
+    pub const PAPER_TEST: Mesh =
+        Mesh { artery_order: 4, vein_order: 3, elements_per_cm: 0.5, element_lengths: ElementLengths::Subject };
 }
 
 const ML: f64 = 1.0e-6;
@@ -113,7 +126,7 @@ fn reference_pressure(kind: VesselKind, subject: &Subject) -> f64 {
     }
 }
 
-fn segment_spec(row: &SegmentRow, subject: &Subject, discretization: &Discretization) -> SegmentSpec {
+fn segment_spec(row: &SegmentRow, subject: &Subject, mesh: &Mesh) -> SegmentSpec {
     let scaling = subject.segment_scaling(&row.name);
     let wall = WallLaw::Olufsen {
         k1_pa: row.k1_pa * scaling.stiffness,
@@ -128,8 +141,12 @@ fn segment_spec(row: &SegmentRow, subject: &Subject, discretization: &Discretiza
         row.outlet_radius_m * scaling.radius,
         wall,
     );
-    spec.order = if row.kind.is_vein() { discretization.vein_order } else { discretization.artery_order };
-    spec.elements = ((discretization.elements_per_cm * length * 100.0).ceil() as usize).max(1);
+    spec.order = if row.kind.is_vein() { mesh.vein_order } else { mesh.artery_order };
+    let counted = match mesh.element_lengths {
+        ElementLengths::Subject => length,
+        ElementLengths::Baseline => row.length_m,
+    };
+    spec.elements = ((mesh.elements_per_cm * counted * 100.0).ceil() as usize).max(1);
     spec.reference_pressure_pa = reference_pressure(row.kind, subject);
     // The outflow tracts see ventricular pressure; their wall is referenced like the vessel
     // they lead into.
@@ -156,11 +173,7 @@ fn split_end(text: &str) -> Result<(&str, End), String> {
 }
 
 /// The subject's closed-loop network.
-pub fn adult_circulation(
-    tables: &Tables,
-    subject: &Subject,
-    discretization: &Discretization,
-) -> Result<Network, InvalidNetwork> {
+pub fn adult_circulation(tables: &Tables, subject: &Subject, mesh: &Mesh) -> Result<Network, InvalidNetwork> {
     let mut problems = Vec::new();
     let fluid = Fluid::blood();
     let mut builder = NetworkBuilder::new("adult_circulation", fluid);
@@ -170,7 +183,7 @@ pub fn adult_circulation(
     });
     let mut specs: BTreeMap<String, SegmentSpec> = BTreeMap::new();
     for row in tables.segments.iter().chain(&constructed) {
-        let spec = segment_spec(row, subject, discretization);
+        let spec = segment_spec(row, subject, mesh);
         specs.insert(row.name.clone(), spec.clone());
         builder = builder.segment(spec);
     }

@@ -6,7 +6,7 @@
 //! A [`Subject`] holds everything else a run needs — heart, valves, beats, per-segment and
 //! per-bed scalings, reference and initial pressures; [`Subject::baseline`] is the baseline
 //! adult. [`adult_circulation`] turns the two into a validated closed-loop
-//! [`circulation::Network`] at a [`Discretization`].
+//! [`circulation::Network`] at a [`Mesh`].
 //!
 //! No I/O: the tables are compiled in.
 
@@ -15,6 +15,6 @@ pub mod calibration;
 mod subject;
 mod tables;
 
-pub use build::{adult_circulation, network_segments, Discretization, LVOT, RVOT};
+pub use build::{adult_circulation, network_segments, ElementLengths, Mesh, LVOT, RVOT};
 pub use subject::{BedScaling, CoronaryLayerScaling, HeartParameters, Pressures, SegmentScaling, Subject, Valves};
 pub use tables::{BedRow, JunctionRow, SegmentRow, Tables, VesselKind};

@@ -1,13 +1,13 @@
 //! The baseline subject's network builds, holds the whole circulation, and runs.
 
-use anatomy::{adult_circulation, Discretization, Subject, Tables};
+use anatomy::{adult_circulation, Mesh, Subject, Tables};
 use circulation::{ComponentKind, Simulation, SimulationSettings};
 
 #[test]
 fn the_baseline_network_is_valid_and_complete() {
     let tables = Tables::load().unwrap();
-    let network = adult_circulation(&tables, &Subject::baseline(), &Discretization::PAPER_TRAIN)
-        .unwrap_or_else(|e| panic!("{e}"));
+    let network =
+        adult_circulation(&tables, &Subject::baseline(), &Mesh::PAPER_TRAIN).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(network.segments.len(), tables.segments.len() + 5);
     let count = |f: fn(&ComponentKind) -> bool| network.components.iter().filter(|c| f(&c.kind)).count();
     assert_eq!(count(|k| matches!(k, ComponentKind::Heart { .. })), 1);
@@ -22,7 +22,7 @@ fn the_baseline_runs_a_beat_and_conserves_blood() {
     let tables = Tables::load().unwrap();
     let mut subject = Subject::baseline();
     subject.beats.truncate(2);
-    let network = adult_circulation(&tables, &subject, &Discretization::PAPER_TRAIN).unwrap();
+    let network = adult_circulation(&tables, &subject, &Mesh::PAPER_TRAIN).unwrap();
     let dt = 1.0e-5;
     let mut simulation = Simulation::new(&network, SimulationSettings::new(dt, None)).unwrap_or_else(|e| panic!("{e}"));
     let initial = simulation.segment_volume_m3() + simulation.lumped_volume_m3();

@@ -527,6 +527,17 @@ impl Simulation {
         self.coupling_labels.iter().cloned().zip(self.couplings.iter().map(|c| c.diagnostics())).collect()
     }
 
+    /// The lumped quantities' values now, in the order of [`Simulation::lumped_values`]'s
+    /// entries, into `out` (cleared first; allocates nothing once `out` has grown).
+    pub fn lumped_values_into(&self, out: &mut Vec<f64>, scratch: &mut Vec<(&'static str, f64)>) {
+        out.clear();
+        for coupling in &self.couplings {
+            scratch.clear();
+            coupling.lumped_values(scratch);
+            out.extend(scratch.iter().map(|(_, value)| *value));
+        }
+    }
+
     /// The lumped quantities of every coupling now: (coupling label, quantity, value), e.g.
     /// ("component heart", "left_ventricle_pressure_pa", 1.6e4).
     pub fn lumped_values(&self) -> Vec<(String, &'static str, f64)> {

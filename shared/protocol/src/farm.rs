@@ -96,6 +96,7 @@ pub struct SimulateSpec {
     pub study: String,
     pub subject_index: u64,
     pub split: Split,
+    #[serde(with = "study::preset_name")]
     pub discretization: Discretization,
     pub beats: u32,
     /// An override of the discretization's Δt (smoke runs), else null.

@@ -15,8 +15,7 @@ fn slow_tests_enabled() -> bool {
 }
 
 fn baseline_summary() -> Summary {
-    let mut settings = RunSettings::paper_train();
-    settings.time_step_s = 1.0e-5;
+    let settings = RunSettings::paper_train().with_time_step(1.0e-5).unwrap();
     let run = run_subject(&Subject::baseline(), &settings, &mut |_| {}).unwrap_or_else(|e| panic!("{e}"));
     summarise(&run).unwrap()
 }

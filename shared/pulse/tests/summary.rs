@@ -76,6 +76,11 @@ fn synthetic_run() -> SubjectRun {
         blood_volume_drift_rel: 1e-13,
         steps: 42,
         elements: 1,
+        time_step_s: 1e-5,
+        max_substeps: 1,
+        element_steps_per_s: 1e5,
+        stability_retries: 0,
+        first_failure: None,
     }
 }
 

@@ -17,8 +17,8 @@ fn main() {
     let subject = Subject::baseline();
     println!("{:<12} {:>9} {:>10} {:>14} {:>16}", "settings", "elements", "dt (s)", "µs per step", "core-s per beat");
     for (name, settings) in [("paper-train", RunSettings::paper_train()), ("paper-test", RunSettings::paper_test())] {
-        let network = adult_circulation(&tables, &subject, &settings.discretization).expect("the baseline builds");
-        let dt = settings.time_step_s;
+        let network = adult_circulation(&tables, &subject, &settings.mesh).expect("the baseline builds");
+        let simulate::TimeStepping::Fixed { time_step_s: dt } = settings.time_stepping else { unreachable!() };
         let mut simulation = Simulation::new(&network, SimulationSettings::new(dt, None)).expect("valid settings");
         let warm_up = (0.1 / dt) as usize;
         for _ in 0..warm_up {

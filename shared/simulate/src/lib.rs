@@ -5,15 +5,21 @@
 //! speed at the [`Site`]s (aortic root, arch, carotids, brachials, radials, femorals, main
 //! pulmonary artery, coronary ostia) and the four chambers' pressures and volumes, all at a fixed
 //! sampling interval from the last beat's R-wave. It also measures the blood-volume drift and
-//! the beat-to-beat periodicity. [`RunSettings::paper_train`] and [`RunSettings::paper_test`]
-//! are the paper's discretizations.
+//! the beat-to-beat periodicity. A [`Preset`] names how a subject is run (`paper-train`,
+//! `paper-test`: the paper's discretizations at one fixed Δt; `fast-train`, `fast-test`: the same
+//! orders with Δt chosen per subject and local time stepping) and gives its [`RunSettings`].
 //!
 //! No I/O and no clock: the caller times the run and writes the records.
 
 mod record;
 mod run;
+mod settings;
 mod sites;
 
 pub use record::{BeatRecord, ChamberRecord, SiteRecord};
-pub use run::{run_subject, RunError, RunSettings, SubjectRun};
+pub use run::{run_subject, RunError, SubjectRun};
+pub use settings::{
+    Preset, RunSettings, TimeStepping, FAST_BOUNDS, FAST_LARGEST_STEP_S, FAST_MAX_SUBSTEPS, FAST_RETRIES,
+    SAMPLE_INTERVAL_S, STABILITY_LIMIT,
+};
 pub use sites::{Site, SITES};

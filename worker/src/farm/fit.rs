@@ -163,6 +163,7 @@ pub fn fit_job(
         time_step_s: 0.0,
         beats: 0,
         elements: spec.items.len() as u64,
+        stability_retries: 0,
     };
     let result = FitResult { provenance, fits };
     match postable_problems(spec, &result) {

@@ -48,7 +48,11 @@ pub fn simulate_job(spec: &SimulateSpec, identity: &Identity, log: &JobLog, canc
     let prepared = protocol::subject_from_json(&spec.subject.to_string())
         .map_err(|e| format!("the job's subject file is invalid: {e}"))
         .and_then(|subject| crate::simulate::with_beats(subject, spec.beats as usize))
-        .and_then(|subject| Ok((subject, crate::simulate::run_settings(spec.discretization, spec.time_step_s)?)));
+        .and_then(|subject| {
+            let settings = crate::simulate::run_settings(spec.discretization, spec.time_step_s)
+                .map_err(|e| format!("the job's time_step_s: {e}"))?;
+            Ok((subject, settings))
+        });
     let (subject, settings) = match prepared {
         Ok(prepared) => prepared,
         Err(error) => return WorkOutcome::permanent(error),
@@ -81,10 +85,11 @@ pub fn simulate_job(spec: &SimulateSpec, identity: &Identity, log: &JobLog, canc
         host: identity.host.clone(),
         worker_id: identity.worker_id.clone(),
         wall_time_s: started.elapsed().as_secs_f64(),
-        discretization: spec.discretization.as_str().to_string(),
-        time_step_s: settings.time_step_s,
+        discretization: spec.discretization.name().to_string(),
+        time_step_s: run.time_step_s,
         beats: spec.beats,
         elements: run.elements as u64,
+        stability_retries: run.stability_retries,
     };
     match simulate_result(&run, &subject, &settings, provenance) {
         Ok(result) => WorkOutcome::Finished(Box::new(JobResult::Simulate(result))),
@@ -180,6 +185,7 @@ pub fn noop_result(spec: &NoopSpec, identity: &Identity) -> WorkOutcome {
         time_step_s: 0.0,
         beats: 0,
         elements: 0,
+        stability_retries: 0,
     };
     let payload = "x".repeat(spec.payload_bytes as usize);
     WorkOutcome::Finished(Box::new(JobResult::Noop(NoopResult { provenance, payload })))
@@ -251,6 +257,7 @@ mod tests {
             time_step_s: 1e-5,
             beats: 2,
             elements: run.elements as u64,
+            stability_retries: 0,
         };
         let result = simulate_result(&run, &subject, &settings, provenance).unwrap();
         let tables = anatomy::Tables::load().unwrap();

@@ -2,7 +2,7 @@
 //! closed-loop network at the paper's training discretization. A bad spec or an impossible
 //! distribution is an error, never a panic.
 
-use anatomy::{adult_circulation, Discretization, Subject, Tables};
+use anatomy::{adult_circulation, Mesh, Subject, Tables};
 use population::{sample_subject, PopulationSpec, RelativeNormal, Sampler, SamplingError};
 
 #[test]
@@ -26,7 +26,7 @@ fn sampled_subjects_build_into_the_closed_loop() {
     let tables = Tables::load().unwrap();
     for index in 0..10 {
         let subject = sample_subject(&PopulationSpec::default(), 4, index).unwrap();
-        if let Err(e) = adult_circulation(&tables, &subject, &Discretization::PAPER_TRAIN) {
+        if let Err(e) = adult_circulation(&tables, &subject, &Mesh::PAPER_TRAIN) {
             panic!("subject {index} does not build: {e:?}");
         }
     }

@@ -204,6 +204,7 @@ mod tests {
             time_step_s: 0.0,
             beats: 0,
             elements: 1,
+            stability_retries: 0,
         }
     }
 

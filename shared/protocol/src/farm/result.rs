@@ -148,11 +148,17 @@ pub struct Provenance {
     pub host: String,
     pub worker_id: String,
     pub wall_time_s: f64,
-    /// `paper-train`, `paper-test` (or `noop` for the test-only kind).
+    /// The preset: `paper-train`, `paper-test`, `fast-train`, `fast-test` (or `noop` and `fit` for
+    /// the other kinds).
     pub discretization: String,
+    /// The (network) time step the finished run took, s.
     pub time_step_s: f64,
     pub beats: u32,
     pub elements: u64,
+    /// Runs of this subject that failed before, each at twice the step of the next (per-subject
+    /// time stepping retries at half the step); 0 for results from before it existed.
+    #[serde(default)]
+    pub stability_retries: u32,
 }
 
 /// The analysed beat at the recorded sites, resampled to `sample_interval_s` for storage.

@@ -7,21 +7,34 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-/// The solver settings of a split.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Discretization {
-    PaperTrain,
-    PaperTest,
+/// The solver settings of a split: a [`simulate::Preset`], named as `simulate` names it
+/// (`paper-train`, `paper-test`, `fast-train`, `fast-test`).
+pub type Discretization = simulate::Preset;
+
+/// Serde for a [`Discretization`] as its preset name.
+pub(crate) mod preset_name {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(preset: &simulate::Preset, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(preset.name())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<simulate::Preset, D::Error> {
+        let name = String::deserialize(deserializer)?;
+        simulate::Preset::from_name(&name).ok_or_else(|| {
+            let known: Vec<&str> = simulate::Preset::ALL.iter().map(|p| p.name()).collect();
+            serde::de::Error::custom(format!("unknown discretization {name:?}, expected one of {}", known.join(", ")))
+        })
+    }
 }
 
-impl Discretization {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Discretization::PaperTrain => "paper-train",
-            Discretization::PaperTest => "paper-test",
-        }
-    }
+/// A fixed time step against the stability limit of the baseline subject's network (sampled
+/// subjects are mostly stiffer, so a step above it fails many of them).
+fn baseline_stability(settings: &simulate::RunSettings) -> Result<(), String> {
+    let tables = anatomy::Tables::load()?;
+    let network = anatomy::adult_circulation(&tables, &anatomy::Subject::baseline(), &settings.mesh)
+        .map_err(|e| format!("the baseline subject's network: {e}"))?;
+    settings.check_stability(&network).map_err(|e| e.replace("for this subject", "for the baseline subject"))
 }
 
 /// An override of one `population::PopulationSpec` field: a relative normal 𝒩(mean, percent %),
@@ -58,11 +71,13 @@ pub struct StudyFile {
     pub test_subjects: u64,
     /// Beats per subject (≥ 2; the last is analysed).
     pub beats: u32,
+    #[serde(with = "preset_name")]
     pub train_discretization: Discretization,
+    #[serde(with = "preset_name")]
     pub test_discretization: Discretization,
     #[serde(default = "default_max_attempts")]
     pub max_attempts: u32,
-    /// An override of both discretizations' Δt (smoke runs).
+    /// An override of both discretizations' Δt (smoke runs; fixed-step presets only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time_step_s: Option<f64>,
     /// Field name of `population::PopulationSpec` → its override.
@@ -132,10 +147,26 @@ impl StudyFile {
         if !(1..=100).contains(&self.max_attempts) {
             problems.push(format!("max_attempts: {} — expected 1 to 100", self.max_attempts));
         }
-        if let Some(dt) = self.time_step_s {
-            if !(dt.is_finite() && dt > 0.0 && dt <= 1e-2) {
-                problems.push(format!("time_step_s: {dt} — expected a positive time step of at most 0.01 s"));
+        // The time step against each split's preset: each problem once, naming the splits it
+        // concerns.
+        let mut time_step_problems: Vec<(String, Vec<String>)> = Vec::new();
+        for (field, preset) in
+            [("train_discretization", self.train_discretization), ("test_discretization", self.test_discretization)]
+        {
+            let problem = match self.run_settings(preset) {
+                Err(problem) => Some(problem),
+                Ok(settings) => baseline_stability(&settings).err().map(|p| format!("time_step_s: {p}")),
+            };
+            if let Some(problem) = problem {
+                let split = format!("{field} = \"{preset}\"");
+                match time_step_problems.iter_mut().find(|(p, _)| *p == problem) {
+                    Some((_, splits)) => splits.push(split),
+                    None => time_step_problems.push((problem, vec![split])),
+                }
             }
+        }
+        for (problem, splits) in time_step_problems {
+            problems.push(format!("{problem} (with {})", splits.join(" and ")));
         }
         for (field, value) in &self.population {
             if value.numbers().iter().any(|v| !v.is_finite()) {
@@ -143,6 +174,17 @@ impl StudyFile {
             }
         }
         problems
+    }
+
+    /// The run settings of a split's preset, with the study's time step if it has one: the
+    /// problem otherwise (one check for study files, the command line and farm jobs:
+    /// [`simulate::RunSettings::with_time_step`]).
+    pub fn run_settings(&self, preset: Discretization) -> Result<simulate::RunSettings, String> {
+        let settings = preset.settings();
+        match self.time_step_s {
+            Some(dt) => settings.with_time_step(dt).map_err(|e| format!("time_step_s: {e}")),
+            None => Ok(settings),
+        }
     }
 
     /// The fields in which `other` differs from this study (`population.<field>` for overrides).

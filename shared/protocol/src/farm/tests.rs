@@ -13,6 +13,7 @@ fn provenance() -> Provenance {
         time_step_s: 1e-5,
         beats: 11,
         elements: 321,
+        stability_retries: 0,
     }
 }
 
@@ -251,4 +252,42 @@ fn differing_fields_are_named() {
         stored.differing_fields(&other),
         ["seed", "test_discretization", "population.aortic_stiffening", "population.valve"]
     );
+}
+
+#[test]
+fn a_time_step_that_cannot_run_is_refused_before_any_job_exists() {
+    // 5·10⁻⁴ s is far above the paper mesh's AB2 limit (≈ 2·10⁻⁵ s at the circle of Willis).
+    let unstable = DEMO.replace("seed = 2019", "seed = 2019\ntime_step_s = 5e-4");
+    let Err(StudyFileError::Invalid(problems)) = StudyFile::from_toml(&unstable) else { panic!("accepted") };
+    assert_eq!(problems.len(), 1, "{problems:#?}");
+    assert!(problems[0].starts_with("time_step_s:") && problems[0].contains("recording interval"), "{problems:#?}");
+    let unstable = DEMO.replace("seed = 2019", "seed = 2019\ntime_step_s = 8e-5");
+    let Err(StudyFileError::Invalid(problems)) = StudyFile::from_toml(&unstable) else { panic!("accepted") };
+    assert!(problems.iter().all(|p| p.starts_with("time_step_s:") && p.contains("stability limit")), "{problems:#?}");
+    assert!(problems.iter().any(|p| p.contains("train_discretization")), "{problems:#?}");
+    // The pilot's 10⁻⁵ s runs; a fast preset chooses its own step and takes none.
+    let pilot =
+        DEMO.replace("seed = 2019", "seed = 2019\ntime_step_s = 1e-5").replace("\"paper-test\"", "\"paper-train\"");
+    StudyFile::from_toml(&pilot).unwrap();
+    let fast = DEMO.replace("\"paper-train\"", "\"fast-train\"").replace("\"paper-test\"", "\"fast-test\"");
+    let study = StudyFile::from_toml(&fast).unwrap();
+    assert_eq!(
+        (study.train_discretization, study.test_discretization),
+        (Discretization::FastTrain, Discretization::FastTest)
+    );
+    round_trip(&study);
+    let Err(StudyFileError::Invalid(problems)) =
+        StudyFile::from_toml(&fast.replace("seed = 2019", "seed = 2019\ntime_step_s = 1e-5"))
+    else {
+        panic!("accepted")
+    };
+    assert!(
+        problems
+            .iter()
+            .all(|p| p.starts_with("time_step_s:") && p.contains("per subject") || p.contains("for each subject")),
+        "{problems:#?}"
+    );
+    let unknown = DEMO.replace("\"paper-test\"", "\"fast\"");
+    let Err(StudyFileError::Parse(message)) = StudyFile::from_toml(&unknown) else { panic!("accepted") };
+    assert!(message.contains("fast-train") && message.contains("\"fast\""), "{message}");
 }

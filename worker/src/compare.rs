@@ -1,0 +1,300 @@
+//! `worker compare --subject FILE|baseline --reference paper-train --candidate fast-train --out DIR`:
+//! one subject run at two presets, every quantity of the two summaries side by side with its
+//! difference, and the checks that say whether the candidate may stand in for the reference.
+//!
+//! The tolerances are fast mode's accuracy requirement: every PTT, PAT and site difference within
+//! 0.1 ms, DBP and SBP within 0.2 mmHg, SV and aPWV within 0.2 %, the same acceptance decision
+//! and the same failing criteria. Writes `DIR/reference/` and `DIR/candidate/` (each a
+//! `worker simulate` directory) and `DIR/comparison.csv`
+//! (`quantity,reference,candidate,difference,tolerance,within`); exits 0 when every check
+//! holds, 2 when one does not.
+
+use std::fmt::Write as _;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::Args;
+use serde_json::Value;
+
+use crate::simulate::{load_subject, run_settings, simulate_into, with_beats, PresetChoice};
+
+#[derive(Args)]
+pub struct CompareArgs {
+    /// `baseline` or a subject file (JSON, pulsefarm-subject/1; `coordinator sample` prints one)
+    #[arg(long)]
+    subject: String,
+    /// Number of beats (the last is recorded); default: the subject's own
+    #[arg(long)]
+    beats: Option<usize>,
+    /// The preset to trust
+    #[arg(long, value_enum, default_value = "paper-train")]
+    reference: PresetChoice,
+    /// A fixed time step for the reference instead of its preset's (paper presets only)
+    #[arg(long)]
+    reference_time_step: Option<f64>,
+    /// The preset to check against it
+    #[arg(long, value_enum, default_value = "fast-train")]
+    candidate: PresetChoice,
+    /// A fixed time step for the candidate instead of its preset's (paper presets only)
+    #[arg(long)]
+    candidate_time_step: Option<f64>,
+    /// Directory for reference/, candidate/ and comparison.csv (created if missing)
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// How a quantity is allowed to differ.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Tolerance {
+    /// |candidate − reference| ≤ this, in the quantity's unit.
+    Absolute(f64),
+    /// |candidate − reference| ≤ this × |reference|.
+    Relative(f64),
+    /// Must be equal (decisions, missing fiducials).
+    Equal,
+    /// Reported, not checked.
+    None,
+}
+
+impl Tolerance {
+    /// The tolerance of a summary key (its JSON path, dots between levels).
+    fn of(key: &str) -> Tolerance {
+        let timing = key.starts_with("timings.") || key.starts_with("differences.");
+        match key {
+            _ if timing => Tolerance::Absolute(0.1),
+            "targets.dbp_mmhg" | "targets.sbp_mmhg" => Tolerance::Absolute(0.2),
+            "targets.sv_ml" | "targets.apwv_m_s" => Tolerance::Relative(0.002),
+            _ if key.starts_with("acceptance.") && key != "acceptance.reflection_coefficient" => Tolerance::Equal,
+            _ => Tolerance::None,
+        }
+    }
+
+    fn describe(self) -> String {
+        match self {
+            Tolerance::Absolute(t) => format!("{t}"),
+            Tolerance::Relative(t) => format!("{}%", t * 100.0),
+            Tolerance::Equal => "equal".into(),
+            Tolerance::None => String::new(),
+        }
+    }
+}
+
+/// One row of the comparison.
+#[derive(Clone, Debug, PartialEq)]
+struct Row {
+    quantity: String,
+    reference: String,
+    candidate: String,
+    difference: Option<f64>,
+    tolerance: Tolerance,
+    within: Option<bool>,
+}
+
+pub fn run(args: CompareArgs) -> Result<ExitCode, String> {
+    let mut subject = load_subject(&args.subject)?;
+    if let Some(beats) = args.beats {
+        subject = with_beats(subject, beats)?;
+    }
+    let reference =
+        run_settings(args.reference.0, args.reference_time_step).map_err(|e| format!("--reference-time-step: {e}"))?;
+    let candidate =
+        run_settings(args.candidate.0, args.candidate_time_step).map_err(|e| format!("--candidate-time-step: {e}"))?;
+    let mut summaries = Vec::new();
+    for (role, settings) in [("reference", &reference), ("candidate", &candidate)] {
+        let dir = args.out.join(role);
+        let label = format!("{role} {}", settings.preset);
+        let (_, wall_time) = simulate_into(&subject, settings, &label, &dir)?;
+        eprintln!("worker: {role} ({}) took {wall_time:.1} s", settings.preset);
+        summaries.push(read_summary(&dir.join("summary.json"))?);
+    }
+    let rows = compare(&summaries[0], &summaries[1]);
+    let path = args.out.join("comparison.csv");
+    fs::write(&path, to_csv(&rows)).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    let failures: Vec<&Row> = rows.iter().filter(|r| r.within == Some(false)).collect();
+    print_checks(&rows);
+    println!("wrote {}", path.display());
+    if failures.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        for row in &failures {
+            println!(
+                "outside tolerance: {} reference {} candidate {} (tolerance {})",
+                row.quantity,
+                row.reference,
+                row.candidate,
+                row.tolerance.describe()
+            );
+        }
+        Ok(ExitCode::from(2))
+    }
+}
+
+fn read_summary(path: &Path) -> Result<Value, String> {
+    let text = fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The leaves of a JSON value by their dotted paths.
+fn leaves(value: &Value, prefix: &str, out: &mut Vec<(String, Value)>) {
+    match value {
+        Value::Object(map) => {
+            // A missing fiducial is a leaf: {"missing": reason}.
+            if map.len() == 1 && map.contains_key("missing") {
+                out.push((prefix.to_string(), value.clone()));
+                return;
+            }
+            for (key, child) in map {
+                let path = if prefix.is_empty() { key.clone() } else { format!("{prefix}.{key}") };
+                leaves(child, &path, out);
+            }
+        }
+        _ => out.push((prefix.to_string(), value.clone())),
+    }
+}
+
+fn text(value: Option<&Value>) -> String {
+    match value {
+        None => "absent".into(),
+        Some(Value::Object(map)) if map.contains_key("missing") => {
+            format!("missing:{}", map["missing"].as_str().unwrap_or("?"))
+        }
+        Some(Value::String(s)) => s.clone(),
+        Some(other) => other.to_string(),
+    }
+}
+
+/// Every quantity of either summary, with its difference and check.
+fn compare(reference: &Value, candidate: &Value) -> Vec<Row> {
+    let (mut left, mut right) = (Vec::new(), Vec::new());
+    leaves(reference, "", &mut left);
+    leaves(candidate, "", &mut right);
+    let mut keys: Vec<String> = left.iter().map(|(k, _)| k.clone()).collect();
+    for (key, _) in &right {
+        if !keys.contains(key) {
+            keys.push(key.clone());
+        }
+    }
+    let find = |list: &[(String, Value)], key: &str| list.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
+    keys.into_iter()
+        .map(|key| {
+            let (a, b) = (find(&left, &key), find(&right, &key));
+            let tolerance = Tolerance::of(&key);
+            let numbers = (a.as_ref().and_then(Value::as_f64), b.as_ref().and_then(Value::as_f64));
+            let difference = match numbers {
+                (Some(x), Some(y)) => Some(y - x),
+                _ => None,
+            };
+            let within = match (tolerance, numbers) {
+                (Tolerance::None, _) => None,
+                (Tolerance::Equal, _) => Some(a == b),
+                (Tolerance::Absolute(t), (Some(x), Some(y))) => Some((y - x).abs() <= t),
+                (Tolerance::Relative(t), (Some(x), Some(y))) => Some((y - x).abs() <= t * x.abs()),
+                // Both missing (the same reason) agrees; one missing does not.
+                (_, _) => Some(a == b),
+            };
+            Row {
+                quantity: key,
+                reference: text(a.as_ref()),
+                candidate: text(b.as_ref()),
+                difference,
+                tolerance,
+                within,
+            }
+        })
+        .collect()
+}
+
+fn to_csv(rows: &[Row]) -> String {
+    let mut out = String::from("quantity,reference,candidate,difference,tolerance,within\n");
+    for row in rows {
+        let quote = |s: &str| {
+            if s.contains(',') || s.contains('"') {
+                format!("\"{}\"", s.replace('"', "\"\""))
+            } else {
+                s.to_string()
+            }
+        };
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{}",
+            quote(&row.quantity),
+            quote(&row.reference),
+            quote(&row.candidate),
+            row.difference.map(|d| format!("{d:e}")).unwrap_or_default(),
+            row.tolerance.describe(),
+            row.within.map(|w| w.to_string()).unwrap_or_default()
+        );
+    }
+    out
+}
+
+/// The worst difference of each checked group.
+fn print_checks(rows: &[Row]) {
+    let groups: [(&str, fn(&str) -> bool); 5] = [
+        ("PTT, PAT and differences (ms)", |k| k.starts_with("timings.") || k.starts_with("differences.")),
+        ("DBP (mmHg)", |k| k == "targets.dbp_mmhg"),
+        ("SBP (mmHg)", |k| k == "targets.sbp_mmhg"),
+        ("SV and aPWV (relative)", |k| k == "targets.sv_ml" || k == "targets.apwv_m_s"),
+        ("acceptance", |k| k.starts_with("acceptance.") && k != "acceptance.reflection_coefficient"),
+    ];
+    for (name, member) in groups {
+        let members: Vec<&Row> = rows.iter().filter(|r| member(&r.quantity)).collect();
+        let failed = members.iter().filter(|r| r.within == Some(false)).count();
+        let worst = members
+            .iter()
+            .filter_map(|r| match (r.tolerance, r.difference) {
+                (Tolerance::Relative(_), Some(d)) => r.reference.parse::<f64>().ok().map(|x| (d / x).abs()),
+                (_, d) => d.map(f64::abs),
+            })
+            .fold(0.0f64, f64::max);
+        let verdict = if failed == 0 { "ok" } else { "FAILED" };
+        println!("{name:<32} {verdict:<6} {} checked, worst |difference| {worst:.3e}, {failed} outside", members.len());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn summary(ptt: f64, dbp: f64, sv: f64, accepted: bool, notch: Value) -> Value {
+        json!({
+            "sv_ml": sv,
+            "timings": {"LCA": {"ptt_ff_ms": ptt, "dat_ms": notch}},
+            "targets": {"dbp_mmhg": dbp, "sbp_mmhg": 120.0, "sv_ml": sv, "apwv_m_s": 6.0},
+            "acceptance": {"accepted": accepted, "failing": [], "reflection_coefficient": 0.1},
+        })
+    }
+
+    fn row<'a>(rows: &'a [Row], key: &str) -> &'a Row {
+        rows.iter().find(|r| r.quantity == key).unwrap_or_else(|| panic!("no row {key}"))
+    }
+
+    #[test]
+    fn differences_are_checked_against_the_fast_mode_tolerances() {
+        let reference = summary(50.0, 80.0, 70.0, true, json!(300.0));
+        let candidate = summary(50.09, 80.25, 70.1, true, json!(300.0));
+        let rows = compare(&reference, &candidate);
+        assert_eq!(row(&rows, "timings.LCA.ptt_ff_ms").within, Some(true));
+        assert_eq!(row(&rows, "targets.dbp_mmhg").within, Some(false));
+        assert_eq!(row(&rows, "targets.sv_ml").within, Some(true), "0.14 % of SV is within 0.2 %");
+        assert_eq!(row(&rows, "sv_ml").within, None, "the summary's own SV is reported, not checked");
+        assert_eq!(row(&rows, "acceptance.reflection_coefficient").within, None);
+        let difference = row(&rows, "timings.LCA.ptt_ff_ms").difference.unwrap();
+        assert!((difference - 0.09).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_different_decision_or_a_fiducial_missing_on_one_side_fails() {
+        let reference = summary(50.0, 80.0, 70.0, true, json!({"missing": "no_notch"}));
+        let candidate = summary(50.0, 80.0, 70.0, false, json!(301.0));
+        let rows = compare(&reference, &candidate);
+        assert_eq!(row(&rows, "acceptance.accepted").within, Some(false));
+        let notch = row(&rows, "timings.LCA.dat_ms");
+        assert_eq!((notch.reference.as_str(), notch.within), ("missing:no_notch", Some(false)));
+        let same = compare(&reference, &reference);
+        assert!(same.iter().all(|r| r.within != Some(false)));
+        assert!(to_csv(&same).starts_with("quantity,reference,candidate,difference,tolerance,within\n"));
+    }
+}
