@@ -21,6 +21,7 @@ mod interpolation;
 mod kernel_avx2;
 mod legendre;
 mod local_time_stepping;
+mod multistep;
 mod network;
 mod recorder;
 mod segment;
@@ -35,6 +36,7 @@ pub use coupling::CouplingDiagnostics;
 pub use interpolation::Interpolant;
 pub use legendre::{gauss_legendre, legendre_values, quadrature_points_for_order};
 pub use local_time_stepping::LocalTimeStepping;
+pub use multistep::TimeScheme;
 pub use network::{
     default_element_count, BoundaryId, BoundaryInput, BoundarySpec, ComponentInput, ComponentKind, ComponentSpec, End,
     Fluid, InvalidNetwork, JunctionId, JunctionInput, JunctionSpec, Network, NetworkBuilder, NetworkProblem,
@@ -42,7 +44,5 @@ pub use network::{
 };
 pub use recorder::{ProbeRecord, Recorder};
 pub use simulation::{Kernels, ProbePoint, ProbeSample, Simulation, SimulationError, SimulationSettings};
-pub use stability::{
-    ab2_courant_limit, plan_time_steps, segment_stable_time_steps, substeps_for, StabilityBounds, TimeStepPlan,
-};
+pub use stability::{plan_time_steps, segment_stable_time_steps, substeps_for, StabilityBounds, TimeStepPlan};
 pub use tube_law::{TubeLaw, TubeLawExponent, WallReference};

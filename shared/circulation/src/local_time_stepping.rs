@@ -15,6 +15,7 @@
 //!
 //! With one rate for all (every count 1) nothing here is used and a step is the paper's.
 
+use crate::multistep::{StepWeights, TimeScheme};
 use crate::network::Network;
 use crate::stability::{segment_stable_time_steps, substeps_for, StabilityBounds};
 
@@ -31,6 +32,7 @@ pub struct LocalTimeStepping {
 pub(crate) fn segment_substeps(
     network: &Network,
     time_step_s: f64,
+    scheme: TimeScheme,
     settings: Option<&LocalTimeStepping>,
 ) -> Result<Vec<u32>, String> {
     let Some(settings) = settings else {
@@ -46,7 +48,7 @@ pub(crate) fn segment_substeps(
             settings.max_substeps
         ));
     }
-    let stable = segment_stable_time_steps(network, &settings.bounds);
+    let stable = segment_stable_time_steps(network, &settings.bounds, scheme);
     let mut substeps = Vec::with_capacity(stable.len());
     for (segment, &stable_s) in network.segments.iter().zip(&stable) {
         let r = substeps_for(time_step_s, stable_s);
@@ -67,39 +69,41 @@ pub(crate) fn segment_substeps(
 pub(crate) struct EndExchange {
     /// The coupling steps faster than the segment.
     pub multirate: bool,
-    /// ω at the segment's last step start, and at the one before (once there is one).
-    pub outgoing_now: f64,
-    pub outgoing_before: Option<f64>,
+    /// ω at the segment's last three step starts, newest first, and how many of them are
+    /// known since the scheme (re)started.
+    pub outgoing: [f64; 3],
+    pub known: usize,
     /// ∫F* dt (mass, momentum) over the coupling's substeps of the segment's current step.
     pub flux_integral: (f64, f64),
-    /// F* at the coupling's last substep, for its AB2 weights.
-    pub previous_flux: Option<(f64, f64)>,
+    /// F* at the coupling's last two substeps, newest first, for its multistep weights.
+    pub previous_fluxes: [(f64, f64); 2],
 }
 
 impl EndExchange {
-    /// Records ω at a step start of the segment.
+    /// Records ω at a step start of the segment (`first`: the first since the scheme started).
     pub fn record_outgoing(&mut self, outgoing: f64, first: bool) {
-        self.outgoing_before = if first { None } else { Some(self.outgoing_now) };
-        self.outgoing_now = outgoing;
+        self.outgoing = [outgoing, self.outgoing[0], self.outgoing[1]];
+        self.known = if first { 1 } else { (self.known + 1).min(3) };
     }
 
-    /// ω a fraction θ ∈ [0, 1) of the segment's step after its start.
-    pub fn extrapolated_outgoing(&self, fraction: f64) -> f64 {
-        match self.outgoing_before {
-            Some(before) => self.outgoing_now + fraction * (self.outgoing_now - before),
-            None => self.outgoing_now,
+    /// ω a fraction θ ∈ [0, 1) of the segment's step after its start, extrapolated by the
+    /// polynomial through the known values up to the scheme's order − 1 (linear for AB2,
+    /// quadratic for AB3): the interface then errs at the scheme's own order.
+    pub fn extrapolated_outgoing(&self, fraction: f64, scheme: TimeScheme) -> f64 {
+        let [now, before, earlier] = self.outgoing;
+        match (self.known.min(scheme.order()), scheme) {
+            (0 | 1, _) => now,
+            (2, _) | (_, TimeScheme::AdamsBashforth2) => now + fraction * (now - before),
+            _ => now + fraction * (now - before) + 0.5 * fraction * (fraction + 1.0) * (now - 2.0 * before + earlier),
         }
     }
 
-    /// Adds the coupling's flux over one of its substeps of length `dt`.
-    pub fn accumulate(&mut self, flux: (f64, f64), dt: f64) {
-        let ((w_now, w_before), previous) = match self.previous_flux {
-            Some(previous) => ((1.5 * dt, -0.5 * dt), previous),
-            None => ((dt, 0.0), (0.0, 0.0)),
-        };
-        self.flux_integral.0 += w_now * flux.0 + w_before * previous.0;
-        self.flux_integral.1 += w_now * flux.1 + w_before * previous.1;
-        self.previous_flux = Some(flux);
+    /// Adds the coupling's flux over one of its substeps, with the coupling's weights.
+    pub fn accumulate(&mut self, flux: (f64, f64), weights: &StepWeights) {
+        let [previous, earlier] = self.previous_fluxes;
+        self.flux_integral.0 += weights.increment(flux.0, previous.0, earlier.0);
+        self.flux_integral.1 += weights.increment(flux.1, previous.1, earlier.1);
+        self.previous_fluxes = [flux, previous];
     }
 
     /// The integral so far, reset for the segment's next step.

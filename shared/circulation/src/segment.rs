@@ -10,6 +10,7 @@
 //! no extra source: p/ρ inside F carries the x-dependence of A0, c0 and P0.
 
 use crate::legendre::{gauss_legendre, legendre_derivatives, legendre_values, quadrature_points_for_order};
+use crate::multistep::StepWeights;
 use crate::network::{Fluid, SegmentSpec};
 use crate::tube_law::{TubeLaw, TubeLawExponent, WallReference};
 
@@ -181,6 +182,9 @@ pub(crate) struct SegmentState {
     pub rhs_velocity: Vec<f64>,
     pub previous_rhs_area: Vec<f64>,
     pub previous_rhs_velocity: Vec<f64>,
+    /// The right-hand sides two steps back (AB3).
+    pub earlier_rhs_area: Vec<f64>,
+    pub earlier_rhs_velocity: Vec<f64>,
     pub traces: Traces,
     /// The upwind fluxes F*_j at the interfaces x_j, j = 0 … elements (both segment ends included).
     pub flux_mass: Vec<f64>,
@@ -198,7 +202,9 @@ impl SegmentState {
             rhs_area: zeros.clone(),
             rhs_velocity: zeros.clone(),
             previous_rhs_area: zeros.clone(),
-            previous_rhs_velocity: zeros,
+            previous_rhs_velocity: zeros.clone(),
+            earlier_rhs_area: zeros.clone(),
+            earlier_rhs_velocity: zeros,
             traces: Traces {
                 left_area: traces.clone(),
                 left_velocity: traces.clone(),
@@ -474,15 +480,36 @@ fn distribute_fluxes<const M: usize>(mesh: &SegmentMesh, state: &mut SegmentStat
     }
 }
 
-/// Second-order Adams–Bashforth, c ← c + Δt(3/2 r^n − 1/2 r^{n−1}); the first step is Euler.
-pub(crate) fn adams_bashforth_update(state: &mut SegmentState, dt: f64, first_step: bool) {
-    let (w_now, w_before) = if first_step { (dt, 0.0) } else { (1.5 * dt, -0.5 * dt) };
-    for (c, (r, r_prev)) in state.area.iter_mut().zip(state.rhs_area.iter().zip(&state.previous_rhs_area)) {
-        *c += w_now * r + w_before * r_prev;
+/// Adams–Bashforth, c ← c + Δt Σ_j β_j r^{n−j} (`multistep.rs`), then the right-hand sides
+/// move one step back.
+pub(crate) fn adams_bashforth_update(state: &mut SegmentState, weights: &StepWeights) {
+    let SegmentState {
+        area,
+        velocity,
+        rhs_area,
+        rhs_velocity,
+        previous_rhs_area,
+        previous_rhs_velocity,
+        earlier_rhs_area,
+        earlier_rhs_velocity,
+        ..
+    } = state;
+    for (coefficients, rhs, previous, earlier) in [
+        (area, &*rhs_area, &*previous_rhs_area, &*earlier_rhs_area),
+        (velocity, &*rhs_velocity, &*previous_rhs_velocity, &*earlier_rhs_velocity),
+    ] {
+        if weights.scaled[2] == 0.0 {
+            for (c, (r, r_prev)) in coefficients.iter_mut().zip(rhs.iter().zip(previous)) {
+                *c += weights.scaled[0] * r + weights.scaled[1] * r_prev;
+            }
+        } else {
+            for ((c, r), (r_prev, r_earlier)) in coefficients.iter_mut().zip(rhs).zip(previous.iter().zip(earlier)) {
+                *c += weights.increment(*r, *r_prev, *r_earlier);
+            }
+        }
     }
-    for (c, (r, r_prev)) in state.velocity.iter_mut().zip(state.rhs_velocity.iter().zip(&state.previous_rhs_velocity)) {
-        *c += w_now * r + w_before * r_prev;
-    }
+    std::mem::swap(&mut state.earlier_rhs_area, &mut state.previous_rhs_area);
+    std::mem::swap(&mut state.earlier_rhs_velocity, &mut state.previous_rhs_velocity);
     std::mem::swap(&mut state.rhs_area, &mut state.previous_rhs_area);
     std::mem::swap(&mut state.rhs_velocity, &mut state.previous_rhs_velocity);
 }

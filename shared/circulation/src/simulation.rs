@@ -13,6 +13,7 @@ use crate::coupling::{
 };
 use crate::legendre::legendre_values;
 use crate::local_time_stepping::{segment_substeps, EndExchange, LocalTimeStepping};
+use crate::multistep::{StepWeights, TimeScheme};
 use crate::network::{ComponentKind, End, Network, SegmentEnd, SegmentId};
 use crate::segment::{
     adams_bashforth_update, interface_pass, physical_flux, volume_pass, KernelConstants, SegmentMesh, SegmentState,
@@ -32,12 +33,26 @@ pub struct SimulationSettings {
     /// `None`: every segment steps with Δt. Otherwise Δt is the network's step and each segment
     /// takes as many substeps (a power of two) as its stability estimate needs.
     pub local_time_stepping: Option<LocalTimeStepping>,
+    /// The multistep scheme of the coefficients and the lumped states (the paper's AB2 by
+    /// default).
+    pub time_scheme: TimeScheme,
 }
 
 impl SimulationSettings {
     /// Settings with the fastest kernels this processor has, one step for all segments.
     pub fn new(time_step_s: f64, initial_pressure_pa: Option<f64>) -> Self {
-        SimulationSettings { time_step_s, initial_pressure_pa, kernels: Kernels::Fastest, local_time_stepping: None }
+        SimulationSettings {
+            time_step_s,
+            initial_pressure_pa,
+            kernels: Kernels::Fastest,
+            local_time_stepping: None,
+            time_scheme: TimeScheme::AdamsBashforth2,
+        }
+    }
+
+    /// The same settings with another time scheme.
+    pub fn with_time_scheme(self, time_scheme: TimeScheme) -> Self {
+        SimulationSettings { time_scheme, ..self }
     }
 
     /// The same settings with local time stepping.
@@ -135,9 +150,15 @@ pub struct Simulation {
     signals: Signals,
     time_step_s: f64,
     steps: u64,
+    /// Where the current Δt began: the time and the step count then. Every time integrator
+    /// (re)starts there with an Euler step.
+    origin_time_s: f64,
+    origin_steps: u64,
     boundary_inflow_m3: f64,
-    /// Per coupling, its boundary inflow at its last substep (boundaries only).
-    previous_boundary_inflow_m3_s: Vec<f64>,
+    /// Per coupling, its boundary inflow at its last two substeps, newest first (boundaries
+    /// only).
+    previous_boundary_inflow_m3_s: Vec<[f64; 2]>,
+    time_scheme: TimeScheme,
     /// Substeps per network step: of each segment, of each coupling (its fastest segment's),
     /// and the most of any.
     segment_substeps: Vec<u32>,
@@ -168,8 +189,13 @@ impl Simulation {
         if settings.initial_pressure_pa.is_some_and(|p| !p.is_finite()) {
             return Err(SimulationError::InvalidSettings { message: "the initial pressure must be finite".into() });
         }
-        let segment_substeps = segment_substeps(network, settings.time_step_s, settings.local_time_stepping.as_ref())
-            .map_err(|message| SimulationError::InvalidSettings { message })?;
+        let segment_substeps = segment_substeps(
+            network,
+            settings.time_step_s,
+            settings.time_scheme,
+            settings.local_time_stepping.as_ref(),
+        )
+        .map_err(|message| SimulationError::InvalidSettings { message })?;
         let fluid = network.fluid;
         let meshes: Vec<SegmentMesh> = network.segments.iter().map(|s| SegmentMesh::new(s, &fluid)).collect();
         let mut states = Vec::with_capacity(meshes.len());
@@ -201,8 +227,11 @@ impl Simulation {
             signals: Signals::default(),
             time_step_s: settings.time_step_s,
             steps: 0,
+            origin_time_s: 0.0,
+            origin_steps: 0,
             boundary_inflow_m3: 0.0,
             previous_boundary_inflow_m3_s: Vec::new(),
+            time_scheme: settings.time_scheme,
             max_substeps: segment_substeps.iter().copied().max().unwrap_or(1),
             segment_substeps,
             coupling_substeps: Vec::new(),
@@ -309,7 +338,7 @@ impl Simulation {
             self.exchanges.push(EndExchange { multirate, ..Default::default() });
         }
         self.coupling_substeps.push(substeps);
-        self.previous_boundary_inflow_m3_s.push(0.0);
+        self.previous_boundary_inflow_m3_s.push([0.0; 2]);
         self.couplings.push(coupling);
         self.coupling_labels.push(label);
         self.coupling_ends.push(start..self.ends.len());
@@ -374,7 +403,7 @@ impl Simulation {
     }
 
     fn solve_couplings(&mut self, time: f64, substep: u32) -> Result<(), SimulationError> {
-        let first = self.steps == 0 && substep == 0;
+        let first = self.steps == self.origin_steps && substep == 0;
         for position in 0..self.schedule[substep as usize].starting_couplings.len() {
             let index = self.schedule[substep as usize].starting_couplings[position];
             let substeps = self.coupling_substeps[index];
@@ -389,7 +418,7 @@ impl Simulation {
                 } else {
                     let stride = self.stride(segment_substeps);
                     let fraction = (substep % stride) as f64 / stride as f64;
-                    self.exchanges[slot].extrapolated_outgoing(fraction)
+                    self.exchanges[slot].extrapolated_outgoing(fraction, self.time_scheme)
                 };
                 self.end_traces[slot].outgoing = outgoing;
             }
@@ -402,11 +431,11 @@ impl Simulation {
                     residual: failure.residual,
                     reason: failure.reason.to_string(),
                 })?;
-            let dt = self.time_step_s / substeps as f64;
+            let weights = self.weights(substeps, substep);
             for slot in range {
                 if self.exchanges[slot].multirate {
                     let flux = self.end_flux(slot);
-                    self.exchanges[slot].accumulate(flux, dt);
+                    self.exchanges[slot].accumulate(flux, &weights);
                 }
             }
         }
@@ -456,11 +485,10 @@ impl Simulation {
     fn advance_in_time(&mut self, substep: u32) {
         let work = &self.schedule[substep as usize];
         for &i in &work.ending_segments {
+            // The step that ends now started `stride − 1` substeps ago.
             let substeps = self.segment_substeps[i];
-            let stride = self.stride(substeps);
-            let dt = self.time_step_s / substeps as f64;
-            let first_step = self.steps == 0 && substep + 1 == stride;
-            adams_bashforth_update(&mut self.states[i], dt, first_step);
+            let weights = self.weights(substeps, substep + 1 - self.stride(substeps));
+            adams_bashforth_update(&mut self.states[i], &weights);
             for (slot, end) in [(self.inlet_slot[i], End::Inlet), (self.outlet_slot[i], End::Outlet)] {
                 if self.exchanges[slot].multirate {
                     let integral = self.exchanges[slot].take_integral();
@@ -468,21 +496,26 @@ impl Simulation {
                 }
             }
         }
-        let first = self.steps == 0 && substep == 0;
         for &index in &work.starting_couplings {
-            let substeps = self.coupling_substeps[index];
-            let dt = self.time_step_s / substeps as f64;
+            let weights = self.weights(self.coupling_substeps[index], substep);
             let range = self.coupling_ends[index].clone();
-            self.couplings[index].advance(dt, &self.end_states[range.clone()]);
+            self.couplings[index].advance(&weights, &self.end_states[range.clone()]);
             if self.couplings[index].is_boundary() {
                 // The boundary inflow integrated with the same weights as the coefficients, so
                 // that the volume balance holds to round-off.
                 let inflow: f64 = range.map(|slot| -self.end_states[slot].outflow()).sum();
-                let previous = self.previous_boundary_inflow_m3_s[index];
-                self.boundary_inflow_m3 += if first { dt * inflow } else { dt * (1.5 * inflow - 0.5 * previous) };
-                self.previous_boundary_inflow_m3_s[index] = inflow;
+                let [previous, earlier] = self.previous_boundary_inflow_m3_s[index];
+                self.boundary_inflow_m3 += weights.increment_factored(inflow, previous, earlier);
+                self.previous_boundary_inflow_m3_s[index] = [inflow, previous];
             }
         }
+    }
+
+    /// The weights of the step that an entity with `substeps` per network step starts at
+    /// `substep` of the current network step.
+    fn weights(&self, substeps: u32, substep: u32) -> StepWeights {
+        let taken = (self.steps - self.origin_steps) * substeps as u64 + (substep / self.stride(substeps)) as u64;
+        StepWeights::new(self.time_scheme, self.time_step_s / substeps as f64, taken)
     }
 
     /// Substeps per network step of a segment (1 without local time stepping).
@@ -491,7 +524,44 @@ impl Simulation {
     }
 
     pub fn time_s(&self) -> f64 {
-        self.steps as f64 * self.time_step_s
+        self.origin_time_s + (self.steps - self.origin_steps) as f64 * self.time_step_s
+    }
+
+    /// Goes on from now with another network step, scheme and local time stepping (or none):
+    /// the substeps, the schedule and the slow ends' exchanges are planned afresh, and every
+    /// time integrator — the segments', the couplings' lumped states, the exchanges — restarts
+    /// with an Euler step (`multistep.rs`), with the same weights everywhere, so mass stays
+    /// conserved to round-off. Refused (nothing changed) if the new step cannot be used.
+    pub fn change_time_step(
+        &mut self,
+        time_step_s: f64,
+        time_scheme: TimeScheme,
+        local_time_stepping: Option<LocalTimeStepping>,
+    ) -> Result<(), SimulationError> {
+        if !(time_step_s.is_finite() && time_step_s > 0.0) {
+            return Err(SimulationError::InvalidSettings {
+                message: format!("the time step must be positive and finite, got {time_step_s} s"),
+            });
+        }
+        let segment_substeps = segment_substeps(&self.network, time_step_s, time_scheme, local_time_stepping.as_ref())
+            .map_err(|message| SimulationError::InvalidSettings { message })?;
+        self.time_scheme = time_scheme;
+        self.origin_time_s = self.time_s();
+        self.origin_steps = self.steps;
+        self.time_step_s = time_step_s;
+        self.max_substeps = segment_substeps.iter().copied().max().unwrap_or(1);
+        self.segment_substeps = segment_substeps;
+        for (index, range) in self.coupling_ends.iter().enumerate() {
+            let substeps =
+                self.ends[range.clone()].iter().map(|end| self.segment_substeps[end.segment.0]).max().unwrap_or(1);
+            self.coupling_substeps[index] = substeps;
+            for slot in range.clone() {
+                let multirate = substeps > self.segment_substeps[self.ends[slot].segment.0];
+                self.exchanges[slot] = EndExchange { multirate, ..Default::default() };
+            }
+        }
+        self.schedule = self.build_schedule();
+        Ok(())
     }
 
     pub fn steps(&self) -> u64 {
@@ -527,15 +597,16 @@ impl Simulation {
         self.coupling_labels.iter().cloned().zip(self.couplings.iter().map(|c| c.diagnostics())).collect()
     }
 
-    /// The lumped quantities' values now, in the order of [`Simulation::lumped_values`]'s
-    /// entries, into `out` (cleared first; allocates nothing once `out` has grown).
-    pub fn lumped_values_into(&self, out: &mut Vec<f64>, scratch: &mut Vec<(&'static str, f64)>) {
+    /// The index of the coupling labelled `label` ("component heart", "junction j1").
+    pub fn coupling_index(&self, label: &str) -> Option<usize> {
+        self.coupling_labels.iter().position(|l| l == label)
+    }
+
+    /// The lumped quantities of one coupling now, into `out` (cleared first; allocates nothing
+    /// once `out` has grown): what [`Simulation::lumped_values`] lists for it, in that order.
+    pub fn coupling_lumped_values(&self, index: usize, out: &mut Vec<(&'static str, f64)>) {
         out.clear();
-        for coupling in &self.couplings {
-            scratch.clear();
-            coupling.lumped_values(scratch);
-            out.extend(scratch.iter().map(|(_, value)| *value));
-        }
+        self.couplings[index].lumped_values(out);
     }
 
     /// The lumped quantities of every coupling now: (coupling label, quantity, value), e.g.

@@ -2,17 +2,15 @@
 //! step Δt for the network, and for each segment the number of substeps (a power of two) it
 //! takes within it (local time stepping, `simulation.rs`).
 //!
-//! Second-order Adams–Bashforth with upwind modal DG of order p on elements of length h is stable
-//! for λΔt/h ≤ ν_p, λ = c + |U| the fastest characteristic speed. ν_p is the largest Courant
-//! number at which no eigenvalue of the semi-discrete operator (linear advection, periodic mesh,
-//! our basis and quadrature) grows by more than 10⁻³ per step under AB2 (computed once, see
-//! [`ab2_courant_limit`]); AB2 amplifies the well-resolved modes by 1 + O((kΔt)⁴) at any step, so
-//! "stable" is a matter of a threshold, and above ν_p the growth jumps to O(1) per step.
+//! An Adams–Bashforth scheme with upwind modal DG of order p on elements of length h is stable
+//! for λΔt/h ≤ ν_p, λ = c + |U| the fastest characteristic speed, ν_p the scheme's Courant
+//! limit ([`TimeScheme::courant_limit`]); above it the growth per step jumps to O(1).
 //!
 //! The wave speed rises with pressure: for the tube law `eq:ptoArelationship`,
 //! c² = c0² + b(p − P0)/(2ρ). A segment's fastest speed is taken at the [`StabilityBounds`]' peak
 //! pressure and speed at whichever end has the larger c0 (the narrower end of a taper).
 
+use crate::multistep::TimeScheme;
 use crate::network::Network;
 
 /// What the estimate assumes of the flow, and how much of the limit it uses.
@@ -43,21 +41,8 @@ impl StabilityBounds {
     }
 }
 
-/// ν_p, the AB2 Courant limit of upwind modal DG of order p (1–5), from the eigenvalues of the
-/// semi-discrete operator of linear advection on 64 periodic elements: the largest λΔt/h at
-/// which no mode grows by more than 10⁻³ per step.
-pub fn ab2_courant_limit(order: usize) -> f64 {
-    match order {
-        1 => 0.1668,
-        2 => 0.0845,
-        3 => 0.0522,
-        4 => 0.0359,
-        _ => 0.0265,
-    }
-}
-
-/// The largest stable Δt of every segment under `bounds`, in the network's order.
-pub fn segment_stable_time_steps(network: &Network, bounds: &StabilityBounds) -> Vec<f64> {
+/// The largest stable Δt of every segment under `bounds` for `scheme`, in the network's order.
+pub fn segment_stable_time_steps(network: &Network, bounds: &StabilityBounds, scheme: TimeScheme) -> Vec<f64> {
     let density = network.fluid.density_kg_m3;
     network
         .segments
@@ -74,7 +59,7 @@ pub fn segment_stable_time_steps(network: &Network, bounds: &StabilityBounds) ->
                 .fold(0.0f64, f64::max)
                 + bounds.peak_velocity_m_s;
             let h = segment.length_m / segment.elements as f64;
-            bounds.safety_factor * ab2_courant_limit(segment.order) * h / fastest
+            bounds.safety_factor * scheme.courant_limit(segment.order) * h / fastest
         })
         .collect()
 }
@@ -107,13 +92,14 @@ pub struct TimeStepPlan {
 pub fn plan_time_steps(
     network: &Network,
     bounds: &StabilityBounds,
+    scheme: TimeScheme,
     largest_step_s: f64,
     max_substeps: u32,
 ) -> Option<TimeStepPlan> {
     if !(largest_step_s > 0.0 && largest_step_s.is_finite()) {
         return None;
     }
-    let stable = segment_stable_time_steps(network, bounds);
+    let stable = segment_stable_time_steps(network, bounds, scheme);
     let plan_for = |step: f64| {
         let substeps: Vec<u32> = stable.iter().map(|&s| substeps_for(step, s)).collect();
         if substeps.iter().any(|&r| r > max_substeps.max(1)) {

@@ -6,7 +6,7 @@ mod common;
 
 use circulation::{
     plan_time_steps, segment_stable_time_steps, BoundaryKind, End, Fluid, LocalTimeStepping, Network, NetworkBuilder,
-    Simulation, SimulationError, SimulationSettings, StabilityBounds,
+    Simulation, SimulationError, SimulationSettings, StabilityBounds, TimeScheme,
 };
 use common::*;
 
@@ -64,9 +64,9 @@ fn downstream_pressure(network: &Network, settings: SimulationSettings) -> Vec<(
 #[test]
 fn short_segments_take_substeps_and_the_plan_is_cheaper_than_one_step_for_all() {
     let network = network_with_short_segments();
-    let stable = segment_stable_time_steps(&network, &BOUNDS);
-    let single = plan_time_steps(&network, &BOUNDS, 1.0, 1).unwrap();
-    let local = plan_time_steps(&network, &BOUNDS, 1.0, 16).unwrap();
+    let stable = segment_stable_time_steps(&network, &BOUNDS, TimeScheme::AdamsBashforth2);
+    let single = plan_time_steps(&network, &BOUNDS, TimeScheme::AdamsBashforth2, 1.0, 1).unwrap();
+    let local = plan_time_steps(&network, &BOUNDS, TimeScheme::AdamsBashforth2, 1.0, 16).unwrap();
     let smallest = stable.iter().copied().fold(f64::INFINITY, f64::min);
     assert!((single.time_step_s - smallest).abs() <= 1e-15 * smallest, "{single:?} vs {smallest}");
     assert!(local.time_step_s > 4.0 * single.time_step_s, "{local:?}");
@@ -79,7 +79,7 @@ fn short_segments_take_substeps_and_the_plan_is_cheaper_than_one_step_for_all() 
 #[test]
 fn mass_is_conserved_to_round_off_across_rates() {
     let network = network_with_short_segments();
-    let plan = plan_time_steps(&network, &BOUNDS, 1.0, 16).unwrap();
+    let plan = plan_time_steps(&network, &BOUNDS, TimeScheme::AdamsBashforth2, 1.0, 16).unwrap();
     let settings = SimulationSettings::new(plan.time_step_s, None).with_local_time_stepping(local(16));
     let mut simulation = Simulation::new(&network, settings).unwrap();
     assert!(network.segments.iter().enumerate().any(|(i, _)| simulation.substeps(circulation::SegmentId(i)) > 1));
@@ -107,7 +107,7 @@ fn the_local_scheme_converges_at_second_order_in_the_network_step() {
     // Network steps at which the long vessels take one substep and the short ones several,
     // halved twice (each divides the 2·10⁻⁴ s sampling), against the single-rate solution at a
     // step 64 times smaller than the coarsest.
-    let stable = segment_stable_time_steps(&network, &BOUNDS);
+    let stable = segment_stable_time_steps(&network, &BOUNDS, TimeScheme::AdamsBashforth2);
     let long_stable =
         stable[network.segment_id("upstream").unwrap().0].min(stable[network.segment_id("downstream").unwrap().0]);
     let coarse = 2.0e-4 / (2.0e-4 / long_stable).ceil();
@@ -150,7 +150,7 @@ fn one_substep_everywhere_is_the_single_rate_scheme_bit_for_bit() {
 #[test]
 fn a_step_beyond_the_substep_allowance_is_refused_naming_the_segment() {
     let network = network_with_short_segments();
-    let plan = plan_time_steps(&network, &BOUNDS, 1.0, 16).unwrap();
+    let plan = plan_time_steps(&network, &BOUNDS, TimeScheme::AdamsBashforth2, 1.0, 16).unwrap();
     let settings = SimulationSettings::new(8.0 * plan.time_step_s, None).with_local_time_stepping(local(2));
     match Simulation::new(&network, settings) {
         Err(SimulationError::InvalidSettings { message }) => {

@@ -4,11 +4,11 @@
 use anatomy::{adult_circulation, Subject, Tables};
 use circulation::{
     plan_time_steps, InvalidNetwork, LocalTimeStepping, Network, ProbePoint, Simulation, SimulationError,
-    SimulationSettings,
+    SimulationSettings, TimeScheme, TimeStepPlan,
 };
 
 use crate::record::{BeatRecord, ChamberRecord, SiteRecord};
-use crate::settings::{RunSettings, TimeStepping};
+use crate::settings::{Phase, RunSettings, TimeStepping};
 use crate::sites::SITES;
 
 /// Why a run could not be done.
@@ -79,22 +79,28 @@ pub fn run_subject(
             }
             let simulation =
                 Simulation::new(&network, SimulationSettings::new(time_step_s, None)).map_err(RunError::Simulation)?;
-            let mut run = run_beats(simulation, subject, settings, progress).map_err(RunError::Simulation)?;
+            let mut run = run_beats(simulation, subject, settings, None, progress).map_err(RunError::Simulation)?;
             run.element_steps_per_s = network.total_elements() as f64 / time_step_s;
             Ok(run)
         }
-        TimeStepping::PerSubject { bounds, largest_step_s, max_substeps, retries } => {
+        TimeStepping::PerSubject { bounds, settle, record, max_substeps, retries } => {
             let local = LocalTimeStepping { bounds, max_substeps };
-            let mut largest = largest_step_s;
+            let mut scale = 1.0;
             let mut first_failure = None;
             for attempt in 0..=retries {
-                let simulation = planned_simulation(&network, &local, largest)?;
-                let time_step_s = simulation.time_step_s();
-                match run_beats(simulation, subject, settings, progress) {
+                let settle_plan = plan(&network, &local, &settle, scale)?;
+                let record_plan = plan(&network, &local, &record, scale)?;
+                let simulation = Simulation::new(
+                    &network,
+                    SimulationSettings::new(settle_plan.time_step_s, None)
+                        .with_time_scheme(settle.scheme)
+                        .with_local_time_stepping(local),
+                )
+                .map_err(RunError::Simulation)?;
+                let switch = Switch { time_step_s: record_plan.time_step_s, scheme: record.scheme, local };
+                match run_beats(simulation, subject, settings, Some(switch), progress) {
                     Ok(mut run) => {
-                        let plan =
-                            plan_time_steps(&network, &bounds, largest, max_substeps).expect("the plan was made above");
-                        run.element_steps_per_s = plan.element_steps_per_s;
+                        run.element_steps_per_s = average_work(subject, &settle_plan, &record_plan);
                         run.stability_retries = attempt;
                         run.first_failure = first_failure;
                         return Ok(run);
@@ -102,8 +108,13 @@ pub fn run_subject(
                     Err(error @ (SimulationError::NonFinite { .. } | SimulationError::NotConverged { .. }))
                         if attempt < retries =>
                     {
-                        first_failure.get_or_insert_with(|| format!("at Δt = {time_step_s:.3e} s: {error}"));
-                        largest = 0.5 * time_step_s;
+                        first_failure.get_or_insert_with(|| {
+                            format!(
+                                "with network steps of {:.3e} s (settling) and {:.3e} s (recorded): {error}",
+                                settle_plan.time_step_s, record_plan.time_step_s
+                            )
+                        });
+                        scale *= 0.5;
                     }
                     Err(error) => return Err(RunError::Simulation(error)),
                 }
@@ -113,30 +124,37 @@ pub fn run_subject(
     }
 }
 
-/// The simulation at the cheapest plan with a network step of at most `largest_step_s`.
-fn planned_simulation(
-    network: &Network,
-    local: &LocalTimeStepping,
-    largest_step_s: f64,
-) -> Result<Simulation, RunError> {
-    let plan = plan_time_steps(network, &local.bounds, largest_step_s, local.max_substeps).ok_or_else(|| {
-        RunError::Settings(format!("no time step plan: the largest step {largest_step_s} s must be positive"))
-    })?;
-    let settings = SimulationSettings::new(plan.time_step_s, None).with_local_time_stepping(*local);
-    Simulation::new(network, settings).map_err(RunError::Simulation)
+/// The cheapest plan of a phase, its largest step scaled by `scale` (retries halve it).
+fn plan(network: &Network, local: &LocalTimeStepping, phase: &Phase, scale: f64) -> Result<TimeStepPlan, RunError> {
+    let largest = phase.largest_step_s * scale;
+    plan_time_steps(network, &local.bounds, phase.scheme, largest, local.max_substeps)
+        .ok_or_else(|| RunError::Settings(format!("no time step plan: the largest step {largest} s must be positive")))
+}
+
+/// Element-steps per simulated second over the run: each phase's plan weighted by its time.
+fn average_work(subject: &Subject, settle: &TimeStepPlan, record: &TimeStepPlan) -> f64 {
+    let onsets = subject.onsets();
+    let recorded_from = onsets[onsets.len() - 2];
+    let end = onsets[onsets.len() - 1] + subject.beats[subject.beats.len() - 1].duration_s;
+    (settle.element_steps_per_s * recorded_from + record.element_steps_per_s * (end - recorded_from)) / end
+}
+
+/// Where a run changes its time stepping: just before the beat before the last.
+#[derive(Clone, Copy, Debug)]
+struct Switch {
+    time_step_s: f64,
+    scheme: TimeScheme,
+    local: LocalTimeStepping,
 }
 
 /// What is recorded at one instant: every site's p, q, A, c, then the chambers' p, V, then the
 /// aortic valve's flow.
 struct Snapshot {
     probes: Vec<ProbePoint>,
-    /// Indices into the simulation's lumped values of the chambers' pressure and volume and the
+    /// (coupling, position in its lumped values) of the chambers' pressure and volume and the
     /// aortic valve's flow.
-    lumped: Vec<usize>,
-    values: Vec<f64>,
-    previous: Vec<f64>,
-    lumped_scratch: Vec<f64>,
-    names_scratch: Vec<(&'static str, f64)>,
+    lumped: Vec<(usize, usize)>,
+    scratch: Vec<(&'static str, f64)>,
 }
 
 const CHAMBERS: [&str; 4] = ["left_atrium", "left_ventricle", "right_atrium", "right_ventricle"];
@@ -151,47 +169,85 @@ impl Snapshot {
                 simulation.probe_point(segment, site.position)
             })
             .collect();
-        let labels = simulation.lumped_values();
-        let index_of = |label: &str, name: &str| {
-            labels.iter().position(|(l, n, _)| l == label && *n == name).expect("the heart and valves record these")
+        let mut scratch = Vec::new();
+        let mut locate = |label: &str, name: &str| {
+            let coupling = simulation.coupling_index(label).expect("the closed loop has a heart and an aortic valve");
+            simulation.coupling_lumped_values(coupling, &mut scratch);
+            let position = scratch.iter().position(|(n, _)| *n == name).expect("the heart and valve record these");
+            (coupling, position)
         };
         let mut lumped = Vec::new();
         for chamber in CHAMBERS {
-            lumped.push(index_of("component heart", &format!("{chamber}_pressure_pa")));
-            lumped.push(index_of("component heart", &format!("{chamber}_volume_m3")));
+            lumped.push(locate("component heart", &format!("{chamber}_pressure_pa")));
+            lumped.push(locate("component heart", &format!("{chamber}_volume_m3")));
         }
-        lumped.push(index_of("component aortic_valve", "flow_m3_s"));
-        Snapshot {
-            probes,
-            lumped,
-            values: Vec::new(),
-            previous: Vec::new(),
-            lumped_scratch: Vec::new(),
-            names_scratch: Vec::new(),
-        }
+        lumped.push(locate("component aortic_valve", "flow_m3_s"));
+        Snapshot { probes, lumped, scratch }
     }
 
-    /// Takes the values now, keeping the last ones as `previous`.
-    fn take(&mut self, simulation: &Simulation) {
-        std::mem::swap(&mut self.values, &mut self.previous);
-        self.values.clear();
+    /// The values now into `out` (cleared first).
+    fn take(&mut self, simulation: &Simulation, out: &mut Vec<f64>) {
+        out.clear();
         for probe in &self.probes {
             let sample = simulation.sample(probe);
-            self.values.extend([sample.pressure_pa, sample.flow_m3_s, sample.area_m2, sample.wave_speed_m_s]);
+            out.extend([sample.pressure_pa, sample.flow_m3_s, sample.area_m2, sample.wave_speed_m_s]);
         }
-        simulation.lumped_values_into(&mut self.lumped_scratch, &mut self.names_scratch);
-        self.values.extend(self.lumped.iter().map(|&i| self.lumped_scratch[i]));
+        let mut loaded = None;
+        for &(coupling, position) in &self.lumped {
+            if loaded != Some(coupling) {
+                simulation.coupling_lumped_values(coupling, &mut self.scratch);
+                loaded = Some(coupling);
+            }
+            out.push(self.scratch[position].1);
+        }
+    }
+}
+
+/// The last four snapshots (time, values), oldest first: samples between them are interpolated
+/// by the cubic through all four. Linear interpolation would not do: a network step that does
+/// not divide the recording interval puts each sample at another phase between two steps, and
+/// the error Δt²f''/8 then changes from sample to sample, which the second derivative of the
+/// PPG (the dicrotic notch) magnifies by 1/interval² (measured: notch timings moved by up to
+/// 0.5 ms at Δt = 8.9·10⁻⁵ s); the cubic's error is of order Δt⁴f⁗.
+#[derive(Default)]
+struct SnapshotRing {
+    times: Vec<f64>,
+    values: Vec<Vec<f64>>,
+}
+
+impl SnapshotRing {
+    /// Adds a snapshot, dropping the oldest of five; `fill` writes its values.
+    fn push(&mut self, time: f64, fill: impl FnOnce(&mut Vec<f64>)) {
+        let mut values = if self.values.len() == 4 {
+            self.times.remove(0);
+            self.values.remove(0)
+        } else {
+            Vec::new()
+        };
+        fill(&mut values);
+        self.times.push(time);
+        self.values.push(values);
     }
 
-    /// Value `k` at time `t` in [previous time, now], linear between the two snapshots.
-    fn at(&self, k: usize, t: f64, now: f64, previous_time: Option<f64>) -> f64 {
-        match previous_time {
-            Some(before) if now > before && !self.previous.is_empty() => {
-                let weight = (t - before) / (now - before);
-                self.previous[k] + weight * (self.values[k] - self.previous[k])
+    fn is_full(&self) -> bool {
+        self.times.len() == 4
+    }
+
+    /// Value `k` at time `t` by the Lagrange polynomial through the snapshots held (cubic when
+    /// full).
+    fn at(&self, k: usize, t: f64) -> f64 {
+        let n = self.times.len();
+        let mut sum = 0.0;
+        for i in 0..n {
+            let mut basis = 1.0;
+            for j in 0..n {
+                if i != j {
+                    basis *= (t - self.times[j]) / (self.times[i] - self.times[j]);
+                }
             }
-            _ => self.values[k],
+            sum += basis * self.values[i][k];
         }
+        sum
     }
 }
 
@@ -202,6 +258,7 @@ fn run_beats(
     mut simulation: Simulation,
     subject: &Subject,
     settings: &RunSettings,
+    mut switch: Option<Switch>,
     progress: &mut dyn FnMut(f64),
 ) -> Result<SubjectRun, SimulationError> {
     let onsets = subject.onsets();
@@ -209,11 +266,8 @@ fn run_beats(
     let (previous_start, last_start) = (onsets[last - 1], onsets[last]);
     let last_duration = subject.beats[last].duration_s;
     let end = last_start + last_duration;
-    let dt = simulation.time_step_s();
     let interval = settings.sample_interval_s;
     let initial_volume = simulation.segment_volume_m3() + simulation.lumped_volume_m3();
-    let total_steps = (end / dt).ceil() as u64;
-    let report_every = (total_steps / 200).max(1);
     let mut record = BeatRecord {
         r_wave_s: last_start,
         duration_s: last_duration,
@@ -233,45 +287,63 @@ fn run_beats(
         }
     };
     let total_samples = samples_previous + samples_last;
+    // The switch happens at the first network step within 20 ms of the beat before the last,
+    // so both recorded beats run at the recording phase's step.
+    let switch_at = previous_start - 0.02;
     let mut snapshot = Snapshot::new(&simulation);
+    let mut ring = SnapshotRing::default();
+    // The window recorded: from a few steps before the first sample to the end.
+    let recording_from = previous_start - 0.005;
     let mut next = 0usize;
-    let mut snapshot_time = None;
-    for step in 1..=total_steps {
+    let mut reported = 0.0;
+    let mut emit = |ring: &SnapshotRing, until: f64, next: &mut usize| {
+        while *next < total_samples && sample_time(*next) <= until {
+            let value = |k: usize| ring.at(k, sample_time(*next));
+            if *next < samples_previous {
+                previous_beat.push(value(0));
+            } else {
+                for (s, site) in record.sites.iter_mut().enumerate() {
+                    site.pressure_pa.push(value(4 * s));
+                    site.flow_m3_s.push(value(4 * s + 1));
+                    site.area_m2.push(value(4 * s + 2));
+                    site.wave_speed_m_s.push(value(4 * s + 3));
+                }
+                let offset = 4 * record.sites.len();
+                for (c, chamber) in record.chambers.iter_mut().enumerate() {
+                    chamber.pressure_pa.push(value(offset + 2 * c));
+                    chamber.volume_m3.push(value(offset + 2 * c + 1));
+                }
+                record.aortic_valve_flow_m3_s.push(value(offset + 2 * record.chambers.len()));
+            }
+            *next += 1;
+        }
+    };
+    while simulation.time_s() < end - 1e-9 * end.max(1.0) {
+        if let Some(change) = switch {
+            if simulation.time_s() + simulation.time_step_s() > switch_at {
+                simulation.change_time_step(change.time_step_s, change.scheme, Some(change.local))?;
+                switch = None;
+                // Snapshots from before the change are at the old spacing; start afresh.
+                ring = SnapshotRing::default();
+            }
+        }
         simulation.step()?;
         let now = simulation.time_s();
-        // Snapshot the step before a sample time and the step at or after it.
-        if next < total_samples && now + dt >= sample_time(next) {
-            let before = snapshot_time;
-            snapshot.take(&simulation);
-            snapshot_time = Some(now);
-            while next < total_samples && sample_time(next) <= now {
-                let t = sample_time(next);
-                let value = |k: usize| snapshot.at(k, t, now, before);
-                if next < samples_previous {
-                    previous_beat.push(value(0));
-                } else {
-                    for (s, site) in record.sites.iter_mut().enumerate() {
-                        site.pressure_pa.push(value(4 * s));
-                        site.flow_m3_s.push(value(4 * s + 1));
-                        site.area_m2.push(value(4 * s + 2));
-                        site.wave_speed_m_s.push(value(4 * s + 3));
-                    }
-                    let offset = 4 * record.sites.len();
-                    for (c, chamber) in record.chambers.iter_mut().enumerate() {
-                        chamber.pressure_pa.push(value(offset + 2 * c));
-                        chamber.volume_m3.push(value(offset + 2 * c + 1));
-                    }
-                    record.aortic_valve_flow_m3_s.push(value(offset + 2 * record.chambers.len()));
-                }
-                next += 1;
+        if now >= recording_from {
+            ring.push(now, |values| snapshot.take(&simulation, values));
+            // With four snapshots t0 < t1 < t2 < t3, the samples before t2 are interpolated by
+            // their cubic (the first four also take those before t1).
+            if ring.is_full() {
+                emit(&ring, ring.times[2], &mut next);
             }
-        } else {
-            snapshot_time = None;
         }
-        if step % report_every == 0 {
-            progress(step as f64 / total_steps as f64);
+        let fraction = now / end;
+        if fraction >= reported + 0.005 {
+            progress(fraction.min(1.0));
+            reported = fraction;
         }
     }
+    emit(&ring, f64::INFINITY, &mut next);
     progress(1.0);
     let final_volume = simulation.segment_volume_m3() + simulation.lumped_volume_m3();
     Ok(SubjectRun {
@@ -280,7 +352,7 @@ fn run_beats(
         blood_volume_drift_rel: (final_volume - initial_volume) / initial_volume,
         steps: simulation.steps(),
         elements: simulation.network().total_elements(),
-        time_step_s: dt,
+        time_step_s: simulation.time_step_s(),
         max_substeps: (0..simulation.network().segments.len())
             .map(|i| simulation.substeps(circulation::SegmentId(i)))
             .max()

@@ -4,13 +4,15 @@
 //!
 //! - `paper-train`, `paper-test`: the paper's orders (3/2, 4/3), ⌈0.5 L⌉ elements of the subject's
 //!   lengths, one fixed Δt for all (2·10⁻⁶ s, 0.5·10⁻⁶ s).
-//! - `fast-train`, `fast-test`: the same orders, element counts from the baseline lengths (so every
-//!   subject of a study has one mesh structure), and Δt chosen per subject: the cheapest network
-//!   step of at most [`FAST_LARGEST_STEP_S`] with local time stepping, from the subject's own
-//!   stability estimate at [`FAST_BOUNDS`] (faster waves in stiffer subjects mean smaller steps).
+//! - `fast-train`, `fast-test`: the same orders and element rule, and Δt chosen per subject from
+//!   its own stability estimate at [`FAST_BOUNDS`] (faster waves in stiffer subjects mean smaller
+//!   steps), with local time stepping, in two phases: the beats before the two recorded ones
+//!   settle the circulation at the cheapest stable AB2 plan ([`FAST_SETTLE`]); the recorded
+//!   beats run at the cheapest stable AB3 plan of at most the recording interval
+//!   ([`FAST_RECORD`]), whose phase error is far below the timings' tolerance.
 
-use anatomy::{ElementLengths, Mesh};
-use circulation::{segment_stable_time_steps, Network, StabilityBounds};
+use anatomy::Mesh;
+use circulation::{segment_stable_time_steps, Network, StabilityBounds, TimeScheme};
 
 /// The flow the stability estimate must allow for: 250 mmHg anywhere (above the 200 mmHg of the
 /// acceptance filter: rejected subjects are simulated too) and 1 m/s, at the full AB2 limit.
@@ -20,12 +22,16 @@ pub const STABILITY_LIMIT: StabilityBounds =
 /// The fast presets' bounds: [`STABILITY_LIMIT`] at 90 % of the AB2 limit.
 pub const FAST_BOUNDS: StabilityBounds = StabilityBounds { safety_factor: 0.9, ..STABILITY_LIMIT };
 
-/// The largest network step of the fast presets, set by accuracy rather than stability: AB2's
-/// phase error grows as Δt², and at 10⁻⁴ s (where most of the network would still be stable) the
-/// baseline's femoral upstroke arrived 0.19 ms early by the single-rate runs' Δt² extrapolation
-/// (0.23 ms measured with local time stepping); at 5·10⁻⁵ s it is 0.05 ms. Half the recording
-/// interval, so every sample sits at the same phase between two network steps.
-pub const FAST_LARGEST_STEP_S: f64 = 5.0e-5;
+/// The fast presets' settling phase (every beat before the last two): AB2, whose Courant limit
+/// is twice AB3's, at the cheapest plan the stability estimate allows (up to 5·10⁻⁴ s). Only the
+/// state it reaches matters: the recorded beats start from it.
+pub const FAST_SETTLE: Phase = Phase { scheme: TimeScheme::AdamsBashforth2, largest_step_s: 5.0e-4 };
+
+/// The fast presets' recorded beats (the last two): AB3 at the cheapest stable plan of at most
+/// the recording interval. AB2 there would need ≤ 3·10⁻⁵ s: its phase error grows as Δt², and at
+/// 5·10⁻⁵ s the upstrokes of a subject at HR 151 arrived up to 0.2 ms early, 0.08 ms for the
+/// baseline; AB3's is smaller by a factor of order ωΔt.
+pub const FAST_RECORD: Phase = Phase { scheme: TimeScheme::AdamsBashforth3, largest_step_s: SAMPLE_INTERVAL_S };
 
 /// The most substeps a segment takes within a network step in the fast presets.
 pub const FAST_MAX_SUBSTEPS: u32 = 32;
@@ -69,8 +75,8 @@ impl Preset {
         match self {
             Preset::PaperTrain => "the paper's training set: orders 3/2, Δt 2·10⁻⁶ s",
             Preset::PaperTest => "the paper's test set: orders 4/3, Δt 0.5·10⁻⁶ s",
-            Preset::FastTrain => "orders 3/2, Δt per subject with local time stepping",
-            Preset::FastTest => "orders 4/3, Δt per subject with local time stepping",
+            Preset::FastTrain => "orders 3/2, Δt per subject with local time stepping (AB2 to settle, AB3 recorded)",
+            Preset::FastTest => "orders 4/3, Δt per subject with local time stepping (AB2 to settle, AB3 recorded)",
         }
     }
 
@@ -78,16 +84,16 @@ impl Preset {
         let fixed = |time_step_s| TimeStepping::Fixed { time_step_s };
         let per_subject = TimeStepping::PerSubject {
             bounds: FAST_BOUNDS,
-            largest_step_s: FAST_LARGEST_STEP_S,
+            settle: FAST_SETTLE,
+            record: FAST_RECORD,
             max_substeps: FAST_MAX_SUBSTEPS,
             retries: FAST_RETRIES,
         };
-        let baseline_counts = |mesh: Mesh| Mesh { element_lengths: ElementLengths::Baseline, ..mesh };
         let (mesh, time_stepping) = match self {
             Preset::PaperTrain => (Mesh::PAPER_TRAIN, fixed(2.0e-6)),
             Preset::PaperTest => (Mesh::PAPER_TEST, fixed(0.5e-6)),
-            Preset::FastTrain => (baseline_counts(Mesh::PAPER_TRAIN), per_subject),
-            Preset::FastTest => (baseline_counts(Mesh::PAPER_TEST), per_subject),
+            Preset::FastTrain => (Mesh::PAPER_TRAIN, per_subject),
+            Preset::FastTest => (Mesh::PAPER_TEST, per_subject),
         };
         RunSettings { preset: self, mesh, time_stepping, sample_interval_s: SAMPLE_INTERVAL_S }
     }
@@ -102,12 +108,20 @@ impl std::fmt::Display for Preset {
 /// How a run chooses its time step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum TimeStepping {
-    /// One Δt for every segment, as the paper.
+    /// One Δt for every segment, as the paper (AB2).
     Fixed { time_step_s: f64 },
-    /// The cheapest network step of at most `largest_step_s` with local time stepping under
-    /// `bounds` (at most `max_substeps` per segment), from the subject's own network; a run that
-    /// fails anyway is run again at half the step, up to `retries` times.
-    PerSubject { bounds: StabilityBounds, largest_step_s: f64, max_substeps: u32, retries: u32 },
+    /// From the subject's own network: in each phase, the cheapest network step of at most the
+    /// phase's largest with local time stepping under `bounds` (at most `max_substeps` per
+    /// segment). A run that fails anyway is run again with both phases' largest steps halved,
+    /// up to `retries` times.
+    PerSubject { bounds: StabilityBounds, settle: Phase, record: Phase, max_substeps: u32, retries: u32 },
+}
+
+/// The time stepping of one phase of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Phase {
+    pub scheme: TimeScheme,
+    pub largest_step_s: f64,
 }
 
 /// Everything that says how a subject is run.
@@ -160,7 +174,7 @@ impl RunSettings {
     /// stepping always is.
     pub fn check_stability(&self, network: &Network) -> Result<(), String> {
         let TimeStepping::Fixed { time_step_s } = self.time_stepping else { return Ok(()) };
-        let stable = segment_stable_time_steps(network, &STABILITY_LIMIT);
+        let stable = segment_stable_time_steps(network, &STABILITY_LIMIT, TimeScheme::AdamsBashforth2);
         let Some((index, &limit)) = stable.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) else {
             return Ok(());
         };

@@ -9,6 +9,8 @@
 //! publishes before any bed is solved.
 
 use super::lumped::{solve_impedance_ends, LumpedIntegrator};
+use crate::multistep::StepWeights;
+
 use super::{Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals};
 use crate::heart::{Chamber, CoronaryBedSpec};
 
@@ -71,7 +73,7 @@ impl Coupling for CoronaryBed {
         solve_impedance_ends(ends, states, conditions, &mut self.last_wave_speeds, &mut self.diagnostics)
     }
 
-    fn advance(&mut self, dt: f64, ends: &[EndState]) {
+    fn advance(&mut self, weights: &StepWeights, ends: &[EndState]) {
         let (arterial, venous) = (self.states[0], self.states[7]);
         let (mut into_layers, mut out_of_layers) = (0.0, 0.0);
         for (j, layer) in self.spec.layers.iter().enumerate() {
@@ -93,7 +95,7 @@ impl Coupling for CoronaryBed {
         }
         self.derivatives[0] = (ends[0].outflow() - into_layers) / self.spec.arterial_compliance_m3_pa;
         self.derivatives[7] = (out_of_layers + ends[1].outflow()) / self.spec.venous_compliance_m3_pa;
-        self.integrator.step(&mut self.states, &self.derivatives, dt);
+        self.integrator.step(&mut self.states, &self.derivatives, weights);
     }
 
     fn is_boundary(&self) -> bool {

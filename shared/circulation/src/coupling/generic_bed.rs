@@ -9,6 +9,8 @@
 //! Euler) in step with the 1D solution, which conserves volume to round-off.
 
 use super::lumped::{solve_impedance_ends, LumpedIntegrator};
+use crate::multistep::StepWeights;
+
 use super::{Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals};
 use crate::heart::GenericBedSpec;
 
@@ -55,7 +57,7 @@ impl Coupling for GenericBed {
         solve_impedance_ends(ends, states, conditions, &mut self.last_wave_speeds, &mut self.diagnostics)
     }
 
-    fn advance(&mut self, dt: f64, states: &[EndState]) {
+    fn advance(&mut self, weights: &StepWeights, states: &[EndState]) {
         let n = self.spec.inlets.len();
         let venous = self.pressures[n];
         let mut capillary_total = 0.0;
@@ -67,7 +69,7 @@ impl Coupling for GenericBed {
         }
         // states[n].outflow() is the flow out of the vein into the bed: −q_ven.
         self.derivatives[n] = (capillary_total + states[n].outflow()) / self.spec.venous_compliance_m3_pa;
-        self.integrator.step(&mut self.pressures, &self.derivatives, dt);
+        self.integrator.step(&mut self.pressures, &self.derivatives, weights);
     }
 
     fn is_boundary(&self) -> bool {

@@ -20,6 +20,8 @@
 //! the pericardial pressure are taken from the chamber volumes and pressures at the start of the
 //! step (explicit), and the volumes use AB2 instead of the trapezoidal rule.
 
+use crate::multistep::StepWeights;
+
 use super::{
     Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, HeartSignals, Signals, NEWTON_MAX_ITERATIONS,
     NEWTON_TOLERANCE,
@@ -34,7 +36,9 @@ pub(crate) struct Heart {
     volumes: [f64; 4],
     pressures: [f64; 4],
     outflows: [f64; 4],
-    previous_outflows: Option<[f64; 4]>,
+    /// The chambers' net outflows one and two steps back (the volumes' multistep history).
+    previous_outflows: [f64; 4],
+    earlier_outflows: [f64; 4],
     mitral: ValveState,
     tricuspid: ValveState,
     density: f64,
@@ -78,7 +82,8 @@ impl Heart {
             volumes,
             pressures: [0.0; 4],
             outflows: [0.0; 4],
-            previous_outflows: None,
+            previous_outflows: [0.0; 4],
+            earlier_outflows: [0.0; 4],
             mitral: ValveState::CLOSED,
             tricuspid: ValveState::CLOSED,
             density,
@@ -275,14 +280,14 @@ impl Coupling for Heart {
         Ok(())
     }
 
-    fn advance(&mut self, dt: f64, _states: &[EndState]) {
+    fn advance(&mut self, weights: &StepWeights, _states: &[EndState]) {
+        let dt = weights.dt;
         let outflows = self.outflows;
-        let previous = self.previous_outflows.unwrap_or(outflows);
-        let (w_now, w_before) = if self.previous_outflows.is_some() { (1.5 * dt, -0.5 * dt) } else { (dt, 0.0) };
         for k in 0..4 {
-            self.volumes[k] -= w_now * outflows[k] + w_before * previous[k];
+            self.volumes[k] -= weights.increment(outflows[k], self.previous_outflows[k], self.earlier_outflows[k]);
         }
-        self.previous_outflows = Some(outflows);
+        self.earlier_outflows = self.previous_outflows;
+        self.previous_outflows = outflows;
         let density = self.density;
         self.mitral.advance(&self.spec.mitral, density, self.pressures[0] - self.pressures[1], dt);
         self.tricuspid.advance(&self.spec.tricuspid, density, self.pressures[2] - self.pressures[3], dt);

@@ -5,6 +5,8 @@
 //! bed's.
 
 use super::lumped::{solve_impedance_ends, LumpedIntegrator};
+use crate::multistep::StepWeights;
+
 use super::{Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals};
 use crate::heart::HepaticBedSpec;
 
@@ -54,7 +56,7 @@ impl Coupling for HepaticBed {
         solve_impedance_ends(ends, states, conditions, &mut self.last_wave_speeds, &mut self.diagnostics)
     }
 
-    fn advance(&mut self, dt: f64, states: &[EndState]) {
+    fn advance(&mut self, weights: &StepWeights, states: &[EndState]) {
         let n = self.spec.inlets.len();
         let (portal, venous) = (self.pressures[n], self.pressures[n + 1]);
         let mut into_portal = 0.0;
@@ -67,7 +69,7 @@ impl Coupling for HepaticBed {
         let liver = self.spec.liver_flow(portal, venous);
         self.derivatives[n] = (into_portal - liver) / self.spec.portal_compliance_m3_pa;
         self.derivatives[n + 1] = (liver + states[n].outflow()) / self.spec.venous_compliance_m3_pa;
-        self.integrator.step(&mut self.pressures, &self.derivatives, dt);
+        self.integrator.step(&mut self.pressures, &self.derivatives, weights);
     }
 
     fn is_boundary(&self) -> bool {

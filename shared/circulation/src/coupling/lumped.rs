@@ -1,6 +1,8 @@
 //! Pieces shared by the vascular-bed couplings: the impedance end condition and the
 //! Adams–Bashforth step of a vector of lumped states.
 
+use crate::multistep::StepWeights;
+
 use super::{newton_on_wave_speed, CouplingDiagnostics, CouplingFailure, EndState, EndTrace};
 
 /// The state at a segment end joined through an impedance Z to a compartment at pressure
@@ -44,28 +46,23 @@ pub(crate) fn solve_impedance_ends(
     Ok(())
 }
 
-/// Second-order Adams–Bashforth for lumped states y' = f: y ← y + Δt(3/2 f − 1/2 f_prev), the
-/// first step Euler; keeps f_prev.
+/// Adams–Bashforth for lumped states y' = f with the solver's weights; keeps the last two f.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct LumpedIntegrator {
-    previous: Option<Vec<f64>>,
+    previous: Vec<f64>,
+    earlier: Vec<f64>,
 }
 
 impl LumpedIntegrator {
-    pub fn step(&mut self, states: &mut [f64], derivatives: &[f64], dt: f64) {
-        match &mut self.previous {
-            Some(previous) => {
-                for ((y, f), f_prev) in states.iter_mut().zip(derivatives).zip(previous.iter()) {
-                    *y += dt * (1.5 * f - 0.5 * f_prev);
-                }
-                previous.copy_from_slice(derivatives);
-            }
-            None => {
-                for (y, f) in states.iter_mut().zip(derivatives) {
-                    *y += dt * f;
-                }
-                self.previous = Some(derivatives.to_vec());
-            }
+    pub fn step(&mut self, states: &mut [f64], derivatives: &[f64], weights: &StepWeights) {
+        if self.previous.len() != derivatives.len() {
+            self.previous = vec![0.0; derivatives.len()];
+            self.earlier = vec![0.0; derivatives.len()];
         }
+        for (k, (y, f)) in states.iter_mut().zip(derivatives).enumerate() {
+            *y += weights.increment_factored(*f, self.previous[k], self.earlier[k]);
+        }
+        std::mem::swap(&mut self.previous, &mut self.earlier);
+        self.previous.copy_from_slice(derivatives);
     }
 }

@@ -31,6 +31,7 @@ pub(crate) use reflection_free::ReflectionFree;
 pub(crate) use valve::SegmentValve;
 pub(crate) use windkessel::Windkessel;
 
+use crate::multistep::StepWeights;
 use crate::tube_law::TubeLaw;
 
 /// What a coupling knows about one of its ends before solving: the tube law there and the
@@ -126,9 +127,10 @@ pub(crate) trait Coupling: Send {
         signals: &mut Signals,
     ) -> Result<(), CouplingFailure>;
 
-    /// Advances the coupling's own lumped state over one step of length dt, given this step's
-    /// end states. Couplings without state do nothing.
-    fn advance(&mut self, _dt: f64, _states: &[EndState]) {}
+    /// Advances the coupling's own lumped state over one step with the solver's multistep
+    /// `weights` (the same as the segments'), given this step's end states. Couplings without
+    /// state do nothing.
+    fn advance(&mut self, _weights: &StepWeights, _states: &[EndState]) {}
 
     /// True for a boundary of the 1D network (flow enters or leaves the network here).
     fn is_boundary(&self) -> bool;

@@ -10,6 +10,7 @@
 use super::junction::Junction;
 use super::{newton_on_wave_speed, Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals};
 use crate::heart::{ValveSpec, ValveState};
+use crate::multistep::StepWeights;
 
 pub(crate) struct SegmentValve {
     spec: ValveSpec,
@@ -64,8 +65,9 @@ impl Coupling for SegmentValve {
         Ok(())
     }
 
-    fn advance(&mut self, dt: f64, _states: &[EndState]) {
-        self.state.advance(&self.spec, self.density, self.pressure_difference, dt);
+    fn advance(&mut self, weights: &StepWeights, _states: &[EndState]) {
+        // The valve's own scheme (semi-implicit Euler, `heart/valve.rs`) needs only Δt.
+        self.state.advance(&self.spec, self.density, self.pressure_difference, weights.dt);
     }
 
     fn is_boundary(&self) -> bool {

@@ -4,13 +4,16 @@
 //! the compliance C dp_C/dt = q − (p_C − p_out)/R2, integrated by its own second-order
 //! Adams–Bashforth.
 
+use crate::multistep::StepWeights;
+
 use super::{newton_on_wave_speed, Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals};
 use crate::boundary::WindkesselSpec;
 
 pub(crate) struct Windkessel {
     spec: WindkesselSpec,
     compliance_pressure: f64,
-    previous_derivative: Option<f64>,
+    /// The derivative one and two steps back.
+    previous_derivatives: [f64; 2],
     last_wave_speed: Option<f64>,
     diagnostics: CouplingDiagnostics,
 }
@@ -20,7 +23,7 @@ impl Windkessel {
         Windkessel {
             compliance_pressure: spec.initial_pressure_pa.unwrap_or(initial_pressure),
             spec,
-            previous_derivative: None,
+            previous_derivatives: [0.0; 2],
             last_wave_speed: None,
             diagnostics: CouplingDiagnostics::default(),
         }
@@ -56,17 +59,14 @@ impl Coupling for Windkessel {
         Ok(())
     }
 
-    fn advance(&mut self, dt: f64, states: &[EndState]) {
+    fn advance(&mut self, weights: &StepWeights, states: &[EndState]) {
         let spec = &self.spec;
         let inflow = states[0].outflow();
         let derivative =
             (inflow - (self.compliance_pressure - spec.outflow_pressure_pa) / spec.r2_pa_s_m3) / spec.compliance_m3_pa;
-        let increment = match self.previous_derivative {
-            Some(previous) => dt * (1.5 * derivative - 0.5 * previous),
-            None => dt * derivative,
-        };
-        self.compliance_pressure += increment;
-        self.previous_derivative = Some(derivative);
+        self.compliance_pressure +=
+            weights.increment_factored(derivative, self.previous_derivatives[0], self.previous_derivatives[1]);
+        self.previous_derivatives = [derivative, self.previous_derivatives[0]];
     }
 
     fn is_boundary(&self) -> bool {
