@@ -175,6 +175,8 @@ pub struct Simulation {
 #[derive(Clone, Debug, Default)]
 struct Substep {
     starting_segments: Vec<usize>,
+    /// The end slots of the starting segments (their outgoing characteristics are fresh).
+    starting_slots: Vec<usize>,
     starting_couplings: Vec<usize>,
     ending_segments: Vec<usize>,
 }
@@ -293,6 +295,7 @@ impl Simulation {
                 let stride = max / r;
                 if k % stride == 0 {
                     work.starting_segments.push(i);
+                    work.starting_slots.extend([self.inlet_slot[i], self.outlet_slot[i]]);
                 }
                 if (k + 1) % stride == 0 {
                     work.ending_segments.push(i);
@@ -404,23 +407,28 @@ impl Simulation {
 
     fn solve_couplings(&mut self, time: f64, substep: u32) -> Result<(), SimulationError> {
         let first = self.steps == self.origin_steps && substep == 0;
+        // The outgoing characteristics of every segment starting a step, in one pass (their
+        // roots are independent, so they overlap in the pipeline).
+        for position in 0..self.schedule[substep as usize].starting_slots.len() {
+            let slot = self.schedule[substep as usize].starting_slots[position];
+            let fresh = self.fresh_outgoing(slot);
+            self.exchanges[slot].record_outgoing(fresh, first);
+            self.end_traces[slot].outgoing = fresh;
+        }
         for position in 0..self.schedule[substep as usize].starting_couplings.len() {
             let index = self.schedule[substep as usize].starting_couplings[position];
             let substeps = self.coupling_substeps[index];
             let range = self.coupling_ends[index].clone();
+            // A segment as fast as its coupling starts a step whenever the coupling does; a
+            // slower one, between its steps, is extrapolated.
             for slot in range.clone() {
                 let segment_substeps = self.segment_substeps[self.ends[slot].segment.0];
-                // A segment as fast as its coupling starts a step whenever the coupling does.
-                let outgoing = if !self.exchanges[slot].multirate || self.starts_at(segment_substeps, substep) {
-                    let fresh = self.fresh_outgoing(slot);
-                    self.exchanges[slot].record_outgoing(fresh, first);
-                    fresh
-                } else {
+                if self.exchanges[slot].multirate && !self.starts_at(segment_substeps, substep) {
                     let stride = self.stride(segment_substeps);
                     let fraction = (substep % stride) as f64 / stride as f64;
-                    self.exchanges[slot].extrapolated_outgoing(fraction, self.time_scheme)
-                };
-                self.end_traces[slot].outgoing = outgoing;
+                    self.end_traces[slot].outgoing =
+                        self.exchanges[slot].extrapolated_outgoing(fraction, self.time_scheme);
+                }
             }
             self.couplings[index]
                 .solve(time, &self.end_traces[range.clone()], &mut self.end_states[range.clone()], &mut self.signals)

@@ -11,7 +11,7 @@
 use super::lumped::{solve_impedance_ends, LumpedIntegrator};
 use crate::multistep::StepWeights;
 
-use super::{Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals};
+use super::{Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals, WarmStart};
 use crate::heart::{Chamber, CoronaryBedSpec};
 
 pub(crate) struct CoronaryBed {
@@ -21,7 +21,7 @@ pub(crate) struct CoronaryBed {
     derivatives: [f64; 8],
     integrator: LumpedIntegrator,
     intramyocardial: [f64; 3],
-    last_wave_speeds: [Option<f64>; 2],
+    warm_starts: [WarmStart; 2],
     diagnostics: CouplingDiagnostics,
 }
 
@@ -40,7 +40,7 @@ impl CoronaryBed {
             derivatives: [0.0; 8],
             integrator: LumpedIntegrator::default(),
             intramyocardial: [0.0; 3],
-            last_wave_speeds: [None; 2],
+            warm_starts: [WarmStart::default(); 2],
             diagnostics: CouplingDiagnostics::default(),
         }
     }
@@ -70,7 +70,7 @@ impl Coupling for CoronaryBed {
             (self.spec.arterial_impedance_pa_s_m3, self.states[0]),
             (self.spec.venous_impedance_pa_s_m3, self.states[7]),
         ];
-        solve_impedance_ends(ends, states, conditions, &mut self.last_wave_speeds, &mut self.diagnostics)
+        solve_impedance_ends(ends, states, conditions, &mut self.warm_starts, &mut self.diagnostics)
     }
 
     fn advance(&mut self, weights: &StepWeights, ends: &[EndState]) {

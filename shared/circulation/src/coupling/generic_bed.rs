@@ -11,7 +11,7 @@
 use super::lumped::{solve_impedance_ends, LumpedIntegrator};
 use crate::multistep::StepWeights;
 
-use super::{Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals};
+use super::{Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals, WarmStart};
 use crate::heart::GenericBedSpec;
 
 pub(crate) struct GenericBed {
@@ -20,7 +20,7 @@ pub(crate) struct GenericBed {
     pressures: Vec<f64>,
     derivatives: Vec<f64>,
     integrator: LumpedIntegrator,
-    last_wave_speeds: Vec<Option<f64>>,
+    warm_starts: Vec<WarmStart>,
     diagnostics: CouplingDiagnostics,
 }
 
@@ -33,7 +33,7 @@ impl GenericBed {
             pressures,
             derivatives: vec![0.0; n + 1],
             integrator: LumpedIntegrator::default(),
-            last_wave_speeds: vec![None; n + 1],
+            warm_starts: vec![WarmStart::default(); n + 1],
             diagnostics: CouplingDiagnostics::default(),
             spec,
         }
@@ -54,7 +54,7 @@ impl Coupling for GenericBed {
                 if k < n { self.spec.inlets[k].impedance_pa_s_m3 } else { self.spec.venous_impedance_pa_s_m3 };
             (impedance, self.pressures[k])
         });
-        solve_impedance_ends(ends, states, conditions, &mut self.last_wave_speeds, &mut self.diagnostics)
+        solve_impedance_ends(ends, states, conditions, &mut self.warm_starts, &mut self.diagnostics)
     }
 
     fn advance(&mut self, weights: &StepWeights, states: &[EndState]) {

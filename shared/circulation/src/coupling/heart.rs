@@ -23,8 +23,8 @@
 use crate::multistep::StepWeights;
 
 use super::{
-    Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, HeartSignals, Signals, NEWTON_MAX_ITERATIONS,
-    NEWTON_TOLERANCE,
+    Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, HeartSignals, Signals, WarmStart,
+    NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE,
 };
 use crate::heart::{Chamber, FreeWallElastance, HeartSpec, ValveState};
 
@@ -43,7 +43,7 @@ pub(crate) struct Heart {
     tricuspid: ValveState,
     density: f64,
     /// Warm starts: the outflow tracts' wave speeds and the atria's pressures.
-    last_tract_wave_speed: [Option<f64>; 2],
+    last_tract_wave_speed: [WarmStart; 2],
     diagnostics: CouplingDiagnostics,
 }
 
@@ -87,7 +87,7 @@ impl Heart {
             mitral: ValveState::CLOSED,
             tricuspid: ValveState::CLOSED,
             density,
-            last_tract_wave_speed: [None; 2],
+            last_tract_wave_speed: [WarmStart::default(); 2],
             diagnostics: CouplingDiagnostics::default(),
             spec,
         };
@@ -132,7 +132,7 @@ impl Heart {
         let tube = &tract.law;
         let reference = *tube.reference();
         let density = self.density;
-        let mut c = self.last_tract_wave_speed[slot].unwrap_or(reference.wave_speed_m_s);
+        let mut c = self.last_tract_wave_speed[slot].guess().unwrap_or(reference.wave_speed_m_s);
         let scale = density * reference.wave_speed_m_s * reference.wave_speed_m_s;
         for iteration in 1..=NEWTON_MAX_ITERATIONS {
             let area = tube.area_at_wave_speed(c);
@@ -148,7 +148,7 @@ impl Heart {
                 });
             }
             if g.abs() <= NEWTON_TOLERANCE * scale {
-                self.last_tract_wave_speed[slot] = Some(c);
+                self.last_tract_wave_speed[slot].record(c);
                 self.diagnostics.newton_iterations += iteration as u64;
                 return Ok((EndState { area, outward_velocity: v }, p_chamber, outflow));
             }

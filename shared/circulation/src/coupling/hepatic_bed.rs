@@ -7,7 +7,7 @@
 use super::lumped::{solve_impedance_ends, LumpedIntegrator};
 use crate::multistep::StepWeights;
 
-use super::{Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals};
+use super::{Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals, WarmStart};
 use crate::heart::HepaticBedSpec;
 
 pub(crate) struct HepaticBed {
@@ -16,7 +16,7 @@ pub(crate) struct HepaticBed {
     pressures: Vec<f64>,
     derivatives: Vec<f64>,
     integrator: LumpedIntegrator,
-    last_wave_speeds: Vec<Option<f64>>,
+    warm_starts: Vec<WarmStart>,
     diagnostics: CouplingDiagnostics,
 }
 
@@ -30,7 +30,7 @@ impl HepaticBed {
             pressures,
             derivatives: vec![0.0; n + 2],
             integrator: LumpedIntegrator::default(),
-            last_wave_speeds: vec![None; n + 1],
+            warm_starts: vec![WarmStart::default(); n + 1],
             diagnostics: CouplingDiagnostics::default(),
             spec,
         }
@@ -53,7 +53,7 @@ impl Coupling for HepaticBed {
                 (self.spec.venous_impedance_pa_s_m3, self.pressures[n + 1])
             }
         });
-        solve_impedance_ends(ends, states, conditions, &mut self.last_wave_speeds, &mut self.diagnostics)
+        solve_impedance_ends(ends, states, conditions, &mut self.warm_starts, &mut self.diagnostics)
     }
 
     fn advance(&mut self, weights: &StepWeights, states: &[EndState]) {

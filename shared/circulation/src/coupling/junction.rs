@@ -46,6 +46,10 @@ pub(crate) struct Junction {
     scratch: Vec<EndResidual>,
     /// The warm start of the current solve, kept for the choked fallback.
     warm_start: Vec<f64>,
+    /// The solution of the solve before the last (the last is `wave_speeds`), once
+    /// `solutions ≥ 2`: the warm start is extrapolated linearly from the two.
+    previous_wave_speeds: Vec<f64>,
+    solutions: u64,
 }
 
 impl Junction {
@@ -58,6 +62,8 @@ impl Junction {
             diagnostics: CouplingDiagnostics::default(),
             scratch: vec![EndResidual::default(); ends],
             warm_start: vec![0.0; ends],
+            previous_wave_speeds: vec![0.0; ends],
+            solutions: 0,
         }
     }
 
@@ -197,6 +203,17 @@ impl Junction {
             self.inverse_pressure_scale = 1.0 / (ends[0].law.density_kg_m3() * c0 * c0);
             self.started = true;
         }
+        // The warm start: the last solution extrapolated along the last change (the solution
+        // moves smoothly from step to step), where that keeps every wave speed positive.
+        let extrapolate = self.solutions >= 2
+            && self.wave_speeds.iter().zip(&self.previous_wave_speeds).all(|(c, p)| 2.0 * c - p > 0.5 * c);
+        for (c, p) in self.wave_speeds.iter_mut().zip(self.previous_wave_speeds.iter_mut()) {
+            let last = *c;
+            if extrapolate {
+                *c = 2.0 * last - *p;
+            }
+            *p = last;
+        }
         self.warm_start.copy_from_slice(&self.wave_speeds);
         let iterations = match self.iterate(ends, source, None) {
             Ok(iterations) => iterations,
@@ -208,6 +225,7 @@ impl Junction {
                 None => return Err(failure),
             },
         };
+        self.solutions += 1;
         self.diagnostics.newton_iterations += iterations as u64;
         self.diagnostics.solves += 1;
         let mut net = source;

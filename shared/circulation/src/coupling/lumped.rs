@@ -3,7 +3,7 @@
 
 use crate::multistep::StepWeights;
 
-use super::{newton_on_wave_speed, CouplingDiagnostics, CouplingFailure, EndState, EndTrace};
+use super::{newton_on_wave_speed, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, WarmStart};
 
 /// The state at a segment end joined through an impedance Z to a compartment at pressure
 /// p_c: Z·(A v) = p(c) − p_c, A v the flow out of the segment (negative into a vein). Newton in
@@ -28,17 +28,17 @@ pub(crate) fn impedance_end(
 }
 
 /// Solves every end of a bed through its (impedance, compartment pressure), warm-started from
-/// `last_wave_speeds`, counting the work in `diagnostics`.
+/// `warm_starts`, counting the work in `diagnostics`.
 pub(crate) fn solve_impedance_ends(
     ends: &[EndTrace],
     states: &mut [EndState],
     conditions: impl IntoIterator<Item = (f64, f64)>,
-    last_wave_speeds: &mut [Option<f64>],
+    warm_starts: &mut [WarmStart],
     diagnostics: &mut CouplingDiagnostics,
 ) -> Result<(), CouplingFailure> {
     for (k, (impedance, pressure)) in conditions.into_iter().enumerate() {
-        let (state, c, iterations) = impedance_end(&ends[k], impedance, pressure, last_wave_speeds[k])?;
-        last_wave_speeds[k] = Some(c);
+        let (state, c, iterations) = impedance_end(&ends[k], impedance, pressure, warm_starts[k].guess())?;
+        warm_starts[k].record(c);
         diagnostics.newton_iterations += iterations as u64;
         states[k] = state;
     }

@@ -148,6 +148,29 @@ pub(crate) trait Coupling: Send {
     fn lumped_values(&self, _out: &mut Vec<(&'static str, f64)>) {}
 }
 
+/// The warm start of a scalar Newton solve from one step to the next: the last solution
+/// extrapolated linearly along the last change (the solution moves smoothly from step to step),
+/// or the last alone where the extrapolation would fall below half of it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct WarmStart {
+    last: Option<f64>,
+    before: Option<f64>,
+}
+
+impl WarmStart {
+    pub fn guess(&self) -> Option<f64> {
+        match (self.last, self.before) {
+            (Some(last), Some(before)) if 2.0 * last - before > 0.5 * last => Some(2.0 * last - before),
+            (last, _) => last,
+        }
+    }
+
+    pub fn record(&mut self, solution: f64) {
+        self.before = self.last;
+        self.last = Some(solution);
+    }
+}
+
 /// Scaled residual below which a coupling's Newton iteration has converged. Residuals are
 /// scaled by A0·c0 for flows and ρc0² for pressures, so this is far below anything physical and
 /// only a few hundred ulps above round-off.

@@ -8,7 +8,9 @@
 //! Ends: [upstream outlet, downstream inlets…].
 
 use super::junction::Junction;
-use super::{newton_on_wave_speed, Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals};
+use super::{
+    newton_on_wave_speed, Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals, WarmStart,
+};
 use crate::heart::{ValveSpec, ValveState};
 use crate::multistep::StepWeights;
 
@@ -17,7 +19,7 @@ pub(crate) struct SegmentValve {
     state: ValveState,
     density: f64,
     pressure_difference: f64,
-    last_upstream_wave_speed: Option<f64>,
+    last_upstream_wave_speed: WarmStart,
     node: Junction,
     diagnostics: CouplingDiagnostics,
 }
@@ -29,7 +31,7 @@ impl SegmentValve {
             state: ValveState::CLOSED,
             density,
             pressure_difference: 0.0,
-            last_upstream_wave_speed: None,
+            last_upstream_wave_speed: WarmStart::default(),
             node: Junction::new(downstream_ends),
             diagnostics: CouplingDiagnostics::default(),
         }
@@ -48,13 +50,13 @@ impl Coupling for SegmentValve {
         let upstream = &ends[0];
         let law = upstream.law;
         let reference = *law.reference();
-        let guess = self.last_upstream_wave_speed.unwrap_or(reference.wave_speed_m_s);
+        let guess = self.last_upstream_wave_speed.guess().unwrap_or(reference.wave_speed_m_s);
         let (c, iterations) = newton_on_wave_speed(guess, reference.area_m2 * reference.wave_speed_m_s, |c| {
             let area = law.area_at_wave_speed(c);
             let v = upstream.outgoing - law.characteristic_integral_at_wave_speed(c);
             (area * v - q, law.four_over_b() * area / c * (v - c))
         })?;
-        self.last_upstream_wave_speed = Some(c);
+        self.last_upstream_wave_speed.record(c);
         self.diagnostics.newton_iterations += iterations as u64;
         states[0] = EndState::at_wave_speed(upstream, c);
         self.node.solve_with_source(&ends[1..], &mut states[1..], q)?;
