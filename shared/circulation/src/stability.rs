@@ -81,14 +81,31 @@ pub struct TimeStepPlan {
     pub time_step_s: f64,
     /// Per segment, in the network's order: a power of two.
     pub substeps: Vec<u32>,
-    /// Element-steps per simulated second, the plan's cost measure.
+    /// Element-steps per simulated second.
     pub element_steps_per_s: f64,
+    /// Segment-steps per simulated second.
+    pub segment_steps_per_s: f64,
+}
+
+/// What one segment-step costs beyond its elements, in element-steps: the segment's passes,
+/// its ends' characteristics and its share of the coupling solves. Fitted to the whole
+/// circulation's time per network step over five plans of fast-train (22 ns per element-step,
+/// 391 ns per segment-step, BENCHMARKS.md); element-steps alone mispredicted the cheapest
+/// plan by 9 %.
+pub const SEGMENT_STEP_COST: f64 = 18.0;
+
+impl TimeStepPlan {
+    /// The plan's cost: element-steps per simulated second plus [`SEGMENT_STEP_COST`] per
+    /// segment-step.
+    pub fn cost(&self) -> f64 {
+        self.element_steps_per_s + SEGMENT_STEP_COST * self.segment_steps_per_s
+    }
 }
 
 /// The cheapest plan with a network step of at most `largest_step_s` and at most
 /// `max_substeps` substeps in any segment (a power of two; 1 plans one step for all). The
-/// candidates are every segment's stable step times a power of two; the cost is the element
-/// steps per simulated second. `None` if `largest_step_s` is not positive.
+/// candidates are every segment's stable step times a power of two; the cost is
+/// [`TimeStepPlan::cost`]. `None` if `largest_step_s` is not positive.
 pub fn plan_time_steps(
     network: &Network,
     bounds: &StabilityBounds,
@@ -101,13 +118,26 @@ pub fn plan_time_steps(
     }
     let stable = segment_stable_time_steps(network, bounds, scheme);
     let plan_for = |step: f64| {
-        let substeps: Vec<u32> = stable.iter().map(|&s| substeps_for(step, s)).collect();
+        let mut step = step;
+        let mut substeps: Vec<u32> = stable.iter().map(|&s| substeps_for(step, s)).collect();
+        // The same plan with every count halved and half the step, while all are even: the
+        // network step is that of the slowest segment.
+        while substeps.iter().all(|&r| r % 2 == 0) {
+            substeps.iter_mut().for_each(|r| *r /= 2);
+            step *= 0.5;
+        }
         if substeps.iter().any(|&r| r > max_substeps.max(1)) {
             return None;
         }
         let work: f64 =
             network.segments.iter().zip(&substeps).map(|(s, &r)| (s.elements as u64 * r as u64) as f64).sum();
-        Some(TimeStepPlan { time_step_s: step, substeps, element_steps_per_s: work / step })
+        let segment_steps: f64 = substeps.iter().map(|&r| r as f64).sum();
+        Some(TimeStepPlan {
+            time_step_s: step,
+            element_steps_per_s: work / step,
+            segment_steps_per_s: segment_steps / step,
+            substeps,
+        })
     };
     let mut candidates = vec![largest_step_s];
     for &s in &stable {
@@ -120,7 +150,8 @@ pub fn plan_time_steps(
             r *= 2;
         }
     }
-    candidates.into_iter().filter_map(plan_for).min_by(|a, b| {
-        a.element_steps_per_s.total_cmp(&b.element_steps_per_s).then(b.time_step_s.total_cmp(&a.time_step_s))
-    })
+    candidates
+        .into_iter()
+        .filter_map(plan_for)
+        .min_by(|a, b| a.cost().total_cmp(&b.cost()).then(b.time_step_s.total_cmp(&a.time_step_s)))
 }
