@@ -4,8 +4,9 @@
 //!
 //! The tolerances are fast mode's accuracy requirement: every PTT, PAT and site difference within
 //! 0.1 ms, DBP and SBP within 0.2 mmHg, SV and aPWV within 0.2 %, the same acceptance decision
-//! and the same failing criteria. Writes `DIR/reference/` and `DIR/candidate/` (each a
-//! `worker simulate` directory) and `DIR/comparison.csv`
+//! and the same failing criteria. Writes `DIR/reference/` (unless `--reference-dir` names a
+//! finished `worker simulate` run of the subject) and `DIR/candidate/` (each a `worker simulate`
+//! directory) and `DIR/comparison.csv`
 //! (`quantity,reference,candidate,difference,tolerance,within`); exits 0 when every check
 //! holds, 2 when one does not.
 
@@ -33,6 +34,10 @@ pub struct CompareArgs {
     /// A fixed time step for the reference instead of its preset's (paper presets only)
     #[arg(long)]
     reference_time_step: Option<f64>,
+    /// Use this `worker simulate --out` directory of the same subject as the reference instead of
+    /// running it (a paper-preset reference takes minutes; run it once, compare many candidates)
+    #[arg(long, conflicts_with = "reference_time_step")]
+    reference_dir: Option<PathBuf>,
     /// The preset to check against it
     #[arg(long, value_enum, default_value = "fast-train")]
     candidate: PresetChoice,
@@ -101,7 +106,30 @@ pub fn run(args: CompareArgs) -> Result<ExitCode, String> {
     let candidate =
         run_settings(args.candidate.0, args.candidate_time_step).map_err(|e| format!("--candidate-time-step: {e}"))?;
     let mut summaries = Vec::new();
+    if let Some(dir) = &args.reference_dir {
+        let summary = read_summary(&dir.join("summary.json"))?;
+        let stored = summary.get("discretization").and_then(Value::as_str).unwrap_or("");
+        if stored != args.reference.0.name() {
+            return Err(format!(
+                "--reference-dir {}: its summary.json was made with {stored:?}, not --reference {}",
+                dir.display(),
+                args.reference.0
+            ));
+        }
+        let beats = summary.get("beats").and_then(Value::as_u64);
+        if beats != Some(subject.beats.len() as u64) {
+            return Err(format!(
+                "--reference-dir {}: its run had {beats:?} beats, the subject has {}",
+                dir.display(),
+                subject.beats.len()
+            ));
+        }
+        summaries.push(summary);
+    }
     for (role, settings) in [("reference", &reference), ("candidate", &candidate)] {
+        if role == "reference" && args.reference_dir.is_some() {
+            continue;
+        }
         let dir = args.out.join(role);
         let label = format!("{role} {}", settings.preset);
         let (_, wall_time) = simulate_into(&subject, settings, &label, &dir)?;
@@ -283,6 +311,32 @@ mod tests {
         assert_eq!(row(&rows, "acceptance.reflection_coefficient").within, None);
         let difference = row(&rows, "timings.LCA.ptt_ff_ms").difference.unwrap();
         assert!((difference - 0.09).abs() < 1e-12);
+    }
+
+    /// fast-train against paper-train at Δt 10⁻⁵ s (≈ 3·10⁻³ ms from the paper's 2·10⁻⁶ s for the
+    /// baseline) on the baseline subject: every check within fast mode's tolerances. About 90 s
+    /// optimised; the study over sampled subjects is in BENCHMARKS.md.
+    #[test]
+    fn fast_train_stands_in_for_paper_train_on_the_baseline() {
+        if std::env::var_os("RUN_SLOW_TESTS").is_none_or(|v| v == "0") {
+            eprintln!("skipped: set RUN_SLOW_TESTS=1 to run the baseline at two presets");
+            return;
+        }
+        let subject = anatomy::Subject::baseline();
+        let dir = std::env::temp_dir().join(format!("pulsefarm-compare-{}", std::process::id()));
+        let reference = run_settings(simulate::Preset::PaperTrain, Some(1e-5)).unwrap();
+        let candidate = run_settings(simulate::Preset::FastTrain, None).unwrap();
+        simulate_into(&subject, &reference, "reference", &dir.join("reference")).unwrap();
+        simulate_into(&subject, &candidate, "candidate", &dir.join("candidate")).unwrap();
+        let rows = compare(
+            &read_summary(&dir.join("reference/summary.json")).unwrap(),
+            &read_summary(&dir.join("candidate/summary.json")).unwrap(),
+        );
+        let _ = fs::remove_dir_all(&dir);
+        let outside: Vec<&Row> = rows.iter().filter(|r| r.within == Some(false)).collect();
+        assert!(outside.is_empty(), "outside fast mode's tolerances: {outside:#?}");
+        let timings = rows.iter().filter(|r| r.quantity.starts_with("timings.")).count();
+        assert_eq!(timings, 6 * 8, "every site's eight timings are compared");
     }
 
     #[test]

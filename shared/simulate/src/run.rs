@@ -4,7 +4,7 @@
 use anatomy::{adult_circulation, Subject, Tables};
 use circulation::{
     plan_time_steps, InvalidNetwork, LocalTimeStepping, Network, ProbePoint, Simulation, SimulationError,
-    SimulationSettings, TimeScheme, TimeStepPlan,
+    SimulationSettings, StabilityBounds, TimeScheme, TimeStepPlan,
 };
 
 use crate::record::{BeatRecord, ChamberRecord, SiteRecord};
@@ -84,10 +84,11 @@ pub fn run_subject(
             Ok(run)
         }
         TimeStepping::PerSubject { bounds, settle, record, max_substeps, retries } => {
-            let local = LocalTimeStepping { bounds, max_substeps };
-            let mut scale = 1.0;
-            let mut first_failure = None;
-            for attempt in 0..=retries {
+            let outcome = with_retries(retries, |scale| {
+                // A retry is more careful everywhere: every segment's stable step (and so every
+                // substep) and both phases' largest steps are scaled by `scale`.
+                let bounds = StabilityBounds { safety_factor: bounds.safety_factor * scale, ..bounds };
+                let local = LocalTimeStepping { bounds, max_substeps: (max_substeps as f64 / scale).min(64.0) as u32 };
                 let settle_plan = plan(&network, &local, &settle, scale)?;
                 let record_plan = plan(&network, &local, &record, scale)?;
                 let simulation = Simulation::new(
@@ -98,29 +99,66 @@ pub fn run_subject(
                 )
                 .map_err(RunError::Simulation)?;
                 let switch = Switch { time_step_s: record_plan.time_step_s, scheme: record.scheme, local };
-                match run_beats(simulation, subject, settings, Some(switch), progress) {
-                    Ok(mut run) => {
-                        run.element_steps_per_s = average_work(subject, &settle_plan, &record_plan);
-                        run.stability_retries = attempt;
-                        run.first_failure = first_failure;
-                        return Ok(run);
-                    }
-                    Err(error @ (SimulationError::NonFinite { .. } | SimulationError::NotConverged { .. }))
-                        if attempt < retries =>
-                    {
-                        first_failure.get_or_insert_with(|| {
-                            format!(
-                                "with network steps of {:.3e} s (settling) and {:.3e} s (recorded): {error}",
-                                settle_plan.time_step_s, record_plan.time_step_s
-                            )
-                        });
-                        scale *= 0.5;
-                    }
-                    Err(error) => return Err(RunError::Simulation(error)),
-                }
-            }
-            unreachable!("the last attempt returns")
+                let mut run = run_beats(simulation, subject, settings, Some(switch), progress).map_err(|error| {
+                    RunError::Simulation(error).describe_steps(settle_plan.time_step_s, record_plan.time_step_s)
+                })?;
+                run.element_steps_per_s = average_work(subject, &settle_plan, &record_plan);
+                Ok(run)
+            })?;
+            let (mut run, attempts, first_failure) = outcome;
+            run.stability_retries = attempts;
+            run.first_failure = first_failure;
+            Ok(run)
         }
+    }
+}
+
+/// Runs `attempt(scale)` with scale 1, ½, ¼, … until it succeeds or fails for a reason that a
+/// smaller step cannot mend, at most `retries` times again: the result, the failed attempts and
+/// the first failure's message.
+fn with_retries<T>(
+    retries: u32,
+    mut attempt: impl FnMut(f64) -> Result<T, RetryableError>,
+) -> Result<(T, u32, Option<String>), RunError> {
+    let mut first_failure = None;
+    let mut scale = 1.0;
+    for failed in 0..=retries {
+        match attempt(scale) {
+            Ok(value) => return Ok((value, failed, first_failure)),
+            Err(RetryableError { error, retryable: true, context }) if failed < retries => {
+                first_failure.get_or_insert_with(|| format!("{context}: {error}"));
+                scale *= 0.5;
+            }
+            Err(RetryableError { error, .. }) => return Err(error),
+        }
+    }
+    unreachable!("the last attempt returns")
+}
+
+/// A failed attempt: whether a smaller step might mend it (a non-finite state or a coupling
+/// that did not converge), and the steps it ran at.
+#[derive(Debug)]
+struct RetryableError {
+    error: RunError,
+    retryable: bool,
+    context: String,
+}
+
+impl From<RunError> for RetryableError {
+    fn from(error: RunError) -> Self {
+        RetryableError { error, retryable: false, context: String::new() }
+    }
+}
+
+impl RunError {
+    fn describe_steps(self, settle_step_s: f64, record_step_s: f64) -> RetryableError {
+        let retryable = matches!(
+            self,
+            RunError::Simulation(SimulationError::NonFinite { .. } | SimulationError::NotConverged { .. })
+        );
+        let context =
+            format!("with network steps of {settle_step_s:.3e} s (settling) and {record_step_s:.3e} s (recorded)");
+        RetryableError { error: self, retryable, context }
     }
 }
 
@@ -361,4 +399,73 @@ fn run_beats(
         stability_retries: 0,
         first_failure: None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn failure(retryable: bool) -> RetryableError {
+        RetryableError {
+            error: RunError::Simulation(SimulationError::NonFinite { time_s: 0.1, segment: "s".into() }),
+            retryable,
+            context: "at a step".into(),
+        }
+    }
+
+    #[test]
+    fn a_failed_run_is_run_again_at_half_the_scale_and_the_first_failure_is_kept() {
+        let mut scales = Vec::new();
+        let (value, failed, first) = with_retries(3, |scale| {
+            scales.push(scale);
+            if scale > 0.3 {
+                Err(failure(true))
+            } else {
+                Ok(scale)
+            }
+        })
+        .unwrap();
+        assert_eq!((value, failed, scales), (0.25, 2, vec![1.0, 0.5, 0.25]));
+        assert!(first.unwrap().starts_with("at a step: the solution became non-finite"));
+    }
+
+    #[test]
+    fn retries_stop_at_their_limit_and_at_a_failure_a_smaller_step_cannot_mend() {
+        let mut calls = 0;
+        assert!(with_retries(2, |_| -> Result<(), _> {
+            calls += 1;
+            Err(failure(true))
+        })
+        .is_err());
+        assert_eq!(calls, 3);
+        calls = 0;
+        assert!(with_retries(2, |_| -> Result<(), _> {
+            calls += 1;
+            Err(failure(false))
+        })
+        .is_err());
+        assert_eq!(calls, 1);
+    }
+
+    #[test]
+    fn the_ring_interpolates_a_cubic_exactly_between_unevenly_spaced_steps() {
+        let f = |t: f64| 2.0 - 3.0 * t + 0.5 * t * t - 4.0 * t * t * t;
+        let mut ring = SnapshotRing::default();
+        for t in [0.0, 0.13, 0.2, 0.41] {
+            ring.push(t, |values| {
+                values.clear();
+                values.push(f(t));
+            });
+        }
+        assert!(ring.is_full());
+        for t in [0.05, 0.15, 0.3, 0.4] {
+            assert!((ring.at(0, t) - f(t)).abs() < 1e-13, "at {t}");
+        }
+        // A fifth snapshot drops the first.
+        ring.push(0.5, |values| {
+            values.clear();
+            values.push(f(0.5));
+        });
+        assert_eq!(ring.times, vec![0.13, 0.2, 0.41, 0.5]);
+    }
 }

@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""Summarise `worker compare` runs: the distribution of the differences over subjects.
+
+Usage: summarise.py DIR [DIR ...]   (each DIR holds comparison.csv, as `worker compare --out DIR`
+writes it, and candidate/summary.json). Prints Markdown: per check group, the number of
+quantities, the largest, 95th-percentile and median |difference| and how many are outside the
+tolerance; then one line per subject with its worst timing difference, aortic β, HR and the
+candidate's network step. Standard library only.
+"""
+
+import csv
+import json
+import statistics
+import sys
+from pathlib import Path
+
+GROUPS = [
+    ("PTT, PAT and site differences (ms)", lambda q: q.startswith("timings.") or q.startswith("differences.")),
+    ("DBP (mmHg)", lambda q: q == "targets.dbp_mmhg"),
+    ("SBP (mmHg)", lambda q: q == "targets.sbp_mmhg"),
+    ("SV (relative)", lambda q: q == "targets.sv_ml"),
+    ("aPWV (relative)", lambda q: q == "targets.apwv_m_s"),
+    ("acceptance (equal)", lambda q: q.startswith("acceptance.") and q != "acceptance.reflection_coefficient"),
+]
+
+
+def rows(directory):
+    with open(Path(directory) / "comparison.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def magnitude(row, relative):
+    if not row["difference"]:
+        return None
+    d = abs(float(row["difference"]))
+    return d / abs(float(row["reference"])) if relative else d
+
+
+def percentile(values, p):
+    values = sorted(values)
+    return values[min(len(values) - 1, int(round(p * (len(values) - 1))))]
+
+
+def main(directories):
+    table = {name: [] for name, _ in GROUPS}
+    outside = {name: 0 for name, _ in GROUPS}
+    mismatches = []
+    per_subject = []
+    for directory in directories:
+        subject_rows = rows(directory)
+        worst = (0.0, "")
+        for row in subject_rows:
+            for name, member in GROUPS:
+                if not member(row["quantity"]):
+                    continue
+                if row["within"] == "false":
+                    outside[name] += 1
+                    if row["difference"] == "":
+                        mismatches.append(f"{directory}: {row['quantity']} {row['reference']} vs {row['candidate']}")
+                value = magnitude(row, "relative" in name)
+                if value is not None:
+                    table[name].append(value)
+                    if name.startswith("PTT") and value > worst[0]:
+                        worst = (value, row["quantity"])
+        summary = json.loads((Path(directory) / "candidate" / "summary.json").read_text())
+        per_subject.append((directory, worst, summary))
+    print("| check | quantities | max | 95th percentile | median | outside tolerance |")
+    print("|---|---|---|---|---|---|")
+    for name, _ in GROUPS:
+        values = table[name]
+        if not values:
+            print(f"| {name} | 0 | | | | {outside[name]} |")
+            continue
+        print(
+            f"| {name} | {len(values)} | {max(values):.3g} | {percentile(values, 0.95):.3g} | "
+            f"{statistics.median(values):.3g} | {outside[name]} |"
+        )
+    print()
+    print("| subject | worst timing difference (ms) | quantity | candidate Δt (s) | retries |")
+    print("|---|---|---|---|---|")
+    for directory, worst, summary in per_subject:
+        print(
+            f"| {Path(directory).name} | {worst[0]:.3f} | {worst[1]} | {summary.get('time_step_s', 0):.3e} | "
+            f"{summary.get('stability_retries', 0)} |"
+        )
+    for line in mismatches:
+        print(f"- not comparable: {line}")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2:
+        sys.exit(__doc__)
+    main(sys.argv[1:])
