@@ -34,8 +34,8 @@ fn main() {
         let network = adult_circulation(&tables, &subject, &settings.mesh).expect("the baseline builds");
         let (time_step, element_steps_per_s, core_s) = match settings.time_stepping {
             TimeStepping::Fixed { time_step_s } => {
-                let mut simulation = Simulation::new(&network, SimulationSettings::new(time_step_s, None))
-                    .expect("valid settings");
+                let mut simulation =
+                    Simulation::new(&network, SimulationSettings::new(time_step_s, None)).expect("valid settings");
                 for _ in 0..(0.1 / time_step_s) as usize {
                     simulation.step().expect("the warm-up runs");
                 }

@@ -18,9 +18,10 @@
 //! problem, whose interface state is the sonic one. So when Newton fails, the junction tries each
 //! end with outflow as *choked*: held at its sonic state c* (v* = c*, on its own outgoing
 //! characteristic), delivering its maximum flow, while the other ends share mass and total
-//! pressure among themselves. The choked solution is accepted only if the choked end's total
-//! pressure is at least the others' (the choke loses energy, never gains it). Mass is conserved
-//! exactly either way.
+//! pressure among themselves; where one choked end is not enough (two narrow feeders, found at
+//! the inferior vena cava's suprahepatic inlet), sets of two and more are tried. A choked solution
+//! is accepted only if every choked end's total pressure is at least the others' (a choke loses
+//! energy, never gains it). Mass is conserved exactly either way.
 
 use super::{
     Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals, NEWTON_MAX_ITERATIONS,
@@ -46,6 +47,8 @@ pub(crate) struct Junction {
     scratch: Vec<EndResidual>,
     /// The warm start of the current solve, kept for the choked fallback.
     warm_start: Vec<f64>,
+    /// The wave speeds before the current Newton step (for halving it).
+    before_step: Vec<f64>,
     /// The solution of the solve before the last (the last is `wave_speeds`), once
     /// `solutions ≥ 2`: the warm start is extrapolated linearly from the two.
     previous_wave_speeds: Vec<f64>,
@@ -62,6 +65,7 @@ impl Junction {
             diagnostics: CouplingDiagnostics::default(),
             scratch: vec![EndResidual::default(); ends],
             warm_start: vec![0.0; ends],
+            before_step: vec![0.0; ends],
             previous_wave_speeds: vec![0.0; ends],
             solutions: 0,
         }
@@ -69,8 +73,8 @@ impl Junction {
 
     /// Evaluates every end at the current wave speeds; returns the scaled residual of
     /// Σ m_k + source = 0 (a valve delivering `source` into the node) and of the total pressures
-    /// of the ends other than `choked`.
-    fn evaluate(&mut self, ends: &[EndTrace], density: f64, source: f64, choked: Option<usize>) -> f64 {
+    /// of the ends not in the `choked` set (a bit per end).
+    fn evaluate(&mut self, ends: &[EndTrace], density: f64, source: f64, choked: u32) -> f64 {
         for ((slot, end), &c) in self.scratch.iter_mut().zip(ends).zip(&self.wave_speeds) {
             let law = &end.law;
             let area = law.area_at_wave_speed(c);
@@ -88,16 +92,16 @@ impl Junction {
         let h0 = self.scratch[pivot].total_pressure;
         for (k, slot) in self.scratch.iter().enumerate() {
             mass += slot.mass;
-            if Some(k) != choked {
+            if !is_choked(choked, k) {
                 pressure_mismatch = pressure_mismatch.max((slot.total_pressure - h0).abs());
             }
         }
         (mass.abs() * self.inverse_flow_scale).max(pressure_mismatch * self.inverse_pressure_scale)
     }
 
-    /// One Newton step of the arrowhead system over the ends other than `choked` (whose flow
-    /// counts as a source); false if it is singular.
-    fn newton_step(&mut self, source: f64, choked: Option<usize>) -> bool {
+    /// One Newton step of the arrowhead system over the free ends (the choked ones' flows count
+    /// as sources); false if it is singular.
+    fn newton_step(&mut self, source: f64, choked: u32) -> bool {
         let pivot = pivot_end(choked);
         let first = self.scratch[pivot];
         let mut mass = source;
@@ -105,7 +109,7 @@ impl Junction {
         let mut right_side = 0.0;
         for (k, r) in self.scratch.iter().enumerate() {
             mass += r.mass;
-            if k == pivot || Some(k) == choked {
+            if k == pivot || is_choked(choked, k) {
                 continue;
             }
             coefficient += first.dtotal_pressure * r.dmass / r.dtotal_pressure;
@@ -118,7 +122,7 @@ impl Junction {
         for (k, (c, r)) in self.wave_speeds.iter_mut().zip(&self.scratch).enumerate() {
             let step = if k == pivot {
                 step0
-            } else if Some(k) == choked {
+            } else if is_choked(choked, k) {
                 continue;
             } else {
                 (first.total_pressure - r.total_pressure + first.dtotal_pressure * step0) / r.dtotal_pressure
@@ -130,12 +134,15 @@ impl Junction {
     }
 
     /// Newton from the current wave speeds until converged; the iterations, or why it failed.
-    fn iterate(&mut self, ends: &[EndTrace], source: f64, choked: Option<usize>) -> Result<usize, CouplingFailure> {
+    /// A step that does not reduce the residual is halved (up to eight times) before it is
+    /// taken: near a choke the full step can throw the iterate far off (residuals of 10⁴¹ were
+    /// seen), while converging iterations never trigger it.
+    fn iterate(&mut self, ends: &[EndTrace], source: f64, choked: u32) -> Result<usize, CouplingFailure> {
         let density = ends[0].law.density_kg_m3();
         let mut iterations = 0;
+        let mut residual = self.evaluate(ends, density, source, choked);
         loop {
             iterations += 1;
-            let residual = self.evaluate(ends, density, source, choked);
             if !residual.is_finite() {
                 return Err(CouplingFailure { iterations, residual, reason: "non-finite residual" });
             }
@@ -145,19 +152,32 @@ impl Junction {
             if iterations >= NEWTON_MAX_ITERATIONS {
                 return Err(CouplingFailure { iterations, residual, reason: "Newton did not converge" });
             }
+            self.before_step.copy_from_slice(&self.wave_speeds);
             if !self.newton_step(source, choked) {
                 return Err(CouplingFailure { iterations, residual, reason: "singular Newton step" });
             }
+            let mut next = self.evaluate(ends, density, source, choked);
+            let mut halvings = 0;
+            while !(next < residual) && halvings < 8 {
+                for (c, before) in self.wave_speeds.iter_mut().zip(&self.before_step) {
+                    *c = 0.5 * (*c + before);
+                }
+                next = self.evaluate(ends, density, source, choked);
+                halvings += 1;
+            }
+            residual = next;
         }
     }
 
-    /// After Newton failed: the solution with one end choked at its sonic outflow, from the
-    /// solve's warm start, trying the ends nearest to sonic first. Leaves the wave speeds at the
-    /// accepted solution and returns its iterations; `None` if no end gives a consistent one.
+    /// After Newton failed: the solution with some ends choked at their sonic outflow, from the
+    /// solve's warm start. Sets of one choked end are tried first, nearest to sonic first, then
+    /// of two, and so on, always leaving one end free. Leaves the wave speeds at the accepted
+    /// solution and returns its iterations; `None` if no set gives a consistent one.
     fn solve_choked(&mut self, ends: &[EndTrace], source: f64) -> Option<usize> {
-        if ends.len() < 2 {
+        if ends.len() < 2 || ends.len() > 16 {
             return None;
         }
+        // (closeness to sonic at the warm start, end, sonic wave speed) of the ends with outflow.
         let mut candidates: Vec<(f64, usize, f64)> = Vec::new();
         for (k, (end, &c)) in ends.iter().zip(&self.warm_start).enumerate() {
             let law = &end.law;
@@ -170,14 +190,28 @@ impl Junction {
             }
         }
         candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // Subsets of the candidates by size, then by their members' ranks.
+        let mut subsets: Vec<u32> = (1u32..(1 << candidates.len())).collect();
+        subsets.sort_by_key(|&subset| (subset.count_ones(), subset));
         let slack = NEWTON_TOLERANCE / self.inverse_pressure_scale;
-        for (_, k, sonic) in candidates {
+        for subset in subsets {
+            let mut choked = 0u32;
             self.wave_speeds.copy_from_slice(&self.warm_start);
-            self.wave_speeds[k] = sonic;
-            let Ok(iterations) = self.iterate(ends, source, Some(k)) else { continue };
-            let choked_total_pressure = self.scratch[k].total_pressure;
-            let common_total_pressure = self.scratch[pivot_end(Some(k))].total_pressure;
-            if choked_total_pressure + slack >= common_total_pressure {
+            for (rank, &(_, k, sonic)) in candidates.iter().enumerate() {
+                if subset & (1 << rank) != 0 {
+                    choked |= 1 << k;
+                    self.wave_speeds[k] = sonic;
+                }
+            }
+            if choked.count_ones() as usize >= ends.len() {
+                continue;
+            }
+            let Ok(iterations) = self.iterate(ends, source, choked) else { continue };
+            let common_total_pressure = self.scratch[pivot_end(choked)].total_pressure;
+            let consistent = (0..ends.len())
+                .filter(|&k| is_choked(choked, k))
+                .all(|k| self.scratch[k].total_pressure + slack >= common_total_pressure);
+            if consistent {
                 return Some(iterations);
             }
         }
@@ -215,14 +249,20 @@ impl Junction {
             *p = last;
         }
         self.warm_start.copy_from_slice(&self.wave_speeds);
-        let iterations = match self.iterate(ends, source, None) {
+        let iterations = match self.iterate(ends, source, 0) {
             Ok(iterations) => iterations,
             Err(failure) => match self.solve_choked(ends, source) {
                 Some(choked_iterations) => {
                     self.diagnostics.choked_solves += 1;
                     failure.iterations + choked_iterations
                 }
-                None => return Err(failure),
+                None => {
+                    return Err(CouplingFailure {
+                        reason: "no solution: Newton did not converge, and no set of ends at their sonic outflow \
+                                 (choked flow) is consistent; the flow here is beyond what the 1D model represents",
+                        ..failure
+                    })
+                }
             },
         };
         self.solutions += 1;
@@ -242,13 +282,14 @@ impl Junction {
     }
 }
 
-/// The end whose total pressure the others are compared with: end 0, or end 1 if 0 is choked.
-fn pivot_end(choked: Option<usize>) -> usize {
-    if choked == Some(0) {
-        1
-    } else {
-        0
-    }
+/// Whether end `k` is in the `choked` set.
+fn is_choked(choked: u32, k: usize) -> bool {
+    choked & (1 << k) != 0
+}
+
+/// The end whose total pressure the others are compared with: the first free end.
+fn pivot_end(choked: u32) -> usize {
+    (!choked).trailing_zeros() as usize
 }
 
 impl Coupling for Junction {
@@ -306,7 +347,7 @@ mod tests {
         let mut junction = Junction::new(3);
         let _ = junction.solve_with_source(&ends, &mut [EndState::default(); 3], 0.0);
         junction.wave_speeds = ends.iter().map(|e| e.law.reference().wave_speed_m_s).collect();
-        assert!(junction.iterate(&ends, 0.0, None).is_err(), "the unchoked system should have no solution");
+        assert!(junction.iterate(&ends, 0.0, 0).is_err(), "the unchoked system should have no solution");
 
         let mut states = [EndState::default(); 3];
         let mut junction = Junction::new(3);
@@ -324,6 +365,27 @@ mod tests {
         let common = total_pressure(&ends[1], &states[1]);
         assert!((total_pressure(&ends[2], &states[2]) - common).abs() < 1e-9 * common);
         assert!(total_pressure(&ends[0], &states[0]) >= common - 1e-9);
+    }
+
+    /// The inferior vena cava's suprahepatic inlet of subject 19 of seed 777 at t = 0.699 s
+    /// (Δt 10⁻⁵ s), warm-started where the run had it: the hepatic vein (end 1) at its sonic
+    /// outflow. Newton's full steps threw the iterate to a residual of 10⁴¹ and the run failed.
+    #[test]
+    fn a_junction_next_to_a_choke_is_solved_from_a_far_warm_start() {
+        let ends = [
+            end(2.5250189992835295e-4, 0.8307485127854208, 0.1083986293232087),
+            end(1.1282847468498247e-4, 0.8371251662947663, 0.29715897417224424),
+            end(2.7388016573605726e-4, 0.8303584312581679, -0.7039927473901526),
+        ];
+        let mut junction = Junction::new(3);
+        let _ = junction.solve_with_source(&ends, &mut [EndState::default(); 3], 0.0);
+        junction.wave_speeds = vec![0.8004574352928155, 0.7291319281550576, 0.7727707896894633];
+        junction.solutions = 0;
+        let mut states = [EndState::default(); 3];
+        junction.solve_with_source(&ends, &mut states, 0.0).expect("solved");
+        let net: f64 = states.iter().map(EndState::outflow).sum();
+        let throughput: f64 = states.iter().map(|s| s.outflow().abs()).sum();
+        assert!(net.abs() <= 1e-12 * throughput, "net {net:e} of {throughput:e}");
     }
 
     #[test]
