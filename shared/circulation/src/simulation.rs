@@ -14,7 +14,7 @@ use crate::coupling::{
 use crate::legendre::legendre_values;
 use crate::local_time_stepping::{segment_substeps, EndExchange, LocalTimeStepping};
 use crate::multistep::{StepWeights, TimeScheme};
-use crate::network::{ComponentKind, End, Network, SegmentEnd, SegmentId};
+use crate::network::{ComponentKind, End, Network, SegmentEnd, SegmentId, SegmentSpec};
 use crate::segment::{
     adams_bashforth_update, interface_pass, physical_flux, volume_pass, KernelConstants, SegmentMesh, SegmentState,
     MAX_MODES,
@@ -524,6 +524,56 @@ impl Simulation {
     fn weights(&self, substeps: u32, substep: u32) -> StepWeights {
         let taken = (self.steps - self.origin_steps) * substeps as u64 + (substep / self.stride(substeps)) as u64;
         StepWeights::new(self.time_scheme, self.time_step_s / substeps as f64, taken)
+    }
+
+    /// Goes on from now on `network` — this network with other polynomial orders (the same
+    /// segments, element counts, couplings and fluid) — at another step, scheme and local time
+    /// stepping: the solution is carried over exactly (a Legendre expansion of a lower order is
+    /// one of a higher order with zero trailing modes; trailing modes are dropped going down),
+    /// every coupling keeps its lumped state, and every time integrator restarts with an Euler
+    /// step. Refused, naming what differs, if `network` is not this one remeshed.
+    pub fn remeshed(mut self, network: &Network, settings: SimulationSettings) -> Result<Simulation, SimulationError> {
+        let differs = |message: String| SimulationError::InvalidSettings { message };
+        let same_structure = network.segments.len() == self.network.segments.len()
+            && network.junctions == self.network.junctions
+            && network.boundaries == self.network.boundaries
+            && network.components == self.network.components
+            && network.fluid == self.network.fluid;
+        if !same_structure {
+            return Err(differs("a remeshed network must have the same segments, couplings and fluid".into()));
+        }
+        for (old, new) in self.network.segments.iter().zip(&network.segments) {
+            let remeshed = SegmentSpec { order: old.order, ..new.clone() };
+            if remeshed != *old {
+                return Err(differs(format!("segment {} differs in more than its order", new.name)));
+            }
+        }
+        let mut next = Simulation::new(network, settings)?;
+        for ((state, mesh), (old_state, old_mesh)) in
+            next.states.iter_mut().zip(&next.meshes).zip(self.states.iter().zip(&self.meshes))
+        {
+            let (m, old_m) = (mesh.modes(), old_mesh.modes());
+            for e in 0..mesh.elements {
+                for i in 0..m {
+                    let (area, velocity) = if i < old_m {
+                        (old_state.area[e * old_m + i], old_state.velocity[e * old_m + i])
+                    } else {
+                        (0.0, 0.0)
+                    };
+                    state.area[e * m + i] = area;
+                    state.velocity[e * m + i] = velocity;
+                }
+            }
+        }
+        // The couplings were built in the same order from the same components, boundaries and
+        // junctions: each takes over its counterpart's lumped state.
+        std::mem::swap(&mut next.couplings, &mut self.couplings);
+        next.signals = self.signals;
+        next.origin_time_s = self.time_s();
+        next.steps = self.steps;
+        next.origin_steps = self.steps;
+        next.boundary_inflow_m3 = self.boundary_inflow_m3;
+        Ok(next)
     }
 
     /// Substeps per network step of a segment (1 without local time stepping).

@@ -160,3 +160,52 @@ fn a_step_beyond_the_substep_allowance_is_refused_naming_the_segment() {
         Ok(_) => panic!("a step needing more substeps than allowed was accepted"),
     }
 }
+
+#[test]
+fn a_remeshed_simulation_carries_its_solution_and_lumped_states_over_exactly() {
+    let coarse = {
+        let mut network = network_with_short_segments();
+        for segment in &mut network.segments {
+            segment.order = 1;
+        }
+        network
+    };
+    let fine = network_with_short_segments();
+    let plan = plan_time_steps(&coarse, &BOUNDS, TimeScheme::AdamsBashforth2, 1.0, 16).unwrap();
+    let settings = SimulationSettings::new(plan.time_step_s, None).with_local_time_stepping(local(16));
+    let simulation = run(&coarse, settings, 0.2);
+    let probes: Vec<_> = (0..coarse.segments.len())
+        .flat_map(|i| (0..=4).map(move |k| (circulation::SegmentId(i), k as f64 / 4.0)))
+        .collect();
+    let before: Vec<_> = probes.iter().map(|&(s, x)| simulation.sample(&simulation.probe_point(s, x))).collect();
+    let (volume, lumped, time) = (simulation.segment_volume_m3(), simulation.lumped_volume_m3(), simulation.time_s());
+    let fine_plan = plan_time_steps(&fine, &BOUNDS, TimeScheme::AdamsBashforth3, 1.0, 16).unwrap();
+    let fine_settings = SimulationSettings::new(fine_plan.time_step_s, None)
+        .with_time_scheme(TimeScheme::AdamsBashforth3)
+        .with_local_time_stepping(local(16));
+    let mut remeshed = simulation.remeshed(&fine, fine_settings).unwrap();
+    assert_eq!(remeshed.time_s(), time);
+    assert!((remeshed.segment_volume_m3() - volume).abs() <= 1e-15 * volume);
+    assert_eq!(remeshed.lumped_volume_m3(), lumped);
+    for (&(s, x), b) in probes.iter().zip(&before) {
+        let a = remeshed.sample(&remeshed.probe_point(s, x));
+        assert!(
+            (a.pressure_pa - b.pressure_pa).abs() <= 1e-9 * b.pressure_pa.abs().max(1.0),
+            "{s:?} at {x}: {a:?} vs {b:?}"
+        );
+        assert!((a.velocity_m_s - b.velocity_m_s).abs() <= 1e-12, "{s:?} at {x}");
+    }
+    let initial = remeshed.segment_volume_m3() - remeshed.boundary_inflow_m3();
+    for _ in 0..(0.1 / fine_plan.time_step_s) as u64 {
+        remeshed.step().unwrap();
+    }
+    let balance = remeshed.segment_volume_m3() - remeshed.boundary_inflow_m3() - initial;
+    assert!(balance.abs() <= 1e-12 * volume, "volume balance after the change {:e}", balance / volume);
+    // A network that is not this one remeshed is refused.
+    let other = merging_tree();
+    let simulation = run(&coarse, settings, 0.01);
+    assert!(matches!(
+        simulation.remeshed(&other, SimulationSettings::new(1e-5, None)),
+        Err(SimulationError::InvalidSettings { .. })
+    ));
+}

@@ -89,16 +89,22 @@ pub fn run_subject(
                 // substep) and both phases' largest steps are scaled by `scale`.
                 let bounds = StabilityBounds { safety_factor: bounds.safety_factor * scale, ..bounds };
                 let local = LocalTimeStepping { bounds, max_substeps: (max_substeps as f64 / scale).min(64.0) as u32 };
-                let settle_plan = plan(&network, &local, &settle, scale)?;
+                let settle_network = phase_network(&tables, subject, settings, &settle, &network)?;
+                let settle_plan = plan(&settle_network, &local, &settle, scale)?;
                 let record_plan = plan(&network, &local, &record, scale)?;
                 let simulation = Simulation::new(
-                    &network,
+                    &settle_network,
                     SimulationSettings::new(settle_plan.time_step_s, None)
                         .with_time_scheme(settle.scheme)
                         .with_local_time_stepping(local),
                 )
                 .map_err(RunError::Simulation)?;
-                let switch = Switch { time_step_s: record_plan.time_step_s, scheme: record.scheme, local };
+                let switch = Switch {
+                    time_step_s: record_plan.time_step_s,
+                    scheme: record.scheme,
+                    local,
+                    network: (settle.orders.is_some()).then(|| network.clone()),
+                };
                 let mut run = run_beats(simulation, subject, settings, Some(switch), progress).map_err(|error| {
                     RunError::Simulation(error).describe_steps(settle_plan.time_step_s, record_plan.time_step_s)
                 })?;
@@ -162,6 +168,23 @@ impl RunError {
     }
 }
 
+/// The subject's network in a phase: the run's own, or one with the phase's orders.
+fn phase_network(
+    tables: &Tables,
+    subject: &Subject,
+    settings: &RunSettings,
+    phase: &Phase,
+    own: &Network,
+) -> Result<Network, RunError> {
+    match phase.orders {
+        None => Ok(own.clone()),
+        Some((artery_order, vein_order)) => {
+            let mesh = anatomy::Mesh { artery_order, vein_order, ..settings.mesh };
+            adult_circulation(tables, subject, &mesh).map_err(RunError::Network)
+        }
+    }
+}
+
 /// The cheapest plan of a phase, its largest step scaled by `scale` (retries halve it).
 fn plan(network: &Network, local: &LocalTimeStepping, phase: &Phase, scale: f64) -> Result<TimeStepPlan, RunError> {
     let largest = phase.largest_step_s * scale;
@@ -178,11 +201,13 @@ fn average_work(subject: &Subject, settle: &TimeStepPlan, record: &TimeStepPlan)
 }
 
 /// Where a run changes its time stepping: just before the beat before the last.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 struct Switch {
     time_step_s: f64,
     scheme: TimeScheme,
     local: LocalTimeStepping,
+    /// The network to go on with, if the settling phase ran on other orders.
+    network: Option<Network>,
 }
 
 /// What is recorded at one instant: every site's p, q, A, c, then the chambers' p, V, then the
@@ -328,7 +353,8 @@ fn run_beats(
     // The switch happens at the first network step within 20 ms of the beat before the last,
     // so both recorded beats run at the recording phase's step.
     let switch_at = previous_start - 0.02;
-    let mut snapshot = Snapshot::new(&simulation);
+    // Made when recording starts, after any change of mesh (its probes are the mesh's).
+    let mut snapshot: Option<Snapshot> = None;
     let mut ring = SnapshotRing::default();
     // The window recorded: from a few steps before the first sample to the end.
     let recording_from = previous_start - 0.005;
@@ -357,17 +383,24 @@ fn run_beats(
         }
     };
     while simulation.time_s() < end - 1e-9 * end.max(1.0) {
-        if let Some(change) = switch {
-            if simulation.time_s() + simulation.time_step_s() > switch_at {
-                simulation.change_time_step(change.time_step_s, change.scheme, Some(change.local))?;
-                switch = None;
-                // Snapshots from before the change are at the old spacing; start afresh.
-                ring = SnapshotRing::default();
+        if switch.is_some() && simulation.time_s() + simulation.time_step_s() > switch_at {
+            let change = switch.take().expect("checked");
+            match &change.network {
+                None => simulation.change_time_step(change.time_step_s, change.scheme, Some(change.local))?,
+                Some(network) => {
+                    let settings = SimulationSettings::new(change.time_step_s, None)
+                        .with_time_scheme(change.scheme)
+                        .with_local_time_stepping(change.local);
+                    simulation = simulation.remeshed(network, settings)?;
+                }
             }
+            // Snapshots from before the change are at the old spacing; start afresh.
+            ring = SnapshotRing::default();
         }
         simulation.step()?;
         let now = simulation.time_s();
         if now >= recording_from {
+            let snapshot = snapshot.get_or_insert_with(|| Snapshot::new(&simulation));
             ring.push(now, |values| snapshot.take(&simulation, values));
             // With four snapshots t0 < t1 < t2 < t3, the samples before t2 are interpolated by
             // their cubic (the first four also take those before t1).

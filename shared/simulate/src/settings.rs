@@ -25,13 +25,15 @@ pub const FAST_BOUNDS: StabilityBounds = StabilityBounds { safety_factor: 0.9, .
 /// The fast presets' settling phase (every beat before the last two): AB2, whose Courant limit
 /// is twice AB3's, at the cheapest plan the stability estimate allows (up to 5·10⁻⁴ s). Only the
 /// state it reaches matters: the recorded beats start from it.
-pub const FAST_SETTLE: Phase = Phase { scheme: TimeScheme::AdamsBashforth2, largest_step_s: 5.0e-4 };
+pub const FAST_SETTLE: Phase =
+    Phase { scheme: TimeScheme::AdamsBashforth2, largest_step_s: 5.0e-4, orders: Some((1, 1)) };
 
 /// The fast presets' recorded beats (the last two): AB3 at the cheapest stable plan of at most
 /// the recording interval. AB2 there would need ≤ 3·10⁻⁵ s: its phase error grows as Δt², and at
 /// 5·10⁻⁵ s the upstrokes of a subject at HR 151 arrived up to 0.2 ms early, 0.08 ms for the
 /// baseline; AB3's is smaller by a factor of order ωΔt.
-pub const FAST_RECORD: Phase = Phase { scheme: TimeScheme::AdamsBashforth3, largest_step_s: SAMPLE_INTERVAL_S };
+pub const FAST_RECORD: Phase =
+    Phase { scheme: TimeScheme::AdamsBashforth3, largest_step_s: SAMPLE_INTERVAL_S, orders: None };
 
 /// The most substeps a segment takes within a network step in the fast presets.
 pub const FAST_MAX_SUBSTEPS: u32 = 32;
@@ -122,6 +124,9 @@ pub enum TimeStepping {
 pub struct Phase {
     pub scheme: TimeScheme,
     pub largest_step_s: f64,
+    /// Polynomial orders (arteries, veins) for this phase instead of the preset's (the same
+    /// element counts); the solution is carried over exactly at the change.
+    pub orders: Option<(usize, usize)>,
 }
 
 /// Everything that says how a subject is run.
