@@ -394,8 +394,10 @@ fn run_beats(
                     simulation = simulation.remeshed(network, settings)?;
                 }
             }
-            // Snapshots from before the change are at the old spacing; start afresh.
+            // Snapshots from before the change are at the old spacing (and the probes on the
+            // old mesh); start afresh.
             ring = SnapshotRing::default();
+            snapshot = None;
         }
         simulation.step()?;
         let now = simulation.time_s();
