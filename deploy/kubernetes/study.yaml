@@ -12,6 +12,6 @@ data:
     train_subjects = 20
     test_subjects = 5
     beats = 11
-    train_discretization = "paper-train"
-    test_discretization = "paper-test"
+    train_discretization = "fast-train"
+    test_discretization = "fast-test"
     max_attempts = 3
