@@ -44,6 +44,7 @@ def percentile(values, p):
 def main(directories):
     table = {name: [] for name, _ in GROUPS}
     outside = {name: 0 for name, _ in GROUPS}
+    members = {name: 0 for name, _ in GROUPS}
     mismatches = []
     per_subject = []
     for directory in directories:
@@ -53,6 +54,7 @@ def main(directories):
             for name, member in GROUPS:
                 if not member(row["quantity"]):
                     continue
+                members[name] += 1
                 if row["within"] == "false":
                     outside[name] += 1
                     if row["difference"] == "":
@@ -69,7 +71,7 @@ def main(directories):
     for name, _ in GROUPS:
         values = table[name]
         if not values:
-            print(f"| {name} | 0 | | | | {outside[name]} |")
+            print(f"| {name} | {members[name]} | | | | {outside[name]} |")
             continue
         print(
             f"| {name} | {len(values)} | {max(values):.3g} | {percentile(values, 0.95):.3g} | "

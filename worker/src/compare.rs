@@ -192,11 +192,26 @@ fn text(value: Option<&Value>) -> String {
     }
 }
 
+/// The acceptance reasons as their criteria alone: the details quote values (a PP of 144.6 or
+/// 144.7 mmHg), and the decision is what must agree.
+fn criteria_only(list: &mut [(String, Value)]) {
+    for (key, value) in list.iter_mut() {
+        if key == "acceptance.reasons" {
+            if let Value::Array(reasons) = value {
+                let criteria = reasons.iter().map(|r| r.get("criterion").cloned().unwrap_or(Value::Null)).collect();
+                *value = Value::Array(criteria);
+            }
+        }
+    }
+}
+
 /// Every quantity of either summary, with its difference and check.
 fn compare(reference: &Value, candidate: &Value) -> Vec<Row> {
     let (mut left, mut right) = (Vec::new(), Vec::new());
     leaves(reference, "", &mut left);
     leaves(candidate, "", &mut right);
+    criteria_only(&mut left);
+    criteria_only(&mut right);
     let mut keys: Vec<String> = left.iter().map(|(k, _)| k.clone()).collect();
     for (key, _) in &right {
         if !keys.contains(key) {
@@ -291,7 +306,11 @@ mod tests {
             "sv_ml": sv,
             "timings": {"LCA": {"ptt_ff_ms": ptt, "dat_ms": notch}},
             "targets": {"dbp_mmhg": dbp, "sbp_mmhg": 120.0, "sv_ml": sv, "apwv_m_s": 6.0},
-            "acceptance": {"accepted": accepted, "failing": [], "reflection_coefficient": 0.1},
+            "acceptance": {
+                "accepted": accepted,
+                "reasons": [{"criterion": "brachial_pp_outside_25_100", "detail": format!("PP {:.1} mmHg", 100.0 + dbp)}],
+                "reflection_coefficient": 0.1
+            },
         })
     }
 
@@ -309,6 +328,7 @@ mod tests {
         assert_eq!(row(&rows, "targets.sv_ml").within, Some(true), "0.14 % of SV is within 0.2 %");
         assert_eq!(row(&rows, "sv_ml").within, None, "the summary's own SV is reported, not checked");
         assert_eq!(row(&rows, "acceptance.reflection_coefficient").within, None);
+        assert_eq!(row(&rows, "acceptance.reasons").within, Some(true), "the same criteria, other details");
         let difference = row(&rows, "timings.LCA.ptt_ff_ms").difference.unwrap();
         assert!((difference - 0.09).abs() < 1e-12);
     }
