@@ -79,36 +79,51 @@ pub fn run_subject(
             }
             let simulation =
                 Simulation::new(&network, SimulationSettings::new(time_step_s, None)).map_err(RunError::Simulation)?;
-            let mut run = run_beats(simulation, subject, settings, None, progress).map_err(RunError::Simulation)?;
+            let mut run = run_beats(simulation, subject, settings, Vec::new(), progress).map_err(RunError::Simulation)?;
             run.element_steps_per_s = network.total_elements() as f64 / time_step_s;
             Ok(run)
         }
-        TimeStepping::PerSubject { bounds, settle, record, max_substeps, retries } => {
+        TimeStepping::PerSubject { bounds, settle, previous, record, max_substeps, retries } => {
             let outcome = with_retries(retries, |scale| {
                 // A retry is more careful everywhere: every segment's stable step (and so every
-                // substep) and both phases' largest steps are scaled by `scale`.
+                // substep) and every phase's largest step are scaled by `scale`.
                 let bounds = StabilityBounds { safety_factor: bounds.safety_factor * scale, ..bounds };
                 let local = LocalTimeStepping { bounds, max_substeps: (max_substeps as f64 / scale).min(64.0) as u32 };
                 let settle_network = phase_network(&tables, subject, settings, &settle, &network)?;
-                let settle_plan = plan(&settle_network, &local, &settle, scale)?;
-                let record_plan = plan(&network, &local, &record, scale)?;
+                let plans = [
+                    plan(&settle_network, &local, &settle, scale)?,
+                    plan(&network, &local, &previous, scale)?,
+                    plan(&network, &local, &record, scale)?,
+                ];
                 let simulation = Simulation::new(
                     &settle_network,
-                    SimulationSettings::new(settle_plan.time_step_s, None)
+                    SimulationSettings::new(plans[0].time_step_s, None)
                         .with_time_scheme(settle.scheme)
                         .with_local_time_stepping(local),
                 )
                 .map_err(RunError::Simulation)?;
-                let switch = Switch {
-                    time_step_s: record_plan.time_step_s,
-                    scheme: record.scheme,
-                    local,
-                    network: (settle.orders.is_some()).then(|| network.clone()),
-                };
-                let mut run = run_beats(simulation, subject, settings, Some(switch), progress).map_err(|error| {
-                    RunError::Simulation(error).describe_steps(settle_plan.time_step_s, record_plan.time_step_s)
-                })?;
-                run.element_steps_per_s = average_work(subject, &settle_plan, &record_plan);
+                let onsets = subject.onsets();
+                let (previous_start, last_start) = (onsets[onsets.len() - 2], onsets[onsets.len() - 1]);
+                // Each change happens at the first network step within 20 ms of its beat.
+                let switches = vec![
+                    Switch {
+                        at_s: previous_start - 0.02,
+                        time_step_s: plans[1].time_step_s,
+                        scheme: previous.scheme,
+                        local,
+                        network: settle.orders.is_some().then(|| network.clone()),
+                    },
+                    Switch {
+                        at_s: last_start - 0.02,
+                        time_step_s: plans[2].time_step_s,
+                        scheme: record.scheme,
+                        local,
+                        network: None,
+                    },
+                ];
+                let mut run = run_beats(simulation, subject, settings, switches, progress)
+                    .map_err(|error| RunError::Simulation(error).describe_steps(&plans))?;
+                run.element_steps_per_s = average_work(subject, &plans);
                 Ok(run)
             })?;
             let (mut run, attempts, first_failure) = outcome;
@@ -157,13 +172,15 @@ impl From<RunError> for RetryableError {
 }
 
 impl RunError {
-    fn describe_steps(self, settle_step_s: f64, record_step_s: f64) -> RetryableError {
+    fn describe_steps(self, plans: &[TimeStepPlan; 3]) -> RetryableError {
         let retryable = matches!(
             self,
             RunError::Simulation(SimulationError::NonFinite { .. } | SimulationError::NotConverged { .. })
         );
-        let context =
-            format!("with network steps of {settle_step_s:.3e} s (settling) and {record_step_s:.3e} s (recorded)");
+        let context = format!(
+            "with network steps of {:.3e} s (settling), {:.3e} s (beat before the last) and {:.3e} s (last beat)",
+            plans[0].time_step_s, plans[1].time_step_s, plans[2].time_step_s
+        );
         RetryableError { error: self, retryable, context }
     }
 }
@@ -193,16 +210,19 @@ fn plan(network: &Network, local: &LocalTimeStepping, phase: &Phase, scale: f64)
 }
 
 /// Element-steps per simulated second over the run: each phase's plan weighted by its time.
-fn average_work(subject: &Subject, settle: &TimeStepPlan, record: &TimeStepPlan) -> f64 {
+fn average_work(subject: &Subject, plans: &[TimeStepPlan; 3]) -> f64 {
     let onsets = subject.onsets();
-    let recorded_from = onsets[onsets.len() - 2];
-    let end = onsets[onsets.len() - 1] + subject.beats[subject.beats.len() - 1].duration_s;
-    (settle.element_steps_per_s * recorded_from + record.element_steps_per_s * (end - recorded_from)) / end
+    let (previous_start, last_start) = (onsets[onsets.len() - 2], onsets[onsets.len() - 1]);
+    let end = last_start + subject.beats[subject.beats.len() - 1].duration_s;
+    let spans = [previous_start, last_start - previous_start, end - last_start];
+    plans.iter().zip(spans).map(|(plan, span)| plan.element_steps_per_s * span).sum::<f64>() / end
 }
 
-/// Where a run changes its time stepping: just before the beat before the last.
+/// Where a run changes its time stepping.
 #[derive(Clone, Debug)]
 struct Switch {
+    /// At the first network step that ends after this time.
+    at_s: f64,
     time_step_s: f64,
     scheme: TimeScheme,
     local: LocalTimeStepping,
@@ -321,9 +341,10 @@ fn run_beats(
     mut simulation: Simulation,
     subject: &Subject,
     settings: &RunSettings,
-    mut switch: Option<Switch>,
+    switches: Vec<Switch>,
     progress: &mut dyn FnMut(f64),
 ) -> Result<SubjectRun, SimulationError> {
+    let mut switches = switches.into_iter().peekable();
     let onsets = subject.onsets();
     let last = onsets.len() - 1;
     let (previous_start, last_start) = (onsets[last - 1], onsets[last]);
@@ -350,9 +371,6 @@ fn run_beats(
         }
     };
     let total_samples = samples_previous + samples_last;
-    // The switch happens at the first network step within 20 ms of the beat before the last,
-    // so both recorded beats run at the recording phase's step.
-    let switch_at = previous_start - 0.02;
     // Made when recording starts, after any change of mesh (its probes are the mesh's).
     let mut snapshot: Option<Snapshot> = None;
     let mut ring = SnapshotRing::default();
@@ -383,8 +401,8 @@ fn run_beats(
         }
     };
     while simulation.time_s() < end - 1e-9 * end.max(1.0) {
-        if switch.is_some() && simulation.time_s() + simulation.time_step_s() > switch_at {
-            let change = switch.take().expect("checked");
+        while switches.peek().is_some_and(|s| simulation.time_s() + simulation.time_step_s() > s.at_s) {
+            let change = switches.next().expect("peeked");
             match &change.network {
                 None => simulation.change_time_step(change.time_step_s, change.scheme, Some(change.local))?,
                 Some(network) => {
@@ -394,9 +412,8 @@ fn run_beats(
                     simulation = simulation.remeshed(network, settings)?;
                 }
             }
-            // Snapshots from before the change are at the old spacing (and the probes on the
-            // old mesh); start afresh.
-            ring = SnapshotRing::default();
+            // The snapshots held stay samples of the same solution (the interpolation takes any
+            // spacing); the probes must be the new mesh's.
             snapshot = None;
         }
         simulation.step()?;

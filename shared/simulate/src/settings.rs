@@ -6,10 +6,13 @@
 //!   lengths, one fixed Δt for all (2·10⁻⁶ s, 0.5·10⁻⁶ s).
 //! - `fast-train`, `fast-test`: the same orders and element rule, and Δt chosen per subject from
 //!   its own stability estimate at [`FAST_BOUNDS`] (faster waves in stiffer subjects mean smaller
-//!   steps), with local time stepping, in two phases: the beats before the two recorded ones
-//!   settle the circulation at the cheapest stable AB2 plan ([`FAST_SETTLE`]); the recorded
-//!   beats run at the cheapest stable AB3 plan of at most the recording interval
-//!   ([`FAST_RECORD`]), whose phase error is far below the timings' tolerance.
+//!   steps), with local time stepping, in three phases: the beats before the two recorded ones
+//!   settle the circulation at orders 1/1 and the cheapest stable AB2 plan ([`FAST_SETTLE`]);
+//!   the beat before the last (recorded for the periodicity check, and where the waves settle on
+//!   the preset's mesh) runs at the preset's orders and the cheapest stable AB2 plan
+//!   ([`FAST_PREVIOUS`]); the last beat, the one analysed, at the cheapest stable AB3 plan of at
+//!   most the recording interval ([`FAST_RECORD`]), whose phase error is far below the timings'
+//!   tolerance.
 
 use anatomy::Mesh;
 use circulation::{segment_stable_time_steps, Network, StabilityBounds, TimeScheme};
@@ -22,13 +25,19 @@ pub const STABILITY_LIMIT: StabilityBounds =
 /// The fast presets' bounds: [`STABILITY_LIMIT`] at 90 % of the AB2 limit.
 pub const FAST_BOUNDS: StabilityBounds = StabilityBounds { safety_factor: 0.9, ..STABILITY_LIMIT };
 
-/// The fast presets' settling phase (every beat before the last two): AB2, whose Courant limit
-/// is twice AB3's, at the cheapest plan the stability estimate allows (up to 5·10⁻⁴ s). Only the
-/// state it reaches matters: the recorded beats start from it.
+/// The fast presets' settling phase (every beat before the last two): orders 1/1 and AB2, whose
+/// Courant limit is twice AB3's, at the cheapest plan the stability estimate allows (up to
+/// 5·10⁻⁴ s). Only the state it reaches matters: the recorded beats start from it, and the
+/// lumped states it carries over hardly depend on the orders.
 pub const FAST_SETTLE: Phase =
     Phase { scheme: TimeScheme::AdamsBashforth2, largest_step_s: 5.0e-4, orders: Some((1, 1)) };
 
-/// The fast presets' recorded beats (the last two): AB3 at the cheapest stable plan of at most
+/// The fast presets' beat before the last: the preset's orders, AB2 at the cheapest stable plan.
+/// Its aortic pressure only checks periodicity (to 0.3 %), and the waves of the last beat are
+/// made in the last beat.
+pub const FAST_PREVIOUS: Phase = Phase { scheme: TimeScheme::AdamsBashforth2, largest_step_s: 5.0e-4, orders: None };
+
+/// The fast presets' last beat, the one analysed: AB3 at the cheapest stable plan of at most
 /// the recording interval. AB2 there would need ≤ 3·10⁻⁵ s: its phase error grows as Δt², and at
 /// 5·10⁻⁵ s the upstrokes of a subject at HR 151 arrived up to 0.2 ms early, 0.08 ms for the
 /// baseline; AB3's is smaller by a factor of order ωΔt.
@@ -77,8 +86,8 @@ impl Preset {
         match self {
             Preset::PaperTrain => "the paper's training set: orders 3/2, Δt 2·10⁻⁶ s",
             Preset::PaperTest => "the paper's test set: orders 4/3, Δt 0.5·10⁻⁶ s",
-            Preset::FastTrain => "orders 3/2, Δt per subject with local time stepping (AB2 to settle, AB3 recorded)",
-            Preset::FastTest => "orders 4/3, Δt per subject with local time stepping (AB2 to settle, AB3 recorded)",
+            Preset::FastTrain => "orders 3/2, Δt per subject with local time stepping (AB2 to settle, AB3 for the last beat)",
+            Preset::FastTest => "orders 4/3, Δt per subject with local time stepping (AB2 to settle, AB3 for the last beat)",
         }
     }
 
@@ -87,6 +96,7 @@ impl Preset {
         let per_subject = TimeStepping::PerSubject {
             bounds: FAST_BOUNDS,
             settle: FAST_SETTLE,
+            previous: FAST_PREVIOUS,
             record: FAST_RECORD,
             max_substeps: FAST_MAX_SUBSTEPS,
             retries: FAST_RETRIES,
@@ -114,9 +124,19 @@ pub enum TimeStepping {
     Fixed { time_step_s: f64 },
     /// From the subject's own network: in each phase, the cheapest network step of at most the
     /// phase's largest with local time stepping under `bounds` (at most `max_substeps` per
-    /// segment). A run that fails anyway is run again with both phases' largest steps halved,
+    /// segment). A run that fails anyway is run again with every phase's largest step halved,
     /// up to `retries` times.
-    PerSubject { bounds: StabilityBounds, settle: Phase, record: Phase, max_substeps: u32, retries: u32 },
+    PerSubject {
+        bounds: StabilityBounds,
+        /// Every beat before the beat before the last.
+        settle: Phase,
+        /// The beat before the last (recorded for the periodicity check).
+        previous: Phase,
+        /// The last beat, the one analysed.
+        record: Phase,
+        max_substeps: u32,
+        retries: u32,
+    },
 }
 
 /// The time stepping of one phase of a run.

@@ -1,4 +1,4 @@
-//! The fast presets end to end on a short run of the baseline: the recorded beats run at the
+//! The fast presets end to end on a short run of the baseline: the last beat runs at the
 //! recording phase's plan, local time stepping is in use, blood volume is conserved across the
 //! change of step, and the record is complete.
 
