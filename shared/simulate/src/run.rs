@@ -18,6 +18,9 @@ pub enum RunError {
     Simulation(SimulationError),
     Tables(String),
     Settings(String),
+    /// Every run of a fast preset failed: the last run's error, how many runs there were and the
+    /// steps the last one took.
+    Retried { error: Box<RunError>, runs: u32, context: String },
 }
 
 impl std::fmt::Display for RunError {
@@ -27,6 +30,10 @@ impl std::fmt::Display for RunError {
             RunError::Simulation(e) => write!(f, "{e}"),
             RunError::Tables(e) => write!(f, "the network tables: {e}"),
             RunError::Settings(e) => write!(f, "{e}"),
+            RunError::Retried { error, runs: 1, context } => write!(f, "{error} ({context})"),
+            RunError::Retried { error, runs, context } => {
+                write!(f, "{error} (the last of {runs} runs, each at half the steps of the one before, {context})")
+            }
         }
     }
 }
@@ -150,7 +157,10 @@ fn with_retries<T>(
                 first_failure.get_or_insert_with(|| format!("{context}: {error}"));
                 scale *= 0.5;
             }
-            Err(RetryableError { error, .. }) => return Err(error),
+            Err(RetryableError { error, context, .. }) if context.is_empty() => return Err(error),
+            Err(RetryableError { error, context, .. }) => {
+                return Err(RunError::Retried { error: Box::new(error), runs: failed + 1, context })
+            }
         }
     }
     unreachable!("the last attempt returns")
@@ -484,12 +494,16 @@ mod tests {
     #[test]
     fn retries_stop_at_their_limit_and_at_a_failure_a_smaller_step_cannot_mend() {
         let mut calls = 0;
-        assert!(with_retries(2, |_| -> Result<(), _> {
+        let exhausted = with_retries(2, |_| -> Result<(), _> {
             calls += 1;
             Err(failure(true))
         })
-        .is_err());
+        .unwrap_err()
+        .to_string();
         assert_eq!(calls, 3);
+        // The message says that a smaller step was tried, how often, and the last run's steps.
+        assert!(exhausted.starts_with("the solution became non-finite"), "{exhausted}");
+        assert!(exhausted.contains("the last of 3 runs") && exhausted.ends_with("at a step)"), "{exhausted}");
         calls = 0;
         assert!(with_retries(2, |_| -> Result<(), _> {
             calls += 1;
