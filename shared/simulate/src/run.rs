@@ -109,19 +109,17 @@ pub fn run_subject(
                         .with_local_time_stepping(local),
                 )
                 .map_err(RunError::Simulation)?;
-                let onsets = subject.onsets();
-                let (previous_start, last_start) = (onsets[onsets.len() - 2], onsets[onsets.len() - 1]);
-                // Each change happens at the first network step within 20 ms of its beat.
+                let [previous_from, last_from] = phase_starts(subject, &previous, &record);
                 let switches = vec![
                     Switch {
-                        at_s: previous_start - 0.02,
+                        at_s: previous_from,
                         time_step_s: plans[1].time_step_s,
                         scheme: previous.scheme,
                         local,
                         network: settle.orders.is_some().then(|| network.clone()),
                     },
                     Switch {
-                        at_s: last_start - 0.02,
+                        at_s: last_from,
                         time_step_s: plans[2].time_step_s,
                         scheme: record.scheme,
                         local,
@@ -130,7 +128,7 @@ pub fn run_subject(
                 ];
                 let mut run = run_beats(simulation, subject, settings, switches, progress)
                     .map_err(|error| RunError::Simulation(error).describe_steps(&plans))?;
-                run.element_steps_per_s = average_work(subject, &plans);
+                run.element_steps_per_s = average_work(subject, &plans, [previous_from, last_from]);
                 Ok(run)
             })?;
             let (mut run, attempts, first_failure) = outcome;
@@ -219,12 +217,19 @@ fn plan(network: &Network, local: &LocalTimeStepping, phase: &Phase, scale: f64)
         .ok_or_else(|| RunError::Settings(format!("no time step plan: the largest step {largest} s must be positive")))
 }
 
-/// Element-steps per simulated second over the run: each phase's plan weighted by its time.
-fn average_work(subject: &Subject, plans: &[TimeStepPlan; 3]) -> f64 {
+/// When the second and third phases start: `lead_s` before the beat before the last and before
+/// the last, the third never before the second.
+fn phase_starts(subject: &Subject, previous: &Phase, record: &Phase) -> [f64; 2] {
     let onsets = subject.onsets();
-    let (previous_start, last_start) = (onsets[onsets.len() - 2], onsets[onsets.len() - 1]);
-    let end = last_start + subject.beats[subject.beats.len() - 1].duration_s;
-    let spans = [previous_start, last_start - previous_start, end - last_start];
+    let previous_from = (onsets[onsets.len() - 2] - previous.lead_s).max(0.0);
+    [previous_from, (onsets[onsets.len() - 1] - record.lead_s).max(previous_from)]
+}
+
+/// Element-steps per simulated second over the run: each phase's plan weighted by its time.
+fn average_work(subject: &Subject, plans: &[TimeStepPlan; 3], [previous_from, last_from]: [f64; 2]) -> f64 {
+    let onsets = subject.onsets();
+    let end = onsets[onsets.len() - 1] + subject.beats[subject.beats.len() - 1].duration_s;
+    let spans = [previous_from, last_from - previous_from, end - last_from];
     plans.iter().zip(spans).map(|(plan, span)| plan.element_steps_per_s * span).sum::<f64>() / end
 }
 

@@ -8,11 +8,11 @@
 //!   its own stability estimate at [`FAST_BOUNDS`] (faster waves in stiffer subjects mean smaller
 //!   steps), with local time stepping, in three phases: the beats before the two recorded ones
 //!   settle the circulation at orders 1/1 and the cheapest stable AB2 plan ([`FAST_SETTLE`]);
-//!   the beat before the last (recorded for the periodicity check, and where the waves settle on
-//!   the preset's mesh) runs at the preset's orders and the cheapest stable AB2 plan
-//!   ([`FAST_PREVIOUS`]); the last beat, the one analysed, at the cheapest stable AB3 plan of at
-//!   most the recording interval ([`FAST_RECORD`]), whose phase error is far below the timings'
-//!   tolerance.
+//!   most of the beat before the last (recorded for the periodicity check, and where the waves
+//!   settle on the preset's mesh) runs at the preset's orders and the cheapest stable AB2 plan
+//!   ([`FAST_PREVIOUS`]); from 0.25 s before the last beat, the one analysed, the run goes on at
+//!   the cheapest stable AB3 plan of at most the recording interval ([`FAST_RECORD`]), whose
+//!   phase error is far below the timings' tolerance.
 
 use anatomy::Mesh;
 use circulation::{segment_stable_time_steps, Network, StabilityBounds, TimeScheme};
@@ -30,19 +30,24 @@ pub const FAST_BOUNDS: StabilityBounds = StabilityBounds { safety_factor: 0.9, .
 /// 5·10⁻⁴ s). Only the state it reaches matters: the recorded beats start from it, and the
 /// lumped states it carries over hardly depend on the orders.
 pub const FAST_SETTLE: Phase =
-    Phase { scheme: TimeScheme::AdamsBashforth2, largest_step_s: 5.0e-4, orders: Some((1, 1)) };
+    Phase { scheme: TimeScheme::AdamsBashforth2, largest_step_s: 5.0e-4, orders: Some((1, 1)), lead_s: 0.0 };
 
-/// The fast presets' beat before the last: the preset's orders, AB2 at the cheapest stable plan.
-/// Its aortic pressure only checks periodicity (to 0.3 %), and the waves of the last beat are
-/// made in the last beat.
-pub const FAST_PREVIOUS: Phase = Phase { scheme: TimeScheme::AdamsBashforth2, largest_step_s: 5.0e-4, orders: None };
+/// The fast presets' beat before the last, from 20 ms before its onset: the preset's orders, AB2
+/// at the cheapest stable plan. Its aortic pressure only checks periodicity (to 0.3 %).
+pub const FAST_PREVIOUS: Phase =
+    Phase { scheme: TimeScheme::AdamsBashforth2, largest_step_s: 5.0e-4, orders: None, lead_s: 0.02 };
 
 /// The fast presets' last beat, the one analysed: AB3 at the cheapest stable plan of at most
 /// the recording interval. AB2 there would need ≤ 3·10⁻⁵ s: its phase error grows as Δt², and at
 /// 5·10⁻⁵ s the upstrokes of a subject at HR 151 arrived up to 0.2 ms early, 0.08 ms for the
-/// baseline; AB3's is smaller by a factor of order ωΔt.
+/// baseline; AB3's is smaller by a factor of order ωΔt. It starts 0.25 s before the last
+/// beat's onset: starting it 20 ms before moved the aortic root's foot (the valve opening, every
+/// PTT's reference) of subject 145 of seed 777 by 0.13 ms and a femoral foot of subject 188 by
+/// as much, to 0.16 and 0.12 ms from paper-train's timings; from 0.1 s before they were within
+/// 0.07 ms, from 0.25 s as close as with the whole beat before the last at AB3 (0.044 and
+/// 0.058 ms).
 pub const FAST_RECORD: Phase =
-    Phase { scheme: TimeScheme::AdamsBashforth3, largest_step_s: SAMPLE_INTERVAL_S, orders: None };
+    Phase { scheme: TimeScheme::AdamsBashforth3, largest_step_s: SAMPLE_INTERVAL_S, orders: None, lead_s: 0.25 };
 
 /// The most substeps a segment takes within a network step in the fast presets.
 pub const FAST_MAX_SUBSTEPS: u32 = 32;
@@ -147,6 +152,9 @@ pub struct Phase {
     /// Polynomial orders (arteries, veins) for this phase instead of the preset's (the same
     /// element counts); the solution is carried over exactly at the change.
     pub orders: Option<(usize, usize)>,
+    /// The phase starts at the first network step that ends later than `lead_s` before the
+    /// onset of its first beat (the settling phase starts the run, and ignores it).
+    pub lead_s: f64,
 }
 
 /// Everything that says how a subject is run.
