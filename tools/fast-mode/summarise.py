@@ -4,8 +4,9 @@
 Usage: summarise.py DIR [DIR ...]   (each DIR holds comparison.csv, as `worker compare --out DIR`
 writes it, and candidate/summary.json). Prints Markdown: per check group, the number of
 quantities, the largest, 95th-percentile and median |difference| and how many are outside the
-tolerance; then one line per subject with its worst timing difference, aortic β, HR and the
-candidate's network step. Standard library only.
+tolerance; then one line per subject with its worst timing difference and that quantity, the
+subject's HR and aPWV (its stiffness, as the candidate found it), the candidate's network step,
+retries and wall time. Standard library only.
 """
 
 import csv
@@ -78,12 +79,15 @@ def main(directories):
             f"{statistics.median(values):.3g} | {outside[name]} |"
         )
     print()
-    print("| subject | worst timing difference (ms) | quantity | candidate Δt (s) | retries |")
-    print("|---|---|---|---|---|")
+    print("| subject | worst timing difference (ms) | quantity | HR (bpm) | aPWV (m/s) | candidate Δt (s) | retries | wall (s) |")
+    print("|---|---|---|---|---|---|---|---|")
     for directory, worst, summary in per_subject:
+        apwv = summary.get("targets", {}).get("apwv_m_s", summary.get("apwv_m_s"))
+        apwv = f"{apwv:.2f}" if isinstance(apwv, (int, float)) else ""
         print(
-            f"| {Path(directory).name} | {worst[0]:.3f} | {worst[1]} | {summary.get('time_step_s', 0):.3e} | "
-            f"{summary.get('stability_retries', 0)} |"
+            f"| {Path(directory).name} | {worst[0]:.3f} | {worst[1]} | {summary.get('hr_bpm', 0):.0f} | {apwv} | "
+            f"{summary.get('time_step_s', 0):.3e} | {summary.get('stability_retries', 0)} | "
+            f"{summary.get('wall_time_s', 0):.1f} |"
         )
     for line in mismatches:
         print(f"- not comparable: {line}")
