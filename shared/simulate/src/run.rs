@@ -519,6 +519,22 @@ mod tests {
     }
 
     #[test]
+    fn each_phase_starts_its_lead_before_its_beat_and_never_before_the_one_before() {
+        use crate::settings::{FAST_PREVIOUS, FAST_RECORD};
+        let mut subject = Subject::baseline();
+        let onsets = subject.onsets();
+        let [previous_from, last_from] = phase_starts(&subject, &FAST_PREVIOUS, &FAST_RECORD);
+        assert!((previous_from - (onsets[onsets.len() - 2] - 0.02)).abs() < 1e-12);
+        assert!((last_from - (onsets[onsets.len() - 1] - 0.25)).abs() < 1e-12);
+        // A beat before the last shorter than the leads: the last phase starts with the one
+        // before (both changes at the same step), never before it.
+        let n = subject.beats.len();
+        subject.beats[n - 2].duration_s = 0.2;
+        let [previous_from, last_from] = phase_starts(&subject, &FAST_PREVIOUS, &FAST_RECORD);
+        assert_eq!(last_from, previous_from);
+    }
+
+    #[test]
     fn the_ring_interpolates_a_cubic_exactly_between_unevenly_spaced_steps() {
         let f = |t: f64| 2.0 - 3.0 * t + 0.5 * t * t - 4.0 * t * t * t;
         let mut ring = SnapshotRing::default();
