@@ -20,7 +20,6 @@ pub use record::{BeatRecord, ChamberRecord, SiteRecord};
 pub use run::{run_subject, RunError, SubjectRun};
 pub use settings::{
     Phase, Preset, RunSettings, TimeStepping, FAST_BOUNDS, FAST_MAX_SUBSTEPS, FAST_PREVIOUS, FAST_RECORD, FAST_RETRIES,
-    FAST_SETTLE,
-    SAMPLE_INTERVAL_S, STABILITY_LIMIT,
+    FAST_SETTLE, SAMPLE_INTERVAL_S, STABILITY_LIMIT,
 };
 pub use sites::{Site, SITES};

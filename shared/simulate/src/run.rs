@@ -20,7 +20,11 @@ pub enum RunError {
     Settings(String),
     /// Every run of a fast preset failed: the last run's error, how many runs there were and the
     /// steps the last one took.
-    Retried { error: Box<RunError>, runs: u32, context: String },
+    Retried {
+        error: Box<RunError>,
+        runs: u32,
+        context: String,
+    },
 }
 
 impl std::fmt::Display for RunError {
@@ -86,7 +90,8 @@ pub fn run_subject(
             }
             let simulation =
                 Simulation::new(&network, SimulationSettings::new(time_step_s, None)).map_err(RunError::Simulation)?;
-            let mut run = run_beats(simulation, subject, settings, Vec::new(), progress).map_err(RunError::Simulation)?;
+            let mut run =
+                run_beats(simulation, subject, settings, Vec::new(), progress).map_err(RunError::Simulation)?;
             run.element_steps_per_s = network.total_elements() as f64 / time_step_s;
             Ok(run)
         }

@@ -91,8 +91,12 @@ impl Preset {
         match self {
             Preset::PaperTrain => "the paper's training set: orders 3/2, Δt 2·10⁻⁶ s",
             Preset::PaperTest => "the paper's test set: orders 4/3, Δt 0.5·10⁻⁶ s",
-            Preset::FastTrain => "orders 3/2, Δt per subject with local time stepping (AB2 to settle, AB3 for the last beat)",
-            Preset::FastTest => "orders 4/3, Δt per subject with local time stepping (AB2 to settle, AB3 for the last beat)",
+            Preset::FastTrain => {
+                "orders 3/2, Δt per subject with local time stepping (AB2 to settle, AB3 for the last beat)"
+            }
+            Preset::FastTest => {
+                "orders 4/3, Δt per subject with local time stepping (AB2 to settle, AB3 for the last beat)"
+            }
         }
     }
 
