@@ -47,9 +47,11 @@ pub struct AnalyzeArgs {
     /// The farm database to analyse (read through the export's code, nothing written to it)
     #[arg(long, conflicts_with = "dataset", required_unless_present = "dataset")]
     db: Option<PathBuf>,
-    /// A dataset CSV in the export layout (coordinator export, or another group's)
+    /// A dataset CSV in the export layout (coordinator export, or another group's), plain or
+    /// gzip; repeat it to analyse the chunks of one database as one (refused when they are not
+    /// one study's: another seed, population or code version, or a subject twice)
     #[arg(long)]
-    dataset: Option<PathBuf>,
+    dataset: Vec<PathBuf>,
     /// Output folder: tables, figures, report.html, models/, results.jsonl (the resumable log)
     #[arg(long)]
     out: PathBuf,
@@ -157,10 +159,19 @@ fn evaluation_options(args: &AnalyzeArgs) -> EvaluationOptions {
 
 /// The dataset and where it came from.
 fn load_dataset(args: &AnalyzeArgs) -> Result<(Dataset, String), String> {
-    if let Some(path) = &args.dataset {
-        let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let dataset = Dataset::from_csv(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-        return Ok((dataset, path.display().to_string()));
+    if !args.dataset.is_empty() {
+        let mut parts = Vec::with_capacity(args.dataset.len());
+        for path in &args.dataset {
+            let dataset = coordinator::database::read_dataset(path)?;
+            parts.push((path.display().to_string(), dataset));
+        }
+        let source = parts.iter().map(|(name, _)| name.as_str()).collect::<Vec<_>>().join(", ");
+        let dataset = if parts.len() == 1 {
+            parts.pop().expect("one part").1
+        } else {
+            Dataset::merge(parts).map_err(|e| format!("the datasets cannot be merged: {e}"))?
+        };
+        return Ok((dataset, source));
     }
     let db = args.db.as_ref().expect("clap requires --db or --dataset");
     let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| e.to_string())?;

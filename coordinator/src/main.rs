@@ -4,12 +4,14 @@
 //! subject file (JSON): the same (seed, index) is the same subject on every machine.
 //! `coordinator run study.toml` is the one-command local study (serve, local workers, progress,
 //! final stage). `coordinator serve` serves a study's job queue to workers (docs/farm-api.md); `check` runs
-//! the invariant checker on a database; `export` writes the dataset and the waveforms.
+//! the invariant checker on a database; `export` writes the dataset and the waveforms; `manifest`
+//! publishes chunks of exports as one database.
 //! `coordinator analyze` runs the final stage (tables, figures, report, models) on a dataset CSV
 //! or the farm database; `predict` applies a saved model to measured timings.
 
 mod analyze_command;
 mod calibrate_command;
+mod database_command;
 mod predict_command;
 mod run_command;
 mod serve_command;
@@ -48,6 +50,9 @@ enum Command {
     Check(serve_command::CheckArgs),
     /// Write one row per subject (CSV or Parquet) and the waveforms.
     Export(serve_command::ExportArgs),
+    /// Write (or --check) the manifest of a published database: chunk folders of `export --gzip
+    /// --no-waveforms`, merged and counted, every file with its SHA-256
+    Manifest(database_command::ManifestArgs),
     /// Bring a database written by an older coordinator up to this one's schema.
     Migrate(serve_command::MigrateArgs),
     /// One evaluation of the population's calibration: run a study with knobs set, count its
@@ -94,6 +99,7 @@ fn main() -> ExitCode {
         Command::Serve(args) => serve_command::serve(args),
         Command::Check(args) => serve_command::check(args),
         Command::Export(args) => serve_command::export(args),
+        Command::Manifest(args) => database_command::manifest(args),
         Command::Migrate(args) => serve_command::migrate(args),
         Command::Analyze(args) => analyze_command::analyze(args),
         Command::Calibrate(args) => calibrate_command::calibrate(args),

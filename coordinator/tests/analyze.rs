@@ -132,6 +132,62 @@ fn analyze_refuses_a_bad_dataset_and_unknown_setups() {
     assert!(!out.join("results.jsonl").exists(), "nothing is written for a refused run");
 }
 
+/// `lines` of a dataset (header first) as a chunk with provenance columns appended.
+fn chunk(header: &str, rows: &[&str], seed: &str) -> String {
+    let mut text = format!("{header},seed,population_id,code_version\n");
+    for row in rows {
+        text.push_str(&format!("{row},{seed},0123456789abcdef,0.1.0 (git abcdef0)\n"));
+    }
+    text
+}
+
+fn gzip(text: &str) -> Vec<u8> {
+    use std::io::Write;
+    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    encoder.write_all(text.as_bytes()).unwrap();
+    encoder.finish().unwrap()
+}
+
+/// Chunks of one database (one plain, one gzip) analyse exactly as the whole does; chunks of
+/// another seed, or with a subject twice, are refused naming the files.
+#[test]
+fn analyze_merges_the_chunks_of_one_database_and_refuses_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = common::synthetic_csv(40, 20);
+    let lines: Vec<&str> = whole.lines().collect();
+    let (header, rows) = (lines[0], &lines[1..]);
+    let path = |name: &str| dir.path().join(name);
+    std::fs::write(path("whole.csv"), chunk(header, rows, "7")).unwrap();
+    std::fs::write(path("a.csv"), chunk(header, &rows[..25], "7")).unwrap();
+    std::fs::write(path("b.csv.gz"), gzip(&chunk(header, &rows[25..], "7"))).unwrap();
+    std::fs::write(path("other-seed.csv"), chunk(header, &rows[25..], "8")).unwrap();
+    let analyze = |datasets: &[&str], out: &str| {
+        let mut args = vec!["analyze"];
+        let files: Vec<String> = datasets.iter().map(|d| path(d).to_str().unwrap().to_string()).collect();
+        for file in &files {
+            args.extend(["--dataset", file.as_str()]);
+        }
+        let out = path(out);
+        let out = out.to_str().unwrap().to_string();
+        args.extend(["--out", &out, "--bootstrap", "0", "--setups", "PTT_LCA"]);
+        coordinator(&args)
+    };
+    let one = analyze(&["whole.csv"], "whole");
+    assert!(one.status.success(), "{}", String::from_utf8_lossy(&one.stderr));
+    let merged = analyze(&["a.csv", "b.csv.gz"], "merged");
+    assert!(merged.status.success(), "{}", String::from_utf8_lossy(&merged.stderr));
+    assert_eq!(text(&path("merged").join("tables.csv")), text(&path("whole").join("tables.csv")));
+
+    let other = analyze(&["a.csv", "other-seed.csv"], "refused");
+    let message = String::from_utf8_lossy(&other.stderr);
+    assert_eq!(other.status.code(), Some(1), "{message}");
+    assert!(message.contains("seed is `8` in") && message.contains("other-seed.csv"), "{message}");
+    let twice = analyze(&["a.csv", "whole.csv"], "refused");
+    let message = String::from_utf8_lossy(&twice.stderr);
+    assert!(message.contains("subject `0` is in both") && message.contains("whole.csv"), "{message}");
+    assert!(!path("refused").join("results.jsonl").exists(), "nothing is written for a refused run");
+}
+
 const STUDY: &str = r#"
 name = "analyze"
 seed = 3

@@ -34,8 +34,9 @@ async fn database_with_one_result(dir: &std::path::Path) -> Store {
 async fn the_dataset_has_the_final_stages_layout_and_missing_cells_stay_empty() {
     let dir = tempfile::tempdir().unwrap();
     let store = database_with_one_result(dir.path()).await;
-    let done = export(&store, &dir.path().join("out"), Format::Csv).await.unwrap();
-    assert_eq!((done.subjects, done.waveform_rows), (3, 100));
+    let done = export(&store, &dir.path().join("out"), Format::Csv, true).await.unwrap();
+    let (waveforms_file, waveform_rows) = done.waveforms.clone().unwrap();
+    assert_eq!((done.subjects, waveform_rows), (3, 100));
     let text = std::fs::read_to_string(&done.subjects_file).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let header: Vec<&str> = lines[0].split(',').collect();
@@ -66,10 +67,20 @@ async fn the_dataset_has_the_final_stages_layout_and_missing_cells_stay_empty() 
     assert_eq!(cell(lines[1], "LCA_ptt_dat_ms"), "");
     assert_eq!(cell(lines[1], "LCA-Fem_ptt_p_ms"), "50");
     assert_eq!(cell(lines[1], "mbp_mmhg"), "93");
+    assert_eq!([cell(lines[1], "reflection_coefficient"), cell(lines[1], "wall_time_s")], ["0.05", "0.5"]);
+    assert_eq!([cell(lines[1], "brachial_left_sbp_mmhg"), cell(lines[1], "brachial_right_dbp_mmhg")], ["131", "76.5"]);
     assert!(cell(lines[2], "heart_rate_per_min").parse::<f64>().unwrap() > 0.0);
     assert_eq!([cell(lines[2], "accepted"), cell(lines[2], "sbp_mmhg")], ["false", ""]);
     assert_eq!(cell(lines[3], "split"), "test");
-    let waveforms = std::fs::read_to_string(&done.waveforms_file).unwrap();
+    // Provenance: the study's seed and population id on every row, the code version where a
+    // worker made a result.
+    let study = StudyFile::from_toml(STUDY).unwrap();
+    for line in &lines[1..] {
+        assert_eq!(cell(line, "seed"), "11");
+        assert_eq!(cell(line, "population_id"), coordinator::queue::population_id(&study));
+    }
+    assert_eq!([cell(lines[1], "code_version"), cell(lines[2], "code_version")], ["0.1.0".to_string(), String::new()]);
+    let waveforms = std::fs::read_to_string(&waveforms_file).unwrap();
     let mut rows = waveforms.lines();
     assert_eq!(rows.next(), Some("job,subject,site,t_s,pressure_pa,flow_m3_s,area_m2"));
     let second: Vec<&str> = rows.nth(1).unwrap().split(',').collect();
@@ -81,7 +92,7 @@ async fn the_dataset_has_the_final_stages_layout_and_missing_cells_stay_empty() 
 async fn parquet_holds_the_same_table() {
     let dir = tempfile::tempdir().unwrap();
     let store = database_with_one_result(dir.path()).await;
-    let done = export(&store, &dir.path().join("out"), Format::Parquet).await.unwrap();
+    let done = export(&store, &dir.path().join("out"), Format::Parquet, true).await.unwrap();
     let table = coordinator::export::subjects_table(&store).await.unwrap();
     let reader = SerializedFileReader::new(std::fs::File::open(&done.subjects_file).unwrap()).unwrap();
     let metadata = reader.metadata().file_metadata();
@@ -90,6 +101,65 @@ async fn parquet_holds_the_same_table() {
     assert_eq!(names, table.names);
     let Some(Column::Number(sbp)) = table.column("sbp_mmhg") else { panic!() };
     assert_eq!(sbp, &[Some(121.0), None, None]);
-    let waveforms = SerializedFileReader::new(std::fs::File::open(&done.waveforms_file).unwrap()).unwrap();
+    let waveforms = SerializedFileReader::new(std::fs::File::open(&done.waveforms.unwrap().0).unwrap()).unwrap();
     assert_eq!(waveforms.metadata().file_metadata().num_rows(), 100);
+}
+
+/// A published chunk: the dataset gzip-compressed, the same bytes on every export, no waveforms.
+#[tokio::test]
+async fn gzip_holds_the_same_csv_in_reproducible_bytes_and_waveforms_can_stay_out() {
+    use std::io::Read;
+    let dir = tempfile::tempdir().unwrap();
+    let store = database_with_one_result(dir.path()).await;
+    let plain = export(&store, &dir.path().join("plain"), Format::Csv, false).await.unwrap();
+    assert_eq!(plain.waveforms, None);
+    let first = export(&store, &dir.path().join("first"), Format::CsvGzip, false).await.unwrap();
+    let again = export(&store, &dir.path().join("again"), Format::CsvGzip, false).await.unwrap();
+    assert_eq!(first.subjects_file.file_name().unwrap(), "subjects.csv.gz");
+    let bytes = std::fs::read(&first.subjects_file).unwrap();
+    assert_eq!(bytes, std::fs::read(&again.subjects_file).unwrap(), "reproducible bytes");
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(bytes.as_slice()).read_to_string(&mut text).unwrap();
+    assert_eq!(text, std::fs::read_to_string(&plain.subjects_file).unwrap());
+    let names: Vec<_> = std::fs::read_dir(dir.path().join("first")).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let mut names: Vec<String> = names.into_iter().map(|n| n.into_string().unwrap()).collect();
+    names.sort();
+    assert_eq!(names, ["study.toml", "subjects.csv.gz"], "the stored study, no waveforms, no partial file left");
+    let stored = StudyFile::from_toml(&std::fs::read_to_string(dir.path().join("first/study.toml")).unwrap()).unwrap();
+    assert_eq!(stored, StudyFile::from_toml(STUDY).unwrap());
+}
+
+/// A chunk of a database: `first_index` places the study's subjects in the seed's sequence, the
+/// first `train_subjects` of them training, each the same subject the whole study draws.
+#[tokio::test]
+async fn a_chunk_draws_the_seeds_subjects_from_its_first_index() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = Store::open(&dir.path().join("whole.sqlite"), QueueSettings::default()).await.unwrap();
+    create_study(&whole, &StudyFile::from_toml(STUDY).unwrap(), &Millis(0)).await.unwrap();
+    let chunk_toml = STUDY.replace("train_subjects = 2", "train_subjects = 1\nfirst_index = 1");
+    let chunk_study = StudyFile::from_toml(&chunk_toml).unwrap();
+    let chunk = Store::open(&dir.path().join("chunk.sqlite"), QueueSettings::default()).await.unwrap();
+    create_study(&chunk, &chunk_study, &Millis(0)).await.unwrap();
+    let (whole, chunk) = (
+        coordinator::export::subjects_table(&whole).await.unwrap(),
+        coordinator::export::subjects_table(&chunk).await.unwrap(),
+    );
+    let text = |table: &coordinator::export::Table, name: &str| match table.column(name) {
+        Some(Column::Text(values)) => values.clone(),
+        other => panic!("{name}: {other:?}"),
+    };
+    assert_eq!(text(&chunk, "subject"), ["1", "2"]);
+    assert_eq!(text(&chunk, "split"), ["train", "test"]);
+    // The same draws: every sampled parameter of subjects 1 and 2 as the whole study has them.
+    for name in ["heart_rate_per_min", "arterial_stiffness", "aortic_stiffening", "length_common"] {
+        let (Some(Column::Number(c)), Some(Column::Number(w))) = (chunk.column(name), whole.column(name)) else {
+            panic!("{name}")
+        };
+        assert_eq!(c[..], w[1..], "{name}");
+    }
+    assert_eq!(
+        coordinator::queue::population_id(&chunk_study),
+        coordinator::queue::population_id(&StudyFile::from_toml(STUDY).unwrap()),
+        "chunks of one database share the population id"
+    );
 }

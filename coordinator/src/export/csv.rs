@@ -40,9 +40,53 @@ pub fn to_string(table: &Table) -> String {
     out
 }
 
-pub fn write_file(table: &Table, path: &Path) -> Result<(), ExportError> {
+/// Writes the table to `path`, gzip-compressed when `gzip` (with a zero timestamp, so the same
+/// table always gives the same bytes).
+pub fn write_file(table: &Table, path: &Path, gzip: bool) -> Result<(), ExportError> {
     let io = |error| ExportError::Io { path: path.to_path_buf(), error };
-    let mut file = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+    let mut file = writer(path, gzip).map_err(io)?;
     file.write_all(to_string(table).as_bytes()).map_err(io)?;
-    file.flush().map_err(io)
+    file.finish().map_err(io)
+}
+
+/// A buffered file writer, plain or gzip; `finish` flushes it (and ends the gzip stream).
+pub(super) struct Writer(WriterKind);
+
+enum WriterKind {
+    Plain(std::io::BufWriter<std::fs::File>),
+    Gzip(flate2::write::GzEncoder<std::io::BufWriter<std::fs::File>>),
+}
+
+pub(super) fn writer(path: &Path, gzip: bool) -> std::io::Result<Writer> {
+    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+    Ok(Writer(if gzip {
+        WriterKind::Gzip(flate2::GzBuilder::new().mtime(0).write(file, flate2::Compression::best()))
+    } else {
+        WriterKind::Plain(file)
+    }))
+}
+
+impl Writer {
+    pub(super) fn finish(self) -> std::io::Result<()> {
+        match self.0 {
+            WriterKind::Plain(mut file) => file.flush(),
+            WriterKind::Gzip(encoder) => encoder.finish()?.flush(),
+        }
+    }
+}
+
+impl Write for Writer {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match &mut self.0 {
+            WriterKind::Plain(file) => file.write(buf),
+            WriterKind::Gzip(encoder) => encoder.write(buf),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match &mut self.0 {
+            WriterKind::Plain(file) => file.flush(),
+            WriterKind::Gzip(encoder) => encoder.flush(),
+        }
+    }
 }

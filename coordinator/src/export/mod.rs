@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 pub use subjects::subjects_table;
 pub use waveforms::export_waveforms;
 
-use crate::queue::{QueueError, Store};
+use crate::queue::{load_study, QueueError, Store, StudyKind};
 
 /// One column of a table.
 #[derive(Clone, Debug, PartialEq)]
@@ -68,6 +68,8 @@ impl Table {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
     Csv,
+    /// CSV compressed with gzip (`.csv.gz`; reproducible: the same table gives the same bytes).
+    CsvGzip,
     Parquet,
 }
 
@@ -75,6 +77,7 @@ impl Format {
     fn extension(self) -> &'static str {
         match self {
             Format::Csv => "csv",
+            Format::CsvGzip => "csv.gz",
             Format::Parquet => "parquet",
         }
     }
@@ -109,20 +112,33 @@ impl From<QueueError> for ExportError {
 pub struct Exported {
     pub subjects_file: PathBuf,
     pub subjects: usize,
-    pub waveforms_file: PathBuf,
-    pub waveform_rows: usize,
+    /// The waveforms' file and its rows; `None` when waveforms were left out.
+    pub waveforms: Option<(PathBuf, usize)>,
 }
 
-/// Writes `subjects.<ext>` and `waveforms.<ext>` into `out`.
-pub async fn export(store: &Store, out: &Path, format: Format) -> Result<Exported, ExportError> {
+/// Writes `subjects.<ext>` and, with `waveforms`, `waveforms.<ext>` into `out`. The subjects
+/// file appears whole or not at all (written beside it, then renamed).
+pub async fn export(store: &Store, out: &Path, format: Format, waveforms: bool) -> Result<Exported, ExportError> {
     std::fs::create_dir_all(out).map_err(|error| ExportError::Io { path: out.to_path_buf(), error })?;
     let subjects_file = out.join(format!("subjects.{}", format.extension()));
+    let partial = out.join(format!(".subjects.{}.partial", format.extension()));
     let table = subjects_table(store).await?;
     match format {
-        Format::Csv => csv::write_file(&table, &subjects_file)?,
-        Format::Parquet => parquet::write_file(&table, &subjects_file)?,
+        Format::Csv | Format::CsvGzip => csv::write_file(&table, &partial, format == Format::CsvGzip)?,
+        Format::Parquet => parquet::write_file(&table, &partial)?,
     }
-    let waveforms_file = out.join(format!("waveforms.{}", format.extension()));
-    let waveform_rows = export_waveforms(store, &waveforms_file, format).await?;
-    Ok(Exported { subjects_file, subjects: table.rows(), waveforms_file, waveform_rows })
+    std::fs::rename(&partial, &subjects_file)
+        .map_err(|error| ExportError::Io { path: subjects_file.clone(), error })?;
+    if let Some(StudyKind::Simulate(study)) = load_study(store).await? {
+        let file = out.join("study.toml");
+        std::fs::write(&file, study.to_toml()).map_err(|error| ExportError::Io { path: file, error })?;
+    }
+    let waveforms = if waveforms {
+        let file = out.join(format!("waveforms.{}", format.extension()));
+        let rows = export_waveforms(store, &file, format).await?;
+        Some((file, rows))
+    } else {
+        None
+    };
+    Ok(Exported { subjects_file, subjects: table.rows(), waveforms })
 }

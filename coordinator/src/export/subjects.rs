@@ -4,7 +4,7 @@ use protocol::farm::{DIFFERENCE_NAMES, SENSOR_SITES};
 use serde_json::Value;
 
 use super::{Column, Table};
-use crate::queue::{QueueError, Store};
+use crate::queue::{load_study, population_id, QueueError, Store, StudyKind};
 
 /// Fiducial suffixes of the column names (foot, peak, steepest rise, dicrotic notch).
 const FIDUCIALS: [&str; 4] = ["ff", "p", "d", "dat"];
@@ -38,6 +38,17 @@ fn numeric_columns() -> Vec<(String, Vec<String>)> {
         }
     }
     columns.push(("mbp_mmhg".to_string(), path(&["summary", "aortic_mbp_mmhg"])));
+    // What the acceptance filters read (so the published data can be filtered again), and what
+    // the subject cost.
+    for arm in ["left", "right"] {
+        for bound in ["sbp", "dbp"] {
+            let field = format!("brachial_{arm}_{bound}_mmhg");
+            columns.push((field.clone(), path(&["summary", &field])));
+        }
+    }
+    columns.push(("reflection_coefficient".to_string(), path(&["acceptance", "reflection_coefficient"])));
+    columns.push(("wall_time_s".to_string(), path(&["provenance", "wall_time_s"])));
+    columns.push(("time_step_s".to_string(), path(&["provenance", "time_step_s"])));
     for site in SENSOR_SITES {
         columns.push((format!("{site}_path_length_cm"), path(&["path_length_cm", site])));
     }
@@ -50,25 +61,29 @@ fn number_at(result: &Value, path: &[String]) -> Option<f64> {
 }
 
 /// The sampled parameters' names, in the order the study stored them.
-fn parameter_names(rows: &[(i64, String, String, Option<String>)]) -> Vec<String> {
+fn parameter_names(rows: &[(i64, String, String, Option<String>, Option<String>)]) -> Vec<String> {
     rows.first()
-        .and_then(|(_, _, variables, _)| serde_json::from_str::<serde_json::Map<String, Value>>(variables).ok())
+        .and_then(|(_, _, variables, _, _)| serde_json::from_str::<serde_json::Map<String, Value>>(variables).ok())
         .map(|map| map.keys().cloned().collect())
         .unwrap_or_default()
 }
 
 /// The dataset of every subject, in subject order.
 pub async fn subjects_table(store: &Store) -> Result<Table, QueueError> {
-    let rows: Vec<(i64, String, String, Option<String>)> = sqlx::query_as(
-        "SELECT j.subject_index, j.split, j.variables_json, r.result_json FROM jobs j \
+    let rows: Vec<(i64, String, String, Option<String>, Option<String>)> = sqlx::query_as(
+        "SELECT j.subject_index, j.split, j.variables_json, r.result_json, r.code_version FROM jobs j \
          LEFT JOIN results r ON r.job_id = j.id ORDER BY j.subject_index",
     )
     .fetch_all(&store.reader)
     .await?;
+    let study = match load_study(store).await? {
+        Some(StudyKind::Simulate(study)) => Some(study),
+        _ => None,
+    };
     let corrupt = |index: i64, e: serde_json::Error| QueueError::Corrupt(format!("subject {index}: {e}"));
     let mut results = Vec::with_capacity(rows.len());
     let mut variables = Vec::with_capacity(rows.len());
-    for (index, _, vars, result) in &rows {
+    for (index, _, vars, result, _) in &rows {
         variables.push(serde_json::from_str::<Value>(vars).map_err(|e| corrupt(*index, e))?);
         results.push(result.as_deref().map(serde_json::from_str::<Value>).transpose().map_err(|e| corrupt(*index, e))?);
     }
@@ -86,5 +101,11 @@ pub async fn subjects_table(store: &Store) -> Result<Table, QueueError> {
         let values = variables.iter().map(|v| v.get(&name).and_then(Value::as_f64)).collect();
         table.push(name, Column::Number(values));
     }
+    // Provenance (analysis::PROVENANCE_COLUMNS): what lets chunks of one database be merged, and
+    // refused when they are not one database.
+    let constant = |value: String| Column::Text(vec![value; rows.len()]);
+    table.push("seed", constant(study.as_ref().map(|s| s.seed.to_string()).unwrap_or_default()));
+    table.push("population_id", constant(study.as_ref().map(population_id).unwrap_or_default()));
+    table.push("code_version", Column::Text(rows.iter().map(|r| r.4.clone().unwrap_or_default()).collect()));
     Ok(table)
 }

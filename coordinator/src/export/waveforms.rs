@@ -62,8 +62,8 @@ pub async fn export_waveforms(store: &Store, path: &Path, format: Format) -> Res
     let (mut table, mut last) = batch(store, 0).await?;
     let mut rows = 0;
     match format {
-        Format::Csv => {
-            let mut file = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+        Format::Csv | Format::CsvGzip => {
+            let mut file = csv::writer(path, format == Format::CsvGzip).map_err(io)?;
             writeln!(file, "{}", NAMES.join(",")).map_err(io)?;
             loop {
                 let text = csv::to_string(&table);
@@ -72,7 +72,7 @@ pub async fn export_waveforms(store: &Store, path: &Path, format: Format) -> Res
                 let Some(after) = last else { break };
                 (table, last) = batch(store, after).await?;
             }
-            file.flush().map_err(io)?;
+            file.finish().map_err(io)?;
         }
         Format::Parquet => {
             let mut writer = ParquetWriter::create(path, &table).map_err(parquet_error)?;

@@ -47,6 +47,12 @@ fn hash(text: &str) -> String {
     Sha256::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// The population id of a study (the dataset's `population_id` column): the first 16 hex digits
+/// of the SHA-256 of [`StudyFile::population_identity`]. Chunks of one database share it.
+pub fn population_id(study: &StudyFile) -> String {
+    hash(&study.population_identity())[..16].to_string()
+}
+
 /// The sampler of a study: its population spec around its baseline (the `[model]` knobs).
 pub fn study_sampler(study: &StudyFile) -> Result<Sampler, QueueError> {
     let spec = population_spec(study)?;
@@ -149,11 +155,11 @@ pub async fn create_study(store: &Store, study: &StudyFile, clock: &dyn Clock) -
     let sampler = study_sampler(study)?;
     let now = clock.now();
     insert_study(&mut tx, &study.name, "simulate", &config, now).await?;
-    for index in 0..study.total_subjects() {
+    for index in study.subject_indices() {
         let drawn = sampler
             .sample(study.seed, index)
             .map_err(|e| QueueError::Study(format!("subject {index} of seed {}: {e}", study.seed)))?;
-        let split = if index < study.train_subjects { Split::Train } else { Split::Test };
+        let split = study.split_of(index);
         let discretization = match split {
             Split::Train => study.train_discretization,
             Split::Test => study.test_discretization,

@@ -26,7 +26,9 @@ pub fn simulate_result(samples: usize, site_lengths: [usize; 2]) -> Value {
         .zip(site_lengths)
         .map(|(name, n)| json!({"name": name, "pressure_pa": series(n, 1.2e4), "flow_m3_s": series(n, 1e-5), "area_m2": series(n, 3e-5)}))
         .collect();
-    json!({"kind": "simulate", "provenance": provenance("w"), "summary": {"aortic_mbp_mmhg": 93.0},
+    json!({"kind": "simulate", "provenance": provenance("w"), "summary": {"aortic_mbp_mmhg": 93.0,
+           "brachial_left_sbp_mmhg": 131.0, "brachial_left_dbp_mmhg": 76.0,
+           "brachial_right_sbp_mmhg": 130.0, "brachial_right_dbp_mmhg": 76.5},
            "timings": timings, "differences": differences,
            "targets": {"apwv_m_s": 7.1, "dbp_mmhg": 78.0, "sbp_mmhg": 121.0, "sv_ml": 70.0},
            "acceptance": {"accepted": false, "reasons": [{"criterion": "pp_amplification", "detail": "too low"}],

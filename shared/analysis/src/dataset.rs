@@ -10,6 +10,10 @@ use std::collections::{BTreeMap, HashMap};
 
 /// The columns every dataset must hold besides the timings and sampled parameters.
 pub const IDENTITY_COLUMNS: [&str; 3] = ["subject", "split", "accepted"];
+/// Optional text columns that say where the rows came from: the study's seed, its population id
+/// (what must agree for chunks to be one database) and the code version of the workers that
+/// simulated them. A dataset holds one value of each (empty cells aside).
+pub const PROVENANCE_COLUMNS: [&str; 3] = ["seed", "population_id", "code_version"];
 /// HR and the four targets, in the layout's order.
 pub const MEASURE_COLUMNS: [&str; 5] = ["hr_bpm", "apwv_m_s", "dbp_mmhg", "sbp_mmhg", "sv_ml"];
 
@@ -49,7 +53,21 @@ pub struct Dataset {
     /// Column-major: `values[column][row]`.
     values: Vec<Vec<Option<f64>>>,
     index: HashMap<String, usize>,
+    /// The provenance columns the dataset has (of [`PROVENANCE_COLUMNS`]) and each one's value.
+    provenance: BTreeMap<String, String>,
 }
+
+/// Why datasets could not be merged into one (chunks of one database).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MergeError(pub String);
+
+impl std::fmt::Display for MergeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for MergeError {}
 
 impl Dataset {
     /// Reads the CSV layout; every problem in the text is reported, each with its line and column.
@@ -111,7 +129,86 @@ impl Dataset {
         values: Vec<Vec<Option<f64>>>,
     ) -> Dataset {
         let index = columns.iter().enumerate().map(|(i, name)| (name.clone(), i)).collect();
-        Dataset { subjects, splits, accepted, columns, values, index }
+        Dataset { subjects, splits, accepted, columns, values, index, provenance: BTreeMap::new() }
+    }
+
+    pub(crate) fn with_provenance(mut self, provenance: BTreeMap<String, String>) -> Dataset {
+        self.provenance = provenance;
+        self
+    }
+
+    /// The dataset's provenance: each [`PROVENANCE_COLUMNS`] column it has, with its value.
+    pub fn provenance(&self) -> &BTreeMap<String, String> {
+        &self.provenance
+    }
+
+    /// One dataset of several (the chunks of a database), in the order given; each part is named
+    /// (its file) for the errors. Refused, naming the parts: different columns, a provenance
+    /// value that differs (another seed, population or code version) or is missing from some, and
+    /// a subject in two parts.
+    pub fn merge(parts: Vec<(String, Dataset)>) -> Result<Dataset, MergeError> {
+        let Some((first_name, first)) = parts.first() else {
+            return Err(MergeError("no datasets to merge".into()));
+        };
+        for (name, part) in &parts[1..] {
+            if part.columns != first.columns {
+                let only = |a: &Dataset, b: &Dataset| -> Vec<String> {
+                    a.columns.iter().filter(|c| !b.columns.contains(c)).cloned().collect()
+                };
+                let (extra, missing) = (only(part, first), only(first, part));
+                let detail = if extra.is_empty() && missing.is_empty() {
+                    "the same columns in another order".to_string()
+                } else {
+                    format!(
+                        "columns only in {name}: [{}]; only in {first_name}: [{}]",
+                        extra.join(", "),
+                        missing.join(", ")
+                    )
+                };
+                return Err(MergeError(format!("{name} and {first_name} have different layouts: {detail}")));
+            }
+            // The seed first: the likeliest reason, and what the population id also covers.
+            for key in PROVENANCE_COLUMNS {
+                let (a, b) = (first.provenance.get(key), part.provenance.get(key));
+                let (a, b) = (a.filter(|v| !v.is_empty()), b.filter(|v| !v.is_empty()));
+                if a != b {
+                    let show = |v: Option<&String>| match v {
+                        Some(v) if !v.is_empty() => format!("`{v}`"),
+                        _ => "none".to_string(),
+                    };
+                    return Err(MergeError(format!(
+                        "{name} and {first_name} are not one database: {key} is {} in {name} and {} in {first_name}",
+                        show(b),
+                        show(a)
+                    )));
+                }
+            }
+        }
+        let mut owner: HashMap<&str, &str> = HashMap::new();
+        for (name, part) in &parts {
+            for subject in &part.subjects {
+                if let Some(other) = owner.insert(subject, name) {
+                    return Err(MergeError(format!("subject `{subject}` is in both {other} and {name}")));
+                }
+            }
+        }
+        let mut merged = Dataset::assemble(
+            Vec::new(),
+            Vec::new(),
+            Vec::new(),
+            first.columns.clone(),
+            vec![Vec::new(); first.columns.len()],
+        );
+        merged.provenance = first.provenance.clone();
+        for (_, part) in parts {
+            merged.subjects.extend(part.subjects);
+            merged.splits.extend(part.splits);
+            merged.accepted.extend(part.accepted);
+            for (column, values) in merged.values.iter_mut().zip(part.values) {
+                column.extend(values);
+            }
+        }
+        Ok(merged)
     }
 
     /// A subject named twice, reported at its second line; `line_of(row)` is the row's line.
@@ -131,8 +228,12 @@ impl Dataset {
     /// The CSV layout, in this dataset's column order; an empty cell for a missing value.
     pub fn to_csv(&self) -> String {
         let mut out = String::new();
-        let header: Vec<&str> =
-            IDENTITY_COLUMNS.iter().copied().chain(self.columns.iter().map(String::as_str)).collect();
+        let header: Vec<&str> = IDENTITY_COLUMNS
+            .iter()
+            .copied()
+            .chain(self.columns.iter().map(String::as_str))
+            .chain(self.provenance.keys().map(String::as_str))
+            .collect();
         out.push_str(&header.join(","));
         out.push('\n');
         for row in 0..self.rows() {
@@ -145,6 +246,10 @@ impl Dataset {
                 if let Some(value) = column[row] {
                     out.push_str(&value.to_string());
                 }
+            }
+            for value in self.provenance.values() {
+                out.push(',');
+                out.push_str(&quote_if_needed(value));
             }
             out.push('\n');
         }

@@ -58,6 +58,12 @@ pub enum DatasetProblem {
     },
     /// No subject rows at all.
     NoRows,
+    /// A provenance column (`seed`, `population_id`, `code_version`) with more than one value: the
+    /// rows are not one study's (the first values found, in row order).
+    MixedProvenance {
+        column: String,
+        values: Vec<String>,
+    },
 }
 
 impl fmt::Display for DatasetProblem {
@@ -91,6 +97,11 @@ impl fmt::Display for DatasetProblem {
                 write!(f, "line {line}, column `subject`: `{subject}` already appears on line {first}")
             }
             DatasetProblem::NoRows => write!(f, "the dataset has a header but no subjects"),
+            DatasetProblem::MixedProvenance { column, values } => write!(
+                f,
+                "column `{column}`: the rows hold several values ({}): one dataset is one study's subjects",
+                values.join(", ")
+            ),
         }
     }
 }

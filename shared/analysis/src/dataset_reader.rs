@@ -1,7 +1,9 @@
 //! Lowering CSV text into a [`Dataset`]: the header checked against the layout, then every cell,
 //! collecting all problems rather than stopping at the first.
 
-use crate::dataset::{Dataset, Split, IDENTITY_COLUMNS, MEASURE_COLUMNS};
+use std::collections::BTreeMap;
+
+use crate::dataset::{Dataset, Split, IDENTITY_COLUMNS, MEASURE_COLUMNS, PROVENANCE_COLUMNS};
 use crate::dataset_problems::{DatasetError, DatasetProblem};
 use crate::grid::timing_columns;
 
@@ -18,6 +20,8 @@ struct Header {
     split: usize,
     accepted: usize,
     numeric: Vec<usize>,
+    /// (column name, field) of each provenance column present.
+    provenance: Vec<(String, usize)>,
 }
 
 fn read_header(names: Vec<String>, problems: &mut Vec<DatasetProblem>) -> Option<Header> {
@@ -33,8 +37,14 @@ fn read_header(names: Vec<String>, problems: &mut Vec<DatasetProblem>) -> Option
             problems.push(DatasetProblem::MissingColumn { column: column.to_string() });
         }
     }
-    let numeric = (0..names.len()).filter(|&i| !IDENTITY_COLUMNS.contains(&names[i].as_str())).collect();
+    let text = |name: &str| IDENTITY_COLUMNS.contains(&name) || PROVENANCE_COLUMNS.contains(&name);
+    let numeric = (0..names.len()).filter(|&i| !text(&names[i])).collect();
+    let provenance = PROVENANCE_COLUMNS
+        .iter()
+        .filter_map(|column| position(column).map(|field| (column.to_string(), field)))
+        .collect();
     Some(Header {
+        provenance,
         subject: position("subject")?,
         split: position("split")?,
         accepted: position("accepted")?,
@@ -110,6 +120,8 @@ pub(crate) fn read_dataset(text: &str) -> Result<Dataset, DatasetError> {
     let mut accepted = Vec::new();
     let mut lines = Vec::new();
     let mut values: Vec<Vec<Option<f64>>> = vec![Vec::new(); header.numeric.len()];
+    // Each provenance column's distinct non-empty values, in the order met.
+    let mut provenance: Vec<Vec<String>> = vec![Vec::new(); header.provenance.len()];
     for record in records {
         let record = match record {
             Ok(record) => record,
@@ -138,12 +150,27 @@ pub(crate) fn read_dataset(text: &str) -> Result<Dataset, DatasetError> {
         for (slot, &field) in header.numeric.iter().enumerate() {
             values[slot].push(parse_number(&record[field], line, &header.names[field], &mut problems));
         }
+        for (seen, (_, field)) in provenance.iter_mut().zip(&header.provenance) {
+            let value = record[*field].trim();
+            if !value.is_empty() && !seen.iter().any(|v| v == value) {
+                seen.push(value.to_string());
+            }
+        }
     }
     if subjects.is_empty() && problems.is_empty() {
         problems.push(DatasetProblem::NoRows);
     }
+    let mut stated = BTreeMap::new();
+    for (mut seen, (column, _)) in provenance.into_iter().zip(header.provenance) {
+        if seen.len() > 1 {
+            seen.truncate(4);
+            problems.push(DatasetProblem::MixedProvenance { column, values: seen });
+        } else {
+            stated.insert(column, seen.pop().unwrap_or_default());
+        }
+    }
     let columns = header.numeric.iter().map(|&i| header.names[i].clone()).collect();
-    let dataset = Dataset::assemble(subjects, splits, accepted, columns, values);
+    let dataset = Dataset::assemble(subjects, splits, accepted, columns, values).with_provenance(stated);
     problems.extend(dataset.duplicate_subject_problems(|row| lines[row]));
     if problems.is_empty() {
         Ok(dataset)

@@ -35,5 +35,5 @@ pub mod svg;
 pub mod tables;
 pub mod work;
 
-pub use dataset::{Dataset, Split, SubjectRecord};
+pub use dataset::{Dataset, MergeError, Split, SubjectRecord, PROVENANCE_COLUMNS};
 pub use dataset_problems::{DatasetError, DatasetProblem};

@@ -103,3 +103,54 @@ fn records_build_the_export_layout() {
     ));
     assert!(bad.contains(&DatasetProblem::DuplicateSubject { line: 3, subject: "1".into(), first: 2 }));
 }
+
+/// Rows with provenance columns (seed, population id, code version) after the layout's columns.
+fn chunk(rows: &[(u32, &str)], seed: &str) -> Dataset {
+    let mut text = format!("{HEADER},seed,population_id,code_version\n");
+    for (subject, split) in rows {
+        text.push_str(&format!("{subject},{split},true,70,6,80,120,70,61,1,0.1,{seed},00ff,0.1.0 (git 1234567)\n"));
+    }
+    Dataset::from_csv(&text).unwrap()
+}
+
+#[test]
+fn provenance_is_read_as_text_kept_whole_and_written_back() {
+    let dataset = chunk(&[(1, "train"), (2, "test")], "2019");
+    let provenance: Vec<(&str, &str)> = dataset.provenance().iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+    assert_eq!(provenance, [("code_version", "0.1.0 (git 1234567)"), ("population_id", "00ff"), ("seed", "2019")]);
+    assert!(dataset.column("seed").is_none(), "not a numeric column");
+    assert_eq!(Dataset::from_csv(&dataset.to_csv()).unwrap(), dataset);
+    // One dataset is one study's subjects.
+    let mixed =
+        format!("{HEADER},seed\n1,train,true,70,6,80,120,70,61,1,0.1,1\n2,train,true,70,6,80,120,70,61,1,0.1,2\n");
+    assert_eq!(
+        Dataset::from_csv(&mixed).unwrap_err().problems,
+        [DatasetProblem::MixedProvenance { column: "seed".into(), values: vec!["1".into(), "2".into()] }]
+    );
+}
+
+#[test]
+fn chunks_of_one_database_merge_in_order_and_others_are_refused_naming_them() {
+    let a = chunk(&[(1, "train"), (2, "train")], "2019");
+    let b = chunk(&[(3, "test")], "2019");
+    let merged = Dataset::merge(vec![("a".into(), a.clone()), ("b".into(), b.clone())]).unwrap();
+    assert_eq!((merged.rows(), merged.subject(2), merged.split(2)), (3, "3", Split::Test));
+    assert_eq!(merged.provenance(), a.provenance());
+    assert_eq!(merged.column("LCA_ptt_ff_ms").unwrap(), [Some(61.0); 3]);
+
+    let other_seed = chunk(&[(3, "test")], "2020");
+    let refused = Dataset::merge(vec![("a".into(), a.clone()), ("c.csv".into(), other_seed)]).unwrap_err();
+    assert_eq!(refused.0, "c.csv and a are not one database: seed is `2020` in c.csv and `2019` in a");
+    let twice = Dataset::merge(vec![("a".into(), a.clone()), ("b".into(), b), ("a2".into(), a.clone())]).unwrap_err();
+    assert_eq!(twice.0, "subject `1` is in both a and a2");
+    let bare = Dataset::from_csv(&format!("{HEADER}\n9,train,true,70,6,80,120,70,61,1,0.1\n")).unwrap();
+    let unnamed = Dataset::merge(vec![("a".into(), a.clone()), ("bare".into(), bare)]).unwrap_err();
+    assert_eq!(unnamed.0, "bare and a are not one database: seed is none in bare and `2019` in a");
+    let narrow = Dataset::from_csv("subject,split,accepted,hr_bpm,apwv_m_s,dbp_mmhg,sbp_mmhg,sv_ml,seed,population_id,code_version\n9,train,true,70,6,80,120,70,2019,00ff,0.1.0 (git 1234567)\n").unwrap();
+    let layout = Dataset::merge(vec![("a".into(), a), ("narrow".into(), narrow)]).unwrap_err();
+    assert!(
+        layout.0.starts_with("narrow and a have different layouts: columns only in narrow: []; only in a: ["),
+        "{}",
+        layout.0
+    );
+}

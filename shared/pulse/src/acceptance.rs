@@ -130,6 +130,12 @@ pub fn brachial_rejections(probe: &BrachialProbe) -> Vec<Rejection> {
     reasons
 }
 
+/// The reflection criterion: |R_f| ≤ 0.3 at the aortic–iliac bifurcation (a non-finite value fails).
+pub fn reflection_rejection(reflection_coefficient: f64) -> Option<Rejection> {
+    (!(reflection_coefficient.abs() <= 0.3))
+        .then_some(Rejection::ReflectionCoefficientTooLarge { reflection_coefficient })
+}
+
 fn site<'a>(beat: &'a BeatRecord, name: &str) -> Result<&'a simulate::SiteRecord, SummaryError> {
     beat.site(name).ok_or_else(|| SummaryError(format!("the run recorded no site {name}")))
 }
@@ -183,8 +189,6 @@ pub fn acceptance(beat: &BeatRecord, density: f64) -> Result<Acceptance, Summary
     let (abdominal, left, right) =
         (admittance("distal_abdominal_aorta")?, admittance("left_common_iliac")?, admittance("right_common_iliac")?);
     let reflection_coefficient = (abdominal - left - right) / (abdominal + left + right);
-    if !(reflection_coefficient.abs() <= 0.3) {
-        reasons.push(Rejection::ReflectionCoefficientTooLarge { reflection_coefficient });
-    }
+    reasons.extend(reflection_rejection(reflection_coefficient));
     Ok(Acceptance { accepted: reasons.is_empty(), reasons, reflection_coefficient, brachial_probes })
 }

@@ -61,6 +61,14 @@ fn default_max_attempts() -> u32 {
     3
 }
 
+fn is_zero(n: &u64) -> bool {
+    *n == 0
+}
+
+/// The largest subject index a study may reach (SQLite stores it as a signed 64-bit integer, and
+/// the datasets write it as text; 10¹² leaves both exact).
+pub const MAX_SUBJECT_INDEX: u64 = 1_000_000_000_000;
+
 /// A study: what `coordinator serve --study FILE` samples into the database.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -69,6 +77,10 @@ pub struct StudyFile {
     pub seed: u64,
     pub train_subjects: u64,
     pub test_subjects: u64,
+    /// The seed's index of the study's first subject (0 unless the study is one chunk of a larger
+    /// database): its subjects are `first_index ..`, the first `train_subjects` of them training.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub first_index: u64,
     /// Beats per subject (≥ 2; the last is analysed).
     pub beats: u32,
     #[serde(with = "preset_name")]
@@ -130,6 +142,38 @@ impl StudyFile {
         self.train_subjects + self.test_subjects
     }
 
+    /// The seed's indices of the study's subjects.
+    pub fn subject_indices(&self) -> std::ops::Range<u64> {
+        self.first_index..self.first_index + self.total_subjects()
+    }
+
+    /// The split of the subject with the seed's index `index` (one of [`Self::subject_indices`]).
+    pub fn split_of(&self, index: u64) -> super::Split {
+        if index - self.first_index < self.train_subjects {
+            super::Split::Train
+        } else {
+            super::Split::Test
+        }
+    }
+
+    /// What makes two studies' subjects one population (and so the chunks of one database): the
+    /// seed, beats, both discretizations, the time step, the population's overrides and the
+    /// model's knobs, as canonical JSON. Name, counts, `first_index` and `max_attempts` are not
+    /// part of it.
+    pub fn population_identity(&self) -> String {
+        let model: BTreeMap<&String, u64> = self.model.iter().map(|(k, v)| (k, v.to_bits())).collect();
+        serde_json::json!({
+            "seed": self.seed,
+            "beats": self.beats,
+            "train_discretization": self.train_discretization.name(),
+            "test_discretization": self.test_discretization.name(),
+            "time_step_s_bits": self.time_step_s.map(f64::to_bits),
+            "population": self.population,
+            "model_bits": model,
+        })
+        .to_string()
+    }
+
     /// Every problem with the study, each naming its field; empty when valid.
     pub fn problems(&self) -> Vec<String> {
         let mut problems = Vec::new();
@@ -143,6 +187,11 @@ impl StudyFile {
         }
         if self.train_subjects.checked_add(self.test_subjects).is_none_or(|n| n > 10_000_000) {
             problems.push("train_subjects + test_subjects: more than 10 000 000 subjects".to_string());
+        } else if self.first_index > MAX_SUBJECT_INDEX - self.total_subjects() {
+            problems.push(format!(
+                "first_index: {} — the study's last subject would pass index {MAX_SUBJECT_INDEX}",
+                self.first_index
+            ));
         }
         if self.beats < 2 {
             problems
@@ -220,6 +269,7 @@ impl StudyFile {
         differs("seed", self.seed == other.seed);
         differs("train_subjects", self.train_subjects == other.train_subjects);
         differs("test_subjects", self.test_subjects == other.test_subjects);
+        differs("first_index", self.first_index == other.first_index);
         differs("beats", self.beats == other.beats);
         differs("train_discretization", self.train_discretization == other.train_discretization);
         differs("test_discretization", self.test_discretization == other.test_discretization);

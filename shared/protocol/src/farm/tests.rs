@@ -323,3 +323,31 @@ fn a_study_s_model_knobs_set_its_baseline_and_bad_ones_are_named() {
     assert!(problems.iter().any(|p| p.starts_with("model.lv_max_elastanse: unknown knob (known: ")), "{problems:#?}");
     assert!(problems.iter().any(|p| p.starts_with("model.resistance_scale: 9 is outside")), "{problems:#?}");
 }
+
+#[test]
+fn a_chunk_places_its_subjects_in_the_seeds_sequence() {
+    let chunk = StudyFile::from_toml(&DEMO.replace("seed = 2019", "seed = 2019\nfirst_index = 100")).unwrap();
+    assert_eq!(chunk.subject_indices(), 100..125);
+    assert_eq!(
+        (chunk.split_of(100), chunk.split_of(119), chunk.split_of(120)),
+        (Split::Train, Split::Train, Split::Test)
+    );
+    assert_eq!(StudyFile::from_toml(&chunk.to_toml()).unwrap(), chunk);
+    let whole = StudyFile::from_toml(DEMO).unwrap();
+    assert!(!whole.to_toml().contains("first_index"), "a whole study's file stays as it was");
+    assert_eq!(whole.differing_fields(&chunk), ["first_index"]);
+    // Name, counts and first index are not the population; seed, knobs and overrides are.
+    let mut renamed = chunk.clone();
+    renamed.name = "other".into();
+    renamed.test_subjects = 1;
+    assert_eq!(renamed.population_identity(), whole.population_identity());
+    let mut reseeded = whole.clone();
+    reseeded.seed = 2020;
+    assert_ne!(reseeded.population_identity(), whole.population_identity());
+    let mut tuned = whole.clone();
+    tuned.model.insert("resistance_scale".into(), 1.1);
+    assert_ne!(tuned.population_identity(), whole.population_identity());
+    let past = DEMO.replace("seed = 2019", "seed = 2019\nfirst_index = 999999999999");
+    let Err(StudyFileError::Invalid(problems)) = StudyFile::from_toml(&past) else { panic!() };
+    assert!(problems[0].starts_with("first_index: 999999999999"), "{problems:?}");
+}
