@@ -13,11 +13,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use analysis::grid::{all_setups, grid_with, paper_setups, Combinations, Setup};
+use analysis::grid::{all_setups, grid_with, paper_setups, Combinations, ModelKey, Setup};
 use analysis::outputs::{model_file_path, render_outputs};
 use analysis::report::ReportContext;
 use analysis::results_log::{read_log, record_line, LogHeader};
-use analysis::runner::{plan, run, EvaluationOptions, JackknifeChoice};
+use analysis::runner::{plan, run, EvaluationOptions, JackknifeChoice, ReplicateFits};
 use analysis::summary::summarise;
 use analysis::work::CompletedWork;
 use analysis::Dataset;
@@ -40,6 +40,14 @@ pub enum QuantilesArg {
     Matlab,
     /// NumPy's default, type 7 (scipy.stats.bootstrap).
     Scipy,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ReplicateFitsArg {
+    /// Every rep estimates its own hyperparameters (the paper's method).
+    Refit,
+    /// Every rep keeps its point fit's hyperparameters and refits β only.
+    FixedHyperparameters,
 }
 
 #[derive(Args)]
@@ -65,6 +73,10 @@ pub struct AnalyzeArgs {
     /// subsets of p, D and DAT the paper leaves out)
     #[arg(long, default_value = "paper", value_parser = parse_combinations)]
     combinations: Combinations,
+    /// Only these models, by name (as in results.jsonl: `PTT_LCA/ff+p/aPWV`), comma-separated,
+    /// instead of the --setups × --combinations grid
+    #[arg(long, value_delimiter = ',')]
+    models: Vec<String>,
     /// Jackknife for the BCa acceleration
     #[arg(long, value_enum, default_value_t = JackknifeArg::Partial)]
     jackknife: JackknifeArg,
@@ -74,6 +86,11 @@ pub struct AnalyzeArgs {
     /// Quantile rule of the interval
     #[arg(long, value_enum, default_value_t = QuantilesArg::Matlab)]
     quantiles: QuantilesArg,
+    /// How bootstrap and jackknife reps are fitted: `refit` (the paper's: each estimates its own
+    /// hyperparameters) or `fixed-hyperparameters` (each keeps its point fit's θ̂ and refits β
+    /// only — far cheaper, and the tables name it; docs/results.md measures it against refit)
+    #[arg(long, value_enum, default_value_t = ReplicateFitsArg::Refit)]
+    replicate_fits: ReplicateFitsArg,
     /// Worker threads, one fit each (default: the machine's cores)
     #[arg(long)]
     threads: Option<usize>,
@@ -153,6 +170,10 @@ fn evaluation_options(args: &AnalyzeArgs) -> EvaluationOptions {
         quantile_rule,
         study_seed: args.seed,
         warm_start_replicates: !args.cold_replicates,
+        replicate_fits: match args.replicate_fits {
+            ReplicateFitsArg::Refit => ReplicateFits::Refit,
+            ReplicateFitsArg::FixedHyperparameters => ReplicateFits::FixedHyperparameters,
+        },
         ..EvaluationOptions::default()
     }
 }
@@ -263,7 +284,26 @@ fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
     let options = evaluation_options(&args);
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
     let (dataset, source) = load_dataset(&args)?;
-    let models = plan(&dataset, &grid_with(&setups, args.combinations)).map_err(|missing| {
+    let grid = if args.models.is_empty() {
+        grid_with(&setups, args.combinations)
+    } else {
+        let unknown: Vec<&str> =
+            args.models.iter().filter(|m| ModelKey::parse(m).is_none()).map(String::as_str).collect();
+        if !unknown.is_empty() {
+            return Err(format!(
+                "--models: not a model of the grid: {} (a model is SETUP/INPUTS/TARGET, e.g. PTT_LCA/ff+p/aPWV)",
+                unknown.join(", ")
+            ));
+        }
+        let mut keys: Vec<ModelKey> = Vec::new();
+        for key in args.models.iter().filter_map(|m| ModelKey::parse(m)) {
+            if !keys.contains(&key) {
+                keys.push(key);
+            }
+        }
+        keys
+    };
+    let models = plan(&dataset, &grid).map_err(|missing| {
         let lines: Vec<String> = missing.iter().map(|m| format!("\n  {m}")).collect();
         format!("the dataset cannot serve the chosen setups (choose others with --setups):{}", lines.concat())
     })?;

@@ -19,7 +19,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
-use analysis::runner::{planned_keys, point_items, replicate_items, total_items, EvaluationOptions, PlannedModel};
+use analysis::runner::{
+    planned_keys, point_items, replicate_items, total_items, EvaluationOptions, PlannedModel, ReplicateFits,
+};
 use analysis::work::{CompletedWork, ResultRecord, WorkItem, WorkKind};
 use analysis::Dataset;
 use protocol::farm::{FitSettings, FitSpec};
@@ -78,6 +80,7 @@ fn study_config(fingerprint: &str, options: &EvaluationOptions) -> serde_json::V
         "bootstrap_reps": options.bootstrap_reps,
         "jackknife": options.jackknife.label(),
         "warm_start_replicates": options.warm_start_replicates,
+        "replicate_fits": options.replicate_fits.label(),
         "fit": FitSettings::from_options(&options.fit),
     })
 }
@@ -301,7 +304,7 @@ pub async fn run_on_farm(
         let mut missing = unanswered(&state.store, &points, &state.done).await?;
         if !no_reps {
             let mut reps = replicate_items(models, options, &state.records, &state.done);
-            if options.warm_start_replicates {
+            if options.warm_start_replicates || options.replicate_fits == ReplicateFits::FixedHyperparameters {
                 // A model whose point fit no job answered keeps its reps for the rerun, which
                 // warm-starts them from that point fit as the in-process runner would.
                 let (held, ready): (Vec<WorkItem>, Vec<WorkItem>) =

@@ -186,6 +186,32 @@ fn analyze_merges_the_chunks_of_one_database_and_refuses_others() {
     let message = String::from_utf8_lossy(&twice.stderr);
     assert!(message.contains("subject `0` is in both") && message.contains("whole.csv"), "{message}");
     assert!(!path("refused").join("results.jsonl").exists(), "nothing is written for a refused run");
+
+    // --models: just the named models, in place of the grid; an unknown name is refused.
+    let out = path("two");
+    let two = coordinator(&[
+        "analyze",
+        "--dataset",
+        path("whole.csv").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--bootstrap",
+        "0",
+        "--models",
+        "PTT_LCA/ff/aPWV,PTT_LCA/ff+HR/SBP,PTT_LCA/ff/aPWV",
+    ]);
+    assert!(String::from_utf8_lossy(&two.stdout).contains("2 models, 2 fits"), "{two:?}");
+    let bogus = coordinator(&[
+        "analyze",
+        "--dataset",
+        path("whole.csv").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--models",
+        "PTT_LCA/ff/aPWV,PTT_LCA/xx/SBP",
+    ]);
+    let message = String::from_utf8_lossy(&bogus.stderr);
+    assert!(message.contains("--models: not a model of the grid: PTT_LCA/xx/SBP"), "{message}");
 }
 
 const STUDY: &str = r#"

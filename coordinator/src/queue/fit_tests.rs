@@ -25,6 +25,7 @@ fn spec(reps: std::ops::Range<u64>) -> FitSpec {
                 kind: WorkKind::Bootstrap { rep },
                 study_seed: 0,
                 warm_start: None,
+                fixed_hyperparameters: false,
             })
             .collect(),
     }

@@ -41,6 +41,15 @@ pub fn describe_options(options: &EvaluationOptions) -> Vec<(String, String)> {
         ("quantile rule".into(), rule.into()),
         ("study seed".into(), options.study_seed.to_string()),
         ("reps warm-started at the point fit's θ̂".into(), options.warm_start_replicates.to_string()),
+        (
+            "replicate fits".into(),
+            match options.replicate_fits {
+                crate::runner::ReplicateFits::Refit => "refit: each rep estimates its own θ (as the paper)".into(),
+                crate::runner::ReplicateFits::FixedHyperparameters => {
+                    "fixed hyperparameters: each rep keeps its point fit's θ̂ and refits β only".into()
+                }
+            },
+        ),
         ("active set size".into(), options.fit.active_set_size.to_string()),
         ("exact prediction limit".into(), options.fit.exact_prediction_limit.to_string()),
         ("max iterations".into(), options.fit.max_iterations.to_string()),

@@ -22,8 +22,15 @@ pub struct LogHeader {
     /// `full` or `partial:<k>` (the correction is applied when intervals are formed, not here).
     pub jackknife: String,
     pub warm_start_replicates: bool,
+    /// `refit` (the paper's; logs written before the option read so) or `fixed-hyperparameters`.
+    #[serde(default = "refit_label")]
+    pub replicate_fits: String,
     pub active_set_size: usize,
     pub max_iterations: usize,
+}
+
+fn refit_label() -> String {
+    crate::runner::ReplicateFits::Refit.label().to_string()
 }
 
 impl LogHeader {
@@ -35,6 +42,7 @@ impl LogHeader {
             bootstrap_reps: options.bootstrap_reps,
             jackknife: options.jackknife.label(),
             warm_start_replicates: options.warm_start_replicates,
+            replicate_fits: options.replicate_fits.label().to_string(),
             active_set_size: options.fit.active_set_size,
             max_iterations: options.fit.max_iterations,
         }
@@ -100,6 +108,7 @@ pub fn read_log(text: &str, expected: &LogHeader) -> Result<Vec<ResultRecord>, L
     compare("bootstrap reps", header.bootstrap_reps, expected.bootstrap_reps)?;
     compare("jackknife", &header.jackknife, &expected.jackknife)?;
     compare("warm start of replicates", header.warm_start_replicates, expected.warm_start_replicates)?;
+    compare("replicate fits", &header.replicate_fits, &expected.replicate_fits)?;
     compare("active set size", header.active_set_size, expected.active_set_size)?;
     compare("max iterations", header.max_iterations, expected.max_iterations)?;
     let mut records = Vec::new();

@@ -37,6 +37,28 @@ impl JackknifeChoice {
     }
 }
 
+/// How a bootstrap or jackknife rep is fitted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ReplicateFits {
+    /// The paper's: every rep estimates its own hyperparameters (a full fit per rep).
+    #[default]
+    Refit,
+    /// Every rep keeps its point fit's θ̂ and fits only β again: one likelihood evaluation instead
+    /// of an optimisation, so the intervals leave out the hyperparameters' own variability
+    /// (measured against `Refit` in docs/results.md before use).
+    FixedHyperparameters,
+}
+
+impl ReplicateFits {
+    /// `refit` or `fixed-hyperparameters` (the command line's and the log's name).
+    pub fn label(self) -> &'static str {
+        match self {
+            ReplicateFits::Refit => "refit",
+            ReplicateFits::FixedHyperparameters => "fixed-hyperparameters",
+        }
+    }
+}
+
 /// Everything that decides the numbers (the results log's header records it).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EvaluationOptions {
@@ -49,6 +71,8 @@ pub struct EvaluationOptions {
     pub study_seed: u64,
     /// Start each rep's optimiser at its point fit's θ̂ (about half the evaluations of a cold start).
     pub warm_start_replicates: bool,
+    /// Whether reps estimate their own hyperparameters (the paper) or keep the point fit's.
+    pub replicate_fits: ReplicateFits,
     /// fitrgp's defaults; `seed` and `warm_start` are set per item.
     pub fit: FitOptions,
 }
@@ -62,6 +86,7 @@ impl Default for EvaluationOptions {
             level: 0.95,
             study_seed: 0,
             warm_start_replicates: true,
+            replicate_fits: ReplicateFits::Refit,
             fit: FitOptions::default(),
         }
     }
@@ -184,22 +209,24 @@ pub fn point_items(
             kind: WorkKind::Point,
             study_seed: options.study_seed,
             warm_start: None,
+            fixed_hyperparameters: false,
         })
         .collect()
 }
 
 /// The bootstrap and jackknife reps not yet `done` (phase two), each warm-started from its
-/// model's point fit among `records` when the options say so.
+/// model's point fit among `records` when the options say so, or holding that fit's θ̂ fixed.
 pub fn replicate_items(
     models: &[PlannedModel],
     options: &EvaluationOptions,
     records: &[ResultRecord],
     done: &HashSet<(String, WorkKind)>,
 ) -> Vec<WorkItem> {
+    let fixed = options.replicate_fits == ReplicateFits::FixedHyperparameters;
     let warm_starts: HashMap<&str, _> = records
         .iter()
         .filter_map(|r| Some((r.model.as_str(), r.point.as_ref()?.hyperparameters.clone())))
-        .filter(|_| options.warm_start_replicates)
+        .filter(|_| options.warm_start_replicates || fixed)
         .collect();
     models
         .iter()
@@ -212,6 +239,7 @@ pub fn replicate_items(
                     kind,
                     study_seed: options.study_seed,
                     warm_start: warm_start.clone(),
+                    fixed_hyperparameters: fixed,
                 },
             )
         })

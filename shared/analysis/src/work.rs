@@ -40,6 +40,10 @@ pub struct WorkItem {
     pub study_seed: u64,
     /// Where the optimiser starts (the point estimate's θ̂ for reps, when enabled).
     pub warm_start: Option<Hyperparameters>,
+    /// Keep `warm_start` as the fit's hyperparameters instead of estimating them: only β is
+    /// fitted again ([`crate::runner::ReplicateFits::FixedHyperparameters`]).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub fixed_hyperparameters: bool,
 }
 
 /// What a point fit adds to its record: enough to draw its figure and warm-start its reps.
@@ -117,9 +121,14 @@ fn try_execute(dataset: &Dataset, item: &WorkItem, base: &FitOptions) -> Result<
     let data = ModelData::select(dataset, &key).map_err(|e| e.to_string())?;
     let (x_train, y_train) = data.matrices(dataset, &data.train_rows).map_err(|e| format!("training set: {e}"))?;
     let (x_test, y_test) = data.matrices(dataset, &data.test_rows).map_err(|e| format!("test set: {e}"))?;
+    if item.fixed_hyperparameters && item.warm_start.is_none() {
+        return Err("the rep keeps its point fit's hyperparameters, but the item carries none".into());
+    }
     let options = FitOptions {
         seed: active_set_seed(item.study_seed, &item.model, item.kind),
         warm_start: item.warm_start.clone(),
+        // No optimiser step: the likelihood is evaluated at the kept θ̂, and β̂ is its GLS estimate.
+        max_iterations: if item.fixed_hyperparameters { 0 } else { base.max_iterations },
         ..base.clone()
     };
     let (fit_rows, score_rows): (Vec<usize>, Vec<usize>) = match item.kind {
@@ -173,6 +182,7 @@ mod tests {
             kind: WorkKind::Jackknife { rep: 3, left_out: 17 },
             study_seed: 9,
             warm_start: Some(Hyperparameters { length_scales: vec![12.5, 30.0], signal_sd: 1.5, noise_sd: 0.25 }),
+            fixed_hyperparameters: false,
         };
         let json = serde_json::to_string(&item).unwrap();
         assert_eq!(

@@ -6,7 +6,7 @@ mod common;
 
 use analysis::grid::{InputCombination, ModelKey, Setup, Target};
 use analysis::results_log::{read_log, record_line, LogError, LogHeader};
-use analysis::runner::{plan, run, total_items, EvaluationOptions, JackknifeChoice};
+use analysis::runner::{plan, replicate_items, run, total_items, EvaluationOptions, JackknifeChoice, ReplicateFits};
 use analysis::summary::summarise;
 use analysis::work::{ResultRecord, WorkKind};
 use analysis::Dataset;
@@ -121,6 +121,13 @@ fn a_log_of_another_run_is_refused() {
     ));
     let more_reps = LogHeader::new(&dataset.fingerprint(), &small_options(5, 3));
     assert!(matches!(read_log(&more_reps.to_line(), &header), Err(LogError::Mismatch { field: "bootstrap reps", .. })));
+    let fixed = EvaluationOptions { replicate_fits: ReplicateFits::FixedHyperparameters, ..options.clone() };
+    let fixed = LogHeader::new(&dataset.fingerprint(), &fixed);
+    assert!(matches!(read_log(&fixed.to_line(), &header), Err(LogError::Mismatch { field: "replicate fits", .. })));
+    // A log written before the option existed is a refit log.
+    let old = header.to_line().replace(r#""replicate_fits":"refit","#, "");
+    assert!(!old.contains("replicate_fits"));
+    assert_eq!(read_log(&old, &header).unwrap(), []);
     let garbage = format!("{}not json\n{{}}\n", header.to_line());
     assert!(matches!(read_log(&garbage, &header), Err(LogError::BadLine { line: 2, .. })));
     assert!(matches!(read_log("{}\n", &header), Err(LogError::NotALog { .. })));
@@ -156,4 +163,34 @@ fn one_sided_replicates_give_no_bca_interval_and_say_where_the_replicates_lie() 
     assert!(problem.contains("every replicate lies below the estimate"), "{problem}");
     // MATLAB type 5 on 20 sorted values: 2.5 % → index 0 (0.900), 97.5 % → index 19 (0.976).
     assert!(problem.contains("95 % percentile interval is [0.9000, 0.9760]"), "{problem}");
+}
+
+/// The cheaper reps: each keeps its point fit's θ̂ (even without warm starts) and refits β only,
+/// so a rep's fit is the point fit's hyperparameters on resampled rows; its intervals stay close
+/// to the refitting reps' on a known relationship.
+#[test]
+fn fixed_hyperparameter_reps_keep_the_point_fits_theta_and_give_close_intervals() {
+    let dataset = synthetic_dataset(80, 40, 9, 1);
+    let models = plan(&dataset, &[key("ff+p", Target::AorticPulseWaveVelocity)]).unwrap();
+    let refit = small_options(30, 15);
+    let fixed = EvaluationOptions {
+        replicate_fits: ReplicateFits::FixedHyperparameters,
+        warm_start_replicates: false,
+        ..refit.clone()
+    };
+    let records = run(&dataset, &models, &refit, 2, Vec::new(), &mut |_, _| {}, &mut |_| Ok(())).unwrap();
+    let points: Vec<ResultRecord> = records.iter().filter(|r| r.kind == WorkKind::Point).cloned().collect();
+    let theta = points[0].point.as_ref().unwrap().hyperparameters.clone();
+    let items = replicate_items(&models, &fixed, &points, &Default::default());
+    assert_eq!(items.len(), 45);
+    assert!(items.iter().all(|item| item.fixed_hyperparameters && item.warm_start.as_ref() == Some(&theta)));
+    let fixed_records = run(&dataset, &models, &fixed, 2, points.clone(), &mut |_, _| {}, &mut |_| Ok(())).unwrap();
+    let (a, b) = (&summarise(&models, &records, &refit)[0], &summarise(&models, &fixed_records, &fixed)[0]);
+    assert_eq!(a.r, b.r, "the point fit is the same fit");
+    let (a, b) = (a.interval.unwrap(), b.interval.unwrap());
+    assert!((a.low - b.low).abs() < 0.02 && (a.high - b.high).abs() < 0.02, "{a:?} against {b:?}");
+    // Without a point fit there is nothing to keep: the rep is an error, not a silent refit.
+    let lone = analysis::work::WorkItem { warm_start: None, ..items[0].clone() };
+    let done = analysis::work::execute(&dataset, &lone, &fixed.fit);
+    assert!(done.record.error.unwrap().contains("carries none"));
 }

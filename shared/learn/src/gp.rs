@@ -20,7 +20,8 @@ pub struct FitOptions {
     pub exact_prediction_limit: usize,
     /// Seed of the active-set draw (portable generator: the same set on every machine).
     pub seed: u64,
-    /// Most quasi-Newton iterations (fminunc's default, 400).
+    /// Most quasi-Newton iterations (fminunc's default, 400); 0 keeps `warm_start` (or the initial
+    /// values) as the hyperparameters and fits β only.
     pub max_iterations: usize,
     /// Start the optimiser here instead of at fitrgp's initial values (a bootstrap refit can
     /// start from the point estimate's hyperparameters).
@@ -60,7 +61,8 @@ pub struct FitSummary {
     /// Whether the gradient test was met within `max_iterations` (fitrgp returns its last
     /// point either way; so does [`fit`]).
     pub converged: bool,
-    /// ‖∇NLL‖_∞ at the returned point, in the optimisation variables.
+    /// ‖∇NLL‖_∞ at the returned point, in the optimisation variables (0, not computed, when
+    /// `max_iterations` is 0 and the hyperparameters were given).
     pub gradient_norm: f64,
 }
 
@@ -250,6 +252,25 @@ fn estimate_hyperparameters(
     start: Vec<f64>,
     max_iterations: usize,
 ) -> Result<Estimate, LearnError> {
+    if max_iterations == 0 {
+        // No optimisation: the hyperparameters are the start, and one evaluation without a
+        // gradient gives the likelihood and β̂ there (a bootstrap rep that keeps its point fit's θ̂).
+        let at_start = problem.evaluate(&start, false).map_err(|failure| LearnError::OptimisationFailed {
+            reason: format!("no likelihood at the given hyperparameters ({})", describe(failure)),
+        })?;
+        return Ok(Estimate {
+            summary: FitSummary {
+                active_set_rows: 0,
+                iterations: 0,
+                evaluations: 1,
+                converged: false,
+                gradient_norm: 0.0,
+            },
+            point: start,
+            value: at_start.value,
+            beta: at_start.beta,
+        });
+    }
     let first = problem.evaluate(&start, true).map_err(|failure| LearnError::OptimisationFailed {
         reason: format!("no likelihood at the initial values ({})", describe(failure)),
     })?;

@@ -262,6 +262,7 @@ mod tests {
             kind: WorkKind::Bootstrap { rep },
             study_seed: 0,
             warm_start: None,
+            fixed_hyperparameters: false,
         };
         let spec = FitSpec {
             study: "s".into(),

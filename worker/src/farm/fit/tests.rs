@@ -60,7 +60,7 @@ fn synthetic_dataset(seed: u64) -> Dataset {
 }
 
 fn item(model: &str, kind: WorkKind) -> WorkItem {
-    WorkItem { model: model.into(), kind, study_seed: 2019, warm_start: None }
+    WorkItem { model: model.into(), kind, study_seed: 2019, warm_start: None, fixed_hyperparameters: false }
 }
 
 /// A point fit, a bootstrap rep, a jackknife rep, and a model without data (its RCA columns are empty).
