@@ -286,3 +286,16 @@ fn coordinator_sample_gives_the_same_valid_subject_every_time() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn coordinator_sample_prints_the_drawn_variables_as_json() {
+    let output = Command::new(coordinator_binary())
+        .args(["sample", "--seed", "20190101", "--index", "12", "--variables"])
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let variables: serde_json::Value = serde_json::from_slice(&output.stderr).expect("JSON on standard error");
+    for name in ["heart_rate_per_min", "arterial_stiffness", "aortic_stiffening", "other_stiffness"] {
+        assert!(variables[name].as_f64().is_some_and(f64::is_finite), "{name} in {variables}");
+    }
+}

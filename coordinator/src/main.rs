@@ -38,7 +38,7 @@ enum Command {
         /// The subject's index in the study
         #[arg(long)]
         index: u64,
-        /// Also print the drawn subject-level variables (HR, σ, α, β, γ, …) on standard error
+        /// Also print the drawn subject-level variables (HR, σ, α, β, γ, …) as JSON on standard error
         #[arg(long)]
         variables: bool,
     },
@@ -80,7 +80,8 @@ fn sample(seed: u64, index: u64, variables: bool) -> ExitCode {
             let json = protocol::subject_to_json(&virtual_subject.subject);
             println!("{}", serde_json::to_string_pretty(&json).expect("a subject serialises"));
             if variables {
-                eprintln!("{:#?}", virtual_subject.variables);
+                let json = coordinator::queue::variables_json(&virtual_subject.variables);
+                eprintln!("{}", serde_json::to_string_pretty(&json).expect("numbers serialise"));
             }
             ExitCode::SUCCESS
         }

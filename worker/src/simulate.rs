@@ -119,6 +119,9 @@ pub fn with_beats(mut subject: Subject, beats: usize) -> Result<Subject, String>
             "--beats must be at least 2 (the last beat is recorded, the one before checks periodicity), got {beats}"
         ));
     }
+    if beats > anatomy::MAX_BEATS {
+        return Err(format!("--beats must be at most {} (the paper runs 11), got {beats}", anatomy::MAX_BEATS));
+    }
     let template = *subject.beats.last().unwrap_or(&BeatSpec::regular(0.8));
     subject.beats.resize(beats, template);
     Ok(subject)

@@ -37,6 +37,22 @@ fn options(path: &Path) -> Result<SqliteConnectOptions, QueueError> {
 }
 
 /// Creates the database if needed and applies the pending migrations (see the module docs).
+/// Creates the database file readable by its owner only (0600, like its token: the results and
+/// the workers' names are the study's own), unless it exists. SQLite then fills the empty file,
+/// and gives its WAL and shared-memory files the same mode.
+fn create_private(path: &Path) -> Result<(), QueueError> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        match std::fs::OpenOptions::new().write(true).create_new(true).mode(0o600).open(path) {
+            Ok(_) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+            Err(e) => return Err(QueueError::Study(format!("cannot create the database {}: {e}", path.display()))),
+        }
+    }
+    Ok(())
+}
+
 async fn migrate(path: &Path) -> Result<(), QueueError> {
     let mut connection =
         sqlx::SqliteConnection::connect_with(&options(path)?.create_if_missing(true).foreign_keys(false)).await?;
@@ -58,6 +74,7 @@ async fn migrate(path: &Path) -> Result<(), QueueError> {
 impl Store {
     /// Opens (creating if needed) the database at `path` and applies the migrations.
     pub async fn open(path: &Path, settings: QueueSettings) -> Result<Store, QueueError> {
+        create_private(path)?;
         migrate(path).await?;
         let writer = SqlitePoolOptions::new()
             .max_connections(1)

@@ -356,3 +356,28 @@ async fn a_result_from_a_released_lease_still_counts_once() {
     assert_eq!(duplicate, CompleteOutcome::Duplicate { checksum_matches: true });
     assert!(violations(&q.store, true).await.is_empty(), "{:?}", violations(&q.store, true).await);
 }
+
+/// The database holds the study's results and its workers' names: its owner alone reads it, as
+/// its token (issue 15), and its WAL and shared-memory files follow it.
+#[cfg(unix)]
+#[tokio::test]
+async fn a_new_database_is_readable_by_its_owner_only() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("farm.sqlite");
+    let store = Store::open(&path, QueueSettings::default()).await.unwrap();
+    let study = protocol::farm::StudyFile::from_toml(
+        "name = \"m\"\nseed = 1\ntrain_subjects = 1\ntest_subjects = 0\nbeats = 2\ntrain_discretization = \"fast-train\"\ntest_discretization = \"fast-test\"\n",
+    )
+    .unwrap();
+    create_study(&store, &study, &Millis(0)).await.unwrap();
+    for file in ["farm.sqlite", "farm.sqlite-wal", "farm.sqlite-shm"] {
+        let mode = std::fs::metadata(dir.path().join(file)).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o600, "{file}");
+    }
+    drop(store);
+    // An existing database keeps its mode (the operator's choice) and opens as before.
+    std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o640)).unwrap();
+    Store::open(&path, QueueSettings::default()).await.unwrap();
+    assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o640);
+}

@@ -133,6 +133,11 @@ pub struct Pressures {
     pub initial_pulmonary_venous_bed_pa: f64,
 }
 
+/// The most beats a run may have: the paper runs 11, and a steady state needs a few tens at
+/// most. The bound keeps a mistyped count (a million) from occupying a machine for days, and the
+/// sampler's pink noise, quadratic in the beats, from hanging the coordinator.
+pub const MAX_BEATS: usize = 1000;
+
 /// A complete virtual subject.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Subject {
@@ -239,6 +244,8 @@ impl Subject {
         }
         if self.beats.len() < 2 {
             problems.push(format!("beats: a run needs at least two beats, got {}", self.beats.len()));
+        } else if self.beats.len() > MAX_BEATS {
+            problems.push(format!("beats: at most {MAX_BEATS} beats per run, got {}", self.beats.len()));
         }
         let positive = |v: f64| v.is_finite() && v > 0.0;
         for (name, s) in &self.segments {

@@ -185,6 +185,8 @@ impl PopulationSpec {
         }
         if self.beats < 2 {
             problems.push(format!("beats: a subject needs at least two beats, got {}", self.beats));
+        } else if self.beats > anatomy::MAX_BEATS {
+            problems.push(format!("beats: at most {} beats per subject, got {}", anatomy::MAX_BEATS, self.beats));
         }
         problems
     }

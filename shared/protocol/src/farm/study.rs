@@ -196,6 +196,8 @@ impl StudyFile {
         if self.beats < 2 {
             problems
                 .push(format!("beats: {} — at least 2 (the last beat is analysed after a settling beat)", self.beats));
+        } else if self.beats as usize > anatomy::MAX_BEATS {
+            problems.push(format!("beats: {} — at most {} (the paper runs 11)", self.beats, anatomy::MAX_BEATS));
         }
         if !(1..=100).contains(&self.max_attempts) {
             problems.push(format!("max_attempts: {} — expected 1 to 100", self.max_attempts));

@@ -243,6 +243,9 @@ fn study_file_lists_every_problem() {
     let none =
         DEMO.replace("train_subjects = 20", "train_subjects = 0").replace("test_subjects = 5", "test_subjects = 0");
     assert!(matches!(StudyFile::from_toml(&none), Err(StudyFileError::Invalid(p)) if p[0].contains("no subjects")));
+    let endless = DEMO.replace("beats = 11", "beats = 1000000");
+    let Err(StudyFileError::Invalid(problems)) = StudyFile::from_toml(&endless) else { panic!() };
+    assert_eq!(problems, ["beats: 1000000 — at most 1000 (the paper runs 11)"]);
     let typo = DEMO.replace("beats = 11", "beat = 11");
     let Err(StudyFileError::Parse(message)) = StudyFile::from_toml(&typo) else { panic!() };
     assert!(message.contains("beat"), "{message}");
