@@ -66,8 +66,8 @@ pub struct AnalyzeArgs {
     /// Bootstrap reps B per model (0: point estimates only, no intervals)
     #[arg(long, default_value_t = 500)]
     bootstrap: usize,
-    /// Setups: `all` (15), `paper` (its 8), or names such as PTT_LCA,PAT_LCA,PTT_LCA-Fem
-    #[arg(long, value_delimiter = ',', default_value = "all")]
+    /// Setups: `paper` (its 8), `all` (15: ours too), or names such as PTT_LCA,PAT_LCA,PTT_LCA-Fem
+    #[arg(long, value_delimiter = ',', default_value = "paper")]
     setups: Vec<String>,
     /// Input combinations: `paper` (its 23, in its tables' order) or `all` (those, then the five
     /// subsets of p, D and DAT the paper leaves out)
@@ -80,9 +80,10 @@ pub struct AnalyzeArgs {
     /// Jackknife for the BCa acceleration
     #[arg(long, value_enum, default_value_t = JackknifeArg::Partial)]
     jackknife: JackknifeArg,
-    /// Leave-one-out refits of the partial jackknife
-    #[arg(long, default_value_t = 500)]
-    jackknife_reps: usize,
+    /// Leave-one-out refits of the partial jackknife (default: B, at most 500 — the paper's 500
+    /// with its B = 500; never more than the model's training rows)
+    #[arg(long)]
+    jackknife_reps: Option<usize>,
     /// Quantile rule of the interval
     #[arg(long, value_enum, default_value_t = QuantilesArg::Matlab)]
     quantiles: QuantilesArg,
@@ -154,11 +155,17 @@ fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
     Ok(setups)
 }
 
+/// The partial jackknife's reps: as asked, else B up to the paper's 500 (a quick look with a
+/// small B is not held up by 500 refits per model).
+fn jackknife_reps(args: &AnalyzeArgs) -> usize {
+    args.jackknife_reps.unwrap_or(args.bootstrap.min(500))
+}
+
 fn evaluation_options(args: &AnalyzeArgs) -> EvaluationOptions {
     let jackknife = match args.jackknife {
         JackknifeArg::Full => JackknifeChoice::Full,
-        JackknifeArg::Partial => JackknifeChoice::Partial { reps: args.jackknife_reps, corrected: false },
-        JackknifeArg::PartialCorrected => JackknifeChoice::Partial { reps: args.jackknife_reps, corrected: true },
+        JackknifeArg::Partial => JackknifeChoice::Partial { reps: jackknife_reps(args), corrected: false },
+        JackknifeArg::PartialCorrected => JackknifeChoice::Partial { reps: jackknife_reps(args), corrected: true },
     };
     let quantile_rule = match args.quantiles {
         QuantilesArg::Matlab => QuantileRule::MatlabType5,
@@ -314,6 +321,20 @@ fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
     if !previous.is_empty() {
         eprintln!("analyze: resuming from {} ({} fits done)", log_path.display(), previous.len());
     }
+    // The cost up front: what a model costs, and in all.
+    let jackknife = match options.jackknife {
+        _ if options.bootstrap_reps == 0 => "no intervals".to_string(),
+        JackknifeChoice::Full => "a full jackknife (one refit per training row)".to_string(),
+        JackknifeChoice::Partial { reps, .. } => format!("{reps} jackknife refits (fewer if fewer rows)"),
+    };
+    eprintln!(
+        "analyze: {} models × (1 point fit + {} bootstrap refits + {jackknife}) = {} fits, {} reps {}",
+        models.len(),
+        options.bootstrap_reps,
+        analysis::runner::total_items(&models, &options),
+        options.replicate_fits.label(),
+        if options.replicate_fits == ReplicateFits::Refit { "(each estimates its θ)" } else { "(θ̂ kept)" }
+    );
     let mut bar = ProgressBar::new();
     let mut handle = |done: &CompletedWork| -> Result<(), String> {
         log.write_all(record_line(&done.record).as_bytes()).map_err(|e| format!("{}: {e}", log_path.display()))?;

@@ -33,7 +33,8 @@ pub struct RunArgs {
     /// Address of the coordinator (port 0: a free one). Only 127.0.0.1 unless you mean otherwise.
     #[arg(long, default_value = "127.0.0.1:0")]
     listen: String,
-    /// Bootstrap reps per model in the final stage (0: point estimates only)
+    /// Bootstrap reps per model in the final stage (0: point estimates only; 100 is a first look,
+    /// the paper's is 500, which `coordinator analyze` takes by default)
     #[arg(long, default_value_t = 100)]
     bootstrap: usize,
     /// Setups of the final stage (`paper`, `all`, or names; see `coordinator analyze --help`)

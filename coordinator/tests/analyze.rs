@@ -44,6 +44,12 @@ fn analyze_writes_every_output_resumes_and_its_models_predict() {
     let first = coordinator(&args);
     assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
     assert!(String::from_utf8_lossy(&first.stdout).contains("92 models, 736 fits"), "{first:?}");
+    assert!(
+        String::from_utf8_lossy(&first.stderr).contains(
+            "92 models × (1 point fit + 4 bootstrap refits + 3 jackknife refits (fewer if fewer rows)) = 736 fits, refit reps"
+        ),
+        "the cost is said up front: {first:?}"
+    );
 
     let tables = text(&out.join("tables.csv"));
     assert_eq!(tables.lines().count(), 1 + 92);
@@ -201,6 +207,19 @@ fn analyze_merges_the_chunks_of_one_database_and_refuses_others() {
         "PTT_LCA/ff/aPWV,PTT_LCA/ff+HR/SBP,PTT_LCA/ff/aPWV",
     ]);
     assert!(String::from_utf8_lossy(&two.stdout).contains("2 models, 2 fits"), "{two:?}");
+    // Without --jackknife-reps the jackknife follows B (here 5: 2 × (1 + 5 + 5) fits).
+    let tied = coordinator(&[
+        "analyze",
+        "--dataset",
+        path("whole.csv").to_str().unwrap(),
+        "--out",
+        path("tied").to_str().unwrap(),
+        "--bootstrap",
+        "5",
+        "--models",
+        "PTT_LCA/ff/aPWV,PTT_LCA/ff+HR/SBP",
+    ]);
+    assert!(String::from_utf8_lossy(&tied.stdout).contains("2 models, 22 fits"), "{tied:?}");
     let bogus = coordinator(&[
         "analyze",
         "--dataset",
