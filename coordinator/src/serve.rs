@@ -181,9 +181,20 @@ pub fn spawn_reaper(store: Store, interval_s: f64) -> tokio::task::JoinHandle<()
 
 /// Serves the database until SIGTERM or SIGINT.
 pub async fn serve(options: ServeOptions) -> Result<(), ServeError> {
-    let _lock = lock_database(&options.db)?;
+    let fresh = !options.db.exists();
+    let lock = lock_database(&options.db)?;
     let store = Store::open(&options.db, options.settings).await?;
-    create_or_check_study(&store, &options).await?;
+    if let Err(refused) = create_or_check_study(&store, &options).await {
+        if fresh {
+            // Nothing was stored: leave no database, WAL, shared memory or lock behind.
+            store.close().await;
+            drop(lock);
+            for suffix in ["", "-wal", "-shm", ".lock"] {
+                let _ = std::fs::remove_file(beside(&options.db, suffix));
+            }
+        }
+        return Err(refused);
+    }
     let token = load_or_create_token(&options.db)?;
     let graced = queue::grant_grace(&store, &SystemClock).await?;
     if graced > 0 {

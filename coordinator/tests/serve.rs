@@ -70,6 +70,17 @@ fn bad_flags_and_a_bad_study_file_are_refused_with_their_reasons() {
     assert_eq!(refused.status.code(), Some(78));
     let stderr = String::from_utf8_lossy(&refused.stderr);
     assert!(stderr.contains("name:") && stderr.contains("beats:"), "{stderr}");
+    // A study refused while it is sampled (a population override of the wrong shape) leaves
+    // nothing behind: no database, WAL, shared memory or lock.
+    std::fs::write(&study, "name = \"x\"\nseed = 1\ntrain_subjects = 1\ntest_subjects = 0\nbeats = 2\ntrain_discretization = \"fast-train\"\ntest_discretization = \"fast-test\"\n[population]\nheart_rate_per_min = { low = 1.0, high = 2.0 }\n").unwrap();
+    let refused = serve(&db, &["--study", study.to_str().unwrap()]).wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(78), "{stderr}");
+    assert!(stderr.contains("population.heart_rate_per_min"), "{stderr}");
+    let mut left: Vec<String> =
+        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    left.sort();
+    assert_eq!(left, ["study.toml"], "a refused new study leaves no files");
 }
 
 /// A database written before the latest migration: read-only commands refuse it, naming
