@@ -224,7 +224,9 @@ fn the_farm_gives_the_in_process_records_through_lost_leases_wrong_answers_and_f
         Vec::new(),
         &[Quirk::Vanish, Quirk::WrongAnswerFirst, Quirk::FailModel(failing)],
     );
-    assert_eq!(fetches, 3, "each stand-in fetched the dataset once");
+    // At most once each: the stand-in that refuses its model's jobs fetches it only if it also
+    // leased a job without that model, which depends on the race for jobs (under load, not always).
+    assert!((1..=3).contains(&fetches), "each stand-in fetched the dataset at most once: {fetches} fetches");
     let got = by_key(&records);
     assert_eq!(got.len(), 36);
     let mut failed = 0;
