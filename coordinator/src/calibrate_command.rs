@@ -18,7 +18,6 @@ use clap::Args;
 use coordinator::acceptance::{acceptance_counts, AcceptanceCounts, CRITERIA};
 use coordinator::queue::Store;
 use protocol::farm::StudyFile;
-use sha2::{Digest, Sha256};
 
 #[derive(Args)]
 pub struct CalibrateArgs {
@@ -59,7 +58,7 @@ fn evaluation_study(path: &Path, set: &[String]) -> Result<StudyFile, String> {
         study.model.insert(name, value);
     }
     let knobs = toml::to_string(&study.model).map_err(|e| e.to_string())?;
-    let hash: String = Sha256::digest(knobs.as_bytes()).iter().take(4).map(|b| format!("{b:02x}")).collect();
+    let hash = coordinator::sha256_hex(knobs.as_bytes())[..8].to_string();
     let base: String = study.name.chars().take(64 - 9).collect();
     study.name = format!("{base}-{hash}");
     let problems = study.problems();

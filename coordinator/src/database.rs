@@ -10,7 +10,6 @@ use std::path::{Path, PathBuf};
 
 use analysis::Dataset;
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 /// The manifest's schema name.
 pub const MANIFEST_FORMAT: &str = "pulsefarm-database/1";
@@ -84,8 +83,7 @@ pub fn read_dataset(path: &Path) -> Result<Dataset, String> {
 
 fn sha256_of(path: &Path) -> Result<(u64, String), String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let digest = Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect();
-    Ok((bytes.len() as u64, digest))
+    Ok((bytes.len() as u64, crate::sha256_hex(&bytes)))
 }
 
 /// The chunk folders of a database: every subfolder holding `subjects.csv.gz`, by name.

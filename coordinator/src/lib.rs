@@ -23,6 +23,12 @@ pub mod serve;
 
 pub use api::{app, AppState};
 
+/// The SHA-256 of `bytes` as lowercase hex (checksums, study and population ids, file digests).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
 /// One line on standard error with a UTC timestamp (the coordinator's log).
 pub fn log(message: &str) {
     eprintln!("{} coordinator: {message}", humantime::format_rfc3339_seconds(std::time::SystemTime::now()));

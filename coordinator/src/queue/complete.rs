@@ -5,7 +5,6 @@
 
 use protocol::farm::{CompleteOutcome, FitResult, FitSpec, JobResult, JobSpec};
 use serde_json::Value;
-use sha2::{Digest, Sha256};
 use sqlx::{Sqlite, Transaction};
 
 use super::{waveform_codec, Clock, Millis, QueueError, Store};
@@ -47,7 +46,7 @@ fn checksum(json: &Value) -> String {
     if let Some(object) = without.as_object_mut() {
         object.remove("provenance");
     }
-    Sha256::digest(without.to_string().as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+    crate::sha256_hex(without.to_string().as_bytes())
 }
 
 impl PreparedResult {

@@ -5,7 +5,6 @@
 use population::{PopulationSpec, RelativeNormal, SampledVariables, Sampler, Uniform};
 use protocol::farm::{JobSpec, NoopFailure, NoopSpec, PopulationOverride, SimulateSpec, Split, StudyFile};
 use serde_json::{json, Value};
-use sha2::{Digest, Sha256};
 use sqlx::{Sqlite, Transaction};
 
 use super::{Clock, Millis, QueueError, Store};
@@ -44,7 +43,7 @@ fn test_study_json(study: &TestStudy) -> Value {
 }
 
 fn hash(text: &str) -> String {
-    Sha256::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+    crate::sha256_hex(text.as_bytes())
 }
 
 /// The population id of a study (the dataset's `population_id` column): the first 16 hex digits
