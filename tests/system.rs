@@ -2,6 +2,7 @@
 
 mod calibrate;
 mod farm;
+mod run;
 mod study;
 mod tidy;
 

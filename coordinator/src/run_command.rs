@@ -7,11 +7,20 @@
 //!
 //! Files, all under `--out` (default `out/<study name>`): `farm.sqlite` (+ `.token`, `.lock`,
 //! `.url`), `logs/coordinator.log`, `logs/worker-<i>.log`, `spool/worker-<i>/`, `analysis/`.
+//! A rerun appends to the logs, under a line that says when it started.
+//!
+//! The run owns its processes: each child is in a process group of its own (so a terminal's
+//! Ctrl-C reaches the run alone) and, on Linux, is sent SIGTERM if the run dies without stopping
+//! it. SIGINT or SIGTERM to the run drains the workers (their unfinished jobs released), stops
+//! `serve`, prints how to resume and exits 130 or 143.
 
 use std::fs;
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitCode, Stdio};
+use std::process::{Child, Command, ExitCode, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::Args;
@@ -48,6 +57,82 @@ pub struct RunArgs {
 /// What went wrong, as a sentence for the terminal.
 type RunError = String;
 
+/// How a run ended early: a failure, or a signal that stopped it (the farm stopped cleanly).
+enum Stopped {
+    Failed(RunError),
+    Interrupted(i32),
+}
+
+impl From<RunError> for Stopped {
+    fn from(message: RunError) -> Self {
+        Stopped::Failed(message)
+    }
+}
+
+/// SIGINT and SIGTERM, caught: the run stops its farm before it exits.
+#[derive(Clone)]
+struct Interrupts {
+    /// The number of the last signal received (0: none), and how many arrived.
+    last: Arc<AtomicUsize>,
+    count: Arc<AtomicUsize>,
+}
+
+impl Interrupts {
+    fn install() -> Result<Self, RunError> {
+        let interrupts = Interrupts { last: Arc::new(AtomicUsize::new(0)), count: Arc::new(AtomicUsize::new(0)) };
+        for signal in [libc::SIGINT, libc::SIGTERM] {
+            let (last, count) = (Arc::clone(&interrupts.last), Arc::clone(&interrupts.count));
+            // SAFETY: the action only stores to atomics, which is async-signal-safe.
+            unsafe {
+                signal_hook::low_level::register(signal, move || {
+                    last.store(signal as usize, Ordering::SeqCst);
+                    count.fetch_add(1, Ordering::SeqCst);
+                })
+            }
+            .map_err(|e| format!("cannot install the handler of signal {signal}: {e}"))?;
+        }
+        Ok(interrupts)
+    }
+
+    /// The signal that asked the run to stop, if one did.
+    fn received(&self) -> Option<i32> {
+        match self.last.load(Ordering::SeqCst) {
+            0 => None,
+            signal => Some(signal as i32),
+        }
+    }
+
+    fn count(&self) -> usize {
+        self.count.load(Ordering::SeqCst)
+    }
+}
+
+/// The signal's name, for messages.
+fn signal_name(signal: i32) -> &'static str {
+    match signal {
+        libc::SIGINT => "SIGINT",
+        libc::SIGTERM => "SIGTERM",
+        _ => "a signal",
+    }
+}
+
+/// Makes a child the run's own: a process group of its own (a terminal's Ctrl-C goes to the
+/// run, which stops the children in order) and, on Linux, SIGTERM when the run dies first.
+pub(crate) fn owned(command: &mut Command) -> &mut Command {
+    command.process_group(0);
+    #[cfg(target_os = "linux")]
+    // SAFETY: prctl(2) is async-signal-safe and touches no memory of the parent.
+    unsafe {
+        command.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    command
+}
+
 /// This binary and the `worker` binary beside it (or `PULSEFARM_WORKER_BIN`).
 pub(crate) fn binaries() -> Result<(PathBuf, PathBuf), RunError> {
     let me = std::env::current_exe().map_err(|e| format!("cannot locate the coordinator binary: {e}"))?;
@@ -64,8 +149,16 @@ pub(crate) fn binaries() -> Result<(PathBuf, PathBuf), RunError> {
     Ok((me, worker))
 }
 
+/// A log opened for appending (a rerun keeps what the earlier runs wrote), under a line that
+/// says when this run started.
 pub(crate) fn log_file(path: &Path) -> Result<Stdio, RunError> {
-    let file = fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+    let mut file = fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    let now = humantime::format_rfc3339_seconds(std::time::SystemTime::now());
+    writeln!(file, "=== started {now} ===").map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     Ok(Stdio::from(file))
 }
 
@@ -84,7 +177,7 @@ pub(crate) fn spawn_worker(
     if let Some(slots) = slots {
         command.arg("--slots").arg(slots.max(1).to_string());
     }
-    command
+    owned(&mut command)
         .stdout(log_file(log)?)
         .stderr(log_file(&log.with_extension("stderr.log"))?)
         .spawn()
@@ -106,21 +199,58 @@ pub(crate) fn terminate(child: &Child) {
     }
 }
 
+/// Waits for a child to exit, for at most `limit`; a second interrupt meanwhile is passed on
+/// (a worker's second SIGTERM ends it at once), and a child still running at the limit is
+/// killed.
+fn wait_at_most(child: &mut Child, limit: Duration, interrupts: Option<&Interrupts>) -> Option<ExitStatus> {
+    let deadline = Instant::now() + limit;
+    let mut seen = interrupts.map_or(0, Interrupts::count);
+    loop {
+        match child.try_wait() {
+            Ok(Some(status)) => return Some(status),
+            Ok(None) => {}
+            Err(_) => return None,
+        }
+        if let Some(interrupts) = interrupts {
+            if interrupts.count() > seen {
+                seen = interrupts.count();
+                terminate(child);
+            }
+        }
+        if Instant::now() >= deadline {
+            let _ = child.kill();
+            return child.wait().ok();
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 /// Waits for the coordinator to write `<db>.url`, or fails with its log if it exits first.
-fn wait_for_url(coordinator: &mut Child, url_file: &Path, log: &Path) -> Result<String, RunError> {
+fn wait_for_url(
+    coordinator: &mut Child,
+    url_file: &Path,
+    log: &Path,
+    interrupts: &Interrupts,
+) -> Result<String, Stopped> {
     let started = Instant::now();
     loop {
+        if let Some(signal) = interrupts.received() {
+            terminate(coordinator);
+            wait_at_most(coordinator, Duration::from_secs(30), Some(interrupts));
+            return Err(Stopped::Interrupted(signal));
+        }
         if let Ok(text) = fs::read_to_string(url_file) {
             if !text.trim().is_empty() {
                 return Ok(text.trim().to_string());
             }
         }
         if let Ok(Some(status)) = coordinator.try_wait() {
-            return Err(format!("the coordinator stopped ({status}) before serving:\n{}", tail(log, 20)));
+            return Err(format!("the coordinator stopped ({status}) before serving:\n{}", tail(log, 20)).into());
         }
         if started.elapsed() > Duration::from_secs(600) {
             terminate(coordinator);
-            return Err(format!("the coordinator did not start serving within 10 minutes:\n{}", tail(log, 20)));
+            wait_at_most(coordinator, Duration::from_secs(30), None);
+            return Err(format!("the coordinator did not start serving within 10 minutes:\n{}", tail(log, 20)).into());
         }
         std::thread::sleep(Duration::from_millis(100));
     }
@@ -165,27 +295,41 @@ struct Farm {
     workers: Vec<(Child, PathBuf)>,
 }
 
+/// How long a stopping worker may take: its drain grace (10 s by default: unfinished jobs are
+/// released at once, results in flight are sent) and a margin.
+const WORKER_STOP_LIMIT: Duration = Duration::from_secs(30);
+/// How long the stopping coordinator may take to finish its requests and close the database.
+const COORDINATOR_STOP_LIMIT: Duration = Duration::from_secs(30);
+
 impl Farm {
-    fn stop(&mut self) {
+    /// Drains the workers (SIGTERM), then stops the coordinator: the workers release their
+    /// leases while it still answers. A process past its limit is killed.
+    fn stop(&mut self, interrupts: &Interrupts) {
         for (worker, _) in &self.workers {
             terminate(worker);
         }
         for (worker, _) in &mut self.workers {
-            let _ = worker.wait();
+            wait_at_most(worker, WORKER_STOP_LIMIT, Some(interrupts));
         }
         terminate(&self.coordinator);
-        let _ = self.coordinator.wait();
+        wait_at_most(&mut self.coordinator, COORDINATOR_STOP_LIMIT, Some(interrupts));
     }
 }
 
-fn start_farm(args: &RunArgs, out: &Path, db: &Path, workers: usize) -> Result<(Farm, String), RunError> {
+fn start_farm(
+    args: &RunArgs,
+    out: &Path,
+    db: &Path,
+    workers: usize,
+    interrupts: &Interrupts,
+) -> Result<(Farm, String), Stopped> {
     let (coordinator_bin, worker_bin) = binaries()?;
     let logs = out.join("logs");
     fs::create_dir_all(&logs).map_err(|e| format!("cannot create {}: {e}", logs.display()))?;
     let url_file = coordinator::serve::beside(db, ".url");
     let _ = fs::remove_file(&url_file);
     let coordinator_log = logs.join("coordinator.log");
-    let mut coordinator = Command::new(&coordinator_bin)
+    let mut coordinator = owned(&mut Command::new(&coordinator_bin))
         .arg("serve")
         .arg("--db")
         .arg(db)
@@ -197,10 +341,7 @@ fn start_farm(args: &RunArgs, out: &Path, db: &Path, workers: usize) -> Result<(
         .stderr(log_file(&logs.join("coordinator.stderr.log"))?)
         .spawn()
         .map_err(|e| format!("cannot start {}: {e}", coordinator_bin.display()))?;
-    let url = match wait_for_url(&mut coordinator, &url_file, &logs.join("coordinator.stderr.log")) {
-        Ok(url) => url,
-        Err(e) => return Err(e),
-    };
+    let url = wait_for_url(&mut coordinator, &url_file, &logs.join("coordinator.stderr.log"), interrupts)?;
     let token_file = coordinator::serve::beside(db, ".token");
     let mut farm = Farm { coordinator, workers: Vec::new() };
     for i in 0..workers {
@@ -209,8 +350,8 @@ fn start_farm(args: &RunArgs, out: &Path, db: &Path, workers: usize) -> Result<(
         match spawn_worker(&worker_bin, &url, &token_file, Some(args.slots_per_worker), &spool, &log) {
             Ok(child) => farm.workers.push((child, log.with_extension("stderr.log"))),
             Err(e) => {
-                farm.stop();
-                return Err(e);
+                farm.stop(interrupts);
+                return Err(e.into());
             }
         }
     }
@@ -219,7 +360,7 @@ fn start_farm(args: &RunArgs, out: &Path, db: &Path, workers: usize) -> Result<(
 
 /// Polls the status until every job has ended and the workers have left; fails if every
 /// worker stopped while jobs remain.
-fn watch(farm: &mut Farm, url: &str) -> Result<StatusView, RunError> {
+fn watch(farm: &mut Farm, url: &str, interrupts: &Interrupts) -> Result<StatusView, Stopped> {
     let client = reqwest::blocking::Client::builder()
         .timeout(Duration::from_secs(10))
         .build()
@@ -229,6 +370,12 @@ fn watch(farm: &mut Farm, url: &str) -> Result<StatusView, RunError> {
     let mut last_drawn = Instant::now() - Duration::from_secs(3600);
     let mut last_status = None;
     loop {
+        if let Some(signal) = interrupts.received() {
+            if terminal {
+                eprintln!();
+            }
+            return Err(Stopped::Interrupted(signal));
+        }
         if let Some(status) = fetch_status(&client, url) {
             let interval = if terminal { Duration::from_millis(500) } else { Duration::from_secs(30) };
             if last_drawn.elapsed() >= interval || study_is_over(&status) {
@@ -245,20 +392,21 @@ fn watch(farm: &mut Farm, url: &str) -> Result<StatusView, RunError> {
             return Err(format!(
                 "the coordinator stopped ({status}) before the study ended (interrupted?); run the same \
                  command again to resume: the database in the --out folder keeps every result"
-            ));
+            )
+            .into());
         }
         let mut running = 0;
         for (worker, log) in &mut farm.workers {
             match worker.try_wait() {
                 Ok(None) => running += 1,
                 Ok(Some(status)) if !status.success() => {
-                    return Err(format!("a worker stopped ({status}); its log ends:\n{}", tail(log, 15)));
+                    return Err(format!("a worker stopped ({status}); its log ends:\n{}", tail(log, 15)).into());
                 }
                 _ => {}
             }
         }
         if running == 0 && last_status.as_ref().is_some_and(|s| !study_is_over(s)) {
-            return Err("every worker has stopped but jobs remain queued".into());
+            return Err(Stopped::Failed("every worker has stopped but jobs remain queued".into()));
         }
         std::thread::sleep(Duration::from_millis(250));
     }
@@ -272,24 +420,41 @@ fn watch(farm: &mut Farm, url: &str) -> Result<StatusView, RunError> {
             std::thread::sleep(Duration::from_millis(100));
         }
     }
-    last_status.ok_or_else(|| "the coordinator never answered /api/v1/status".to_string())
+    last_status.ok_or_else(|| Stopped::Failed("the coordinator never answered /api/v1/status".to_string()))
 }
 
-fn run_subcommand(binary: &Path, args: &[&std::ffi::OsStr]) -> Result<(), RunError> {
-    let status =
-        Command::new(binary).args(args).status().map_err(|e| format!("cannot run {}: {e}", binary.display()))?;
+/// Runs `coordinator <args>` to its end, or until an interrupt, which is passed on to it.
+fn run_subcommand(binary: &Path, args: &[&std::ffi::OsStr], interrupts: &Interrupts) -> Result<(), Stopped> {
+    let mut child = owned(&mut Command::new(binary))
+        .args(args)
+        .spawn()
+        .map_err(|e| format!("cannot run {}: {e}", binary.display()))?;
+    let status = loop {
+        if let Some(signal) = interrupts.received() {
+            terminate(&child);
+            wait_at_most(&mut child, COORDINATOR_STOP_LIMIT, Some(interrupts));
+            return Err(Stopped::Interrupted(signal));
+        }
+        match child.try_wait() {
+            Ok(Some(status)) => break status,
+            Ok(None) => std::thread::sleep(Duration::from_millis(100)),
+            Err(e) => return Err(format!("cannot wait for {}: {e}", binary.display()).into()),
+        }
+    };
     if status.success() {
         Ok(())
     } else {
-        Err(format!("`coordinator {}` failed ({status})", args[0].to_string_lossy()))
+        Err(format!("`coordinator {}` failed ({status})", args[0].to_string_lossy()).into())
     }
 }
 
-fn run_or_error(args: RunArgs) -> Result<(), RunError> {
+fn run_or_error(args: RunArgs, interrupts: &Interrupts) -> Result<(), Stopped> {
     if args.local_workers == Some(0) {
-        return Err("--local-workers 0: `coordinator run` needs at least one local worker (to serve a study to \
-                    remote workers only, use `coordinator serve`)"
-            .to_string());
+        return Err(Stopped::Failed(
+            "--local-workers 0: `coordinator run` needs at least one local worker (to serve a study to \
+             remote workers only, use `coordinator serve`)"
+                .to_string(),
+        ));
     }
     let text = fs::read_to_string(&args.study).map_err(|e| format!("{}: {e}", args.study.display()))?;
     let study = StudyFile::from_toml(&text).map_err(|e| format!("{}: {e}", args.study.display()))?;
@@ -306,10 +471,13 @@ fn run_or_error(args: RunArgs) -> Result<(), RunError> {
         workers,
         db.display()
     );
-    let (mut farm, url) = start_farm(&args, &out, &db, workers)?;
+    let (mut farm, url) = start_farm(&args, &out, &db, workers, interrupts)?;
     eprintln!("dashboard: {url}/   (logs in {})", out.join("logs").display());
-    let watched = watch(&mut farm, &url);
-    farm.stop();
+    let watched = watch(&mut farm, &url, interrupts);
+    if let Err(Stopped::Interrupted(signal)) = &watched {
+        eprintln!("{}: stopping the workers (their unfinished jobs are released) and the coordinator", signal_name(*signal));
+    }
+    farm.stop(interrupts);
     let status = watched?;
     let c = &status.counts;
     eprintln!(
@@ -317,7 +485,7 @@ fn run_or_error(args: RunArgs) -> Result<(), RunError> {
         c.succeeded, c.failed, c.cancelled, status.acceptance.accepted, status.acceptance.results
     );
     let me = std::env::current_exe().map_err(|e| e.to_string())?;
-    run_subcommand(&me, &["check".as_ref(), "--db".as_ref(), db.as_os_str()])?;
+    run_subcommand(&me, &["check".as_ref(), "--db".as_ref(), db.as_os_str()], interrupts)?;
     if args.no_analysis {
         return Ok(());
     }
@@ -338,17 +506,35 @@ fn run_or_error(args: RunArgs) -> Result<(), RunError> {
             "--seed".as_ref(),
             study.seed.to_string().as_ref(),
         ],
+        interrupts,
     )?;
     eprintln!("final stage: {}", analysis.join("report.html").display());
     Ok(())
 }
 
 pub fn run(args: RunArgs) -> ExitCode {
-    match run_or_error(args) {
-        Ok(()) => ExitCode::SUCCESS,
+    let interrupts = match Interrupts::install() {
+        Ok(interrupts) => interrupts,
         Err(message) => {
             eprintln!("coordinator: error: {message}");
+            return ExitCode::from(1);
+        }
+    };
+    match run_or_error(args, &interrupts) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Stopped::Failed(message)) => {
+            eprintln!("coordinator: error: {message}");
             ExitCode::from(1)
+        }
+        Err(Stopped::Interrupted(signal)) => {
+            let again: Vec<String> = std::env::args().collect();
+            eprintln!(
+                "coordinator: interrupted by {}; every result so far is kept in the database. To resume, run \
+                 the same command again:\n  {}",
+                signal_name(signal),
+                again.join(" ")
+            );
+            ExitCode::from(128 + signal as u8)
         }
     }
 }

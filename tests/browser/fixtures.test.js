@@ -87,7 +87,7 @@ test("a database just created: empty states, no errors", async () => {
     await page.goto(base + "/?poll_ms=" + POLL_MS);
     await waitForText(page, "#count-queued", "10");
     assert.equal(await textOf(page, "#done-fraction"), "0 / 10");
-    assert.equal(await textOf(page, "#eta"), "—");
+    assert.equal(await textOf(page, "#eta"), "no active worker");
     assert.equal(await textOf(page, "#rate"), "—");
     assert.equal(await textOf(page, "#workers .empty"), "No workers have connected yet.");
     assert.equal(await textOf(page, "#failures .empty"), "No failures.");

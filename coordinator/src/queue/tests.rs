@@ -381,3 +381,40 @@ async fn a_new_database_is_readable_by_its_owner_only() {
     Store::open(&path, QueueSettings::default()).await.unwrap();
     assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o640);
 }
+
+#[tokio::test]
+async fn throughput_counts_successes_since_the_work_resumed_and_no_eta_without_workers() {
+    let q = noop_queue(7, QueueSettings::default(), vec![]).await;
+    let hour = 3_600_000;
+    // Two jobs done in the first session, long ago.
+    for t in [1_000, 2_000] {
+        let (job, token, _) = lease_one(&q.store, "w1", t).await;
+        complete(&q.store, job, &token, &PreparedResult::new(&noop_result("w1")), &Millis(t + 500)).await.unwrap();
+    }
+    // Resumed 10 hours later: 2 successes and 1 permanent failure in 60 s, one job running.
+    let resumed = 10 * hour;
+    for i in 0..3 {
+        let t = resumed + i * 20_000;
+        let (job, token, _) = lease_one(&q.store, "w2", t).await;
+        if i == 1 {
+            fail(&q.store, job, &failure(&token, true), &Millis(t + 20_000)).await.unwrap();
+        } else {
+            complete(&q.store, job, &token, &PreparedResult::new(&noop_result("w2")), &Millis(t + 20_000)).await.unwrap();
+        }
+    }
+    let (_running, _, _) = lease_one(&q.store, "w2", resumed + 60_000).await;
+    let status = views::status(&q.store, Millis(resumed + 60_000)).await.unwrap();
+    // Measured from the resumption (60 s), not over the idle hour before it.
+    assert!((status.throughput_per_hour - 2.0 * 60.0).abs() < 1e-9, "{}", status.throughput_per_hour);
+    // 2 jobs left (1 queued, 1 leased) at 3 ended per 60 s.
+    assert_eq!(status.workers.active, 1);
+    assert!((status.eta_s.unwrap() - 40.0).abs() < 1e-9, "{:?}", status.eta_s);
+
+    // The running worker's lease released: nobody works, so no ETA.
+    let counts = views::job_counts(&q.store).await.unwrap();
+    assert_eq!((counts.queued, counts.leased), (1, 1));
+    reap(&q.store, &Millis(resumed + 10 * hour)).await.unwrap();
+    let status = views::status(&q.store, Millis(resumed + 60_000 + 1)).await.unwrap();
+    assert_eq!(status.workers.active, 0);
+    assert_eq!(status.eta_s, None);
+}

@@ -65,21 +65,27 @@ pub async fn status(store: &Store, now: Millis) -> Result<StatusView, QueueError
         .bind(now.0)
         .fetch_one(&store.reader)
         .await?;
+    // The window is the last hour, or less when the work began (or resumed) within it: its start
+    // is the first attempt started in the hour, so a farm resumed after a pause is not measured
+    // over the idle time before it.
     let window_start = now.0 - RATE_WINDOW_MS;
-    let (finished, first_start): (i64, Option<i64>) = sqlx::query_as(
+    let (finished, succeeded, first_start): (i64, i64, Option<i64>) = sqlx::query_as(
         "SELECT (SELECT COUNT(*) FROM jobs WHERE finished_ms > ?1 AND state IN ('succeeded', 'failed')), \
-                (SELECT MIN(started_ms) FROM attempts)",
+                (SELECT COUNT(*) FROM jobs WHERE finished_ms > ?1 AND state = 'succeeded'), \
+                (SELECT MIN(started_ms) FROM attempts WHERE started_ms > ?1)",
     )
     .bind(window_start)
     .fetch_one(&store.reader)
     .await?;
-    let window_s = first_start.map_or(0.0, |start| (now.0 - start.max(window_start)) as f64 / 1000.0);
-    let rate_per_s = if window_s > 0.0 { finished as f64 / window_s } else { 0.0 };
+    let window_s = first_start.map_or(0.0, |start| (now.0 - start) as f64 / 1000.0);
+    let per_s = |jobs: i64| if window_s > 0.0 { jobs as f64 / window_s } else { 0.0 };
+    let workers = workers_summary(store).await?;
     let remaining = (counts.queued + counts.leased) as f64;
+    // The queue empties at the rate jobs end (failures included), but only while someone works.
     let eta_s = if remaining == 0.0 {
         Some(0.0)
-    } else if rate_per_s > 0.0 {
-        Some(remaining / rate_per_s)
+    } else if workers.active > 0 && per_s(finished) > 0.0 {
+        Some(remaining / per_s(finished))
     } else {
         None
     };
@@ -87,10 +93,10 @@ pub async fn status(store: &Store, now: Millis) -> Result<StatusView, QueueError
         study,
         counts,
         delayed: delayed as u64,
-        throughput_per_hour: rate_per_s * 3600.0,
+        throughput_per_hour: per_s(succeeded) * 3600.0,
         eta_s,
         acceptance: acceptance(store).await?,
-        workers: workers_summary(store).await?,
+        workers,
         generated_at: now.rfc3339(),
     })
 }

@@ -12,9 +12,12 @@ pub struct StatusView {
     pub counts: JobCounts,
     /// Queued jobs backing off (`not_before` in the future).
     pub delayed: u64,
-    /// Jobs finished (succeeded or failed) in the last hour.
+    /// Jobs succeeded per hour over the last hour, or since the first attempt started in it if
+    /// that is later (a resumed farm is measured from its resumption). Failures are not counted.
     pub throughput_per_hour: f64,
-    /// Remaining jobs at the recent rate; null before any rate is known.
+    /// Seconds until the queue is empty at the rate jobs end over the same window (failures
+    /// included); 0 when nothing remains, null before any job ended or while no worker holds a
+    /// lease.
     pub eta_s: Option<f64>,
     pub acceptance: AcceptanceSummary,
     pub workers: WorkersSummary,
