@@ -271,11 +271,10 @@ pub async fn run_on_farm(
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
     let state = AppState::new(store.clone(), token, Arc::new(SystemClock));
     let server = tokio::spawn(async move {
-        axum::serve(listener, app(state))
-            .with_graceful_shutdown(async {
-                let _ = stopped.await;
-            })
-            .await
+        crate::http_server::serve(listener, app(state), crate::http_server::HttpLimits::default(), async {
+            let _ = stopped.await;
+        })
+        .await
     });
     let reaper = crate::serve::spawn_reaper(store.clone(), farm.reaper_interval_s);
     let token_file = beside(&farm.db, ".token");

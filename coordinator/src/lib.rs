@@ -18,6 +18,7 @@ pub mod bench;
 pub mod database;
 pub mod export;
 pub mod fit_farm;
+pub mod http_server;
 pub mod queue;
 pub mod serve;
 

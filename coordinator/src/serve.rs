@@ -28,6 +28,7 @@ pub struct ServeOptions {
     pub max_attempts: Option<u32>,
     pub settings: QueueSettings,
     pub reaper_interval_s: f64,
+    pub limits: crate::http_server::HttpLimits,
 }
 
 /// Why `serve` stopped with an error.
@@ -209,7 +210,7 @@ pub async fn serve(options: ServeOptions) -> Result<(), ServeError> {
     log(&format!("listening on http://{address} (token in {})", beside(&options.db, ".token").display()));
     let reaper = spawn_reaper(store.clone(), options.reaper_interval_s);
     let state = AppState::new(store.clone(), token, Arc::new(SystemClock));
-    let served = axum::serve(listener, app(state)).with_graceful_shutdown(shutdown_signal()).await;
+    let served = crate::http_server::serve(listener, app(state), options.limits, shutdown_signal()).await;
     reaper.abort();
     store.close().await;
     served.map_err(|error| ServeError::Io { path: PathBuf::from(address.to_string()), error })?;

@@ -4,6 +4,7 @@
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 use clap::{Args, ValueEnum};
 use coordinator::queue::{Fault, QueueSettings, Store, TestStudy};
@@ -55,6 +56,16 @@ pub struct ServeArgs {
     /// Consecutive failures on different jobs after which a worker is quarantined
     #[arg(long, env = "PULSEFARM_QUARANTINE_AFTER", default_value_t = 5)]
     quarantine_after: u32,
+    /// Seconds a connection may take to send a request's head (method, path, headers); slower
+    /// or idle connections are closed
+    #[arg(long, env = "PULSEFARM_HEADER_READ_TIMEOUT_S", default_value_t = 30.0)]
+    header_read_timeout_s: f64,
+    /// Seconds a request may take (its body included) before its response begins; past it, 408
+    #[arg(long, env = "PULSEFARM_REQUEST_TIMEOUT_S", default_value_t = 120.0)]
+    request_timeout_s: f64,
+    /// Open connections at most; more wait in the listen backlog until one closes
+    #[arg(long, env = "PULSEFARM_MAX_CONNECTIONS", default_value_t = 1024)]
+    max_connections: usize,
     /// Test-only: break the queue on purpose to show the reliability suite has teeth
     #[arg(long, hide = true, value_enum)]
     test_fault: Option<TestFault>,
@@ -107,6 +118,11 @@ fn serve_options(args: ServeArgs) -> Result<ServeOptions, String> {
             args.heartbeat_interval_s, args.lease_ttl_s
         ));
     }
+    check_positive("--header-read-timeout-s", args.header_read_timeout_s, false)?;
+    check_positive("--request-timeout-s", args.request_timeout_s, false)?;
+    if args.max_connections == 0 {
+        return Err("--max-connections must be at least 1".into());
+    }
     if args.max_attempts == Some(0) || args.quarantine_after == 0 {
         return Err("--max-attempts and --quarantine-after must be at least 1".into());
     }
@@ -139,6 +155,11 @@ fn serve_options(args: ServeArgs) -> Result<ServeOptions, String> {
         max_attempts: args.max_attempts,
         settings,
         reaper_interval_s: args.reaper_interval_s,
+        limits: coordinator::http_server::HttpLimits {
+            header_read_timeout: Duration::from_secs_f64(args.header_read_timeout_s),
+            request_timeout: Duration::from_secs_f64(args.request_timeout_s),
+            max_connections: args.max_connections,
+        },
     })
 }
 

@@ -117,3 +117,88 @@ fn an_older_database_is_refused_by_reads_until_migrated() {
     let checked = coordinator().args(["check", "--db", db_arg]).output().unwrap();
     assert!(checked.status.success(), "{}", String::from_utf8_lossy(&checked.stdout));
 }
+
+/// Reads what the server sends until it closes the connection or `limit` passes; returns the
+/// bytes and whether it closed.
+fn read_until_closed(stream: &mut std::net::TcpStream, limit: Duration) -> (String, bool) {
+    use std::io::Read;
+    let deadline = Instant::now() + limit;
+    let mut received = Vec::new();
+    let mut buffer = [0u8; 4096];
+    while Instant::now() < deadline {
+        stream.set_read_timeout(Some(Duration::from_millis(100))).unwrap();
+        match stream.read(&mut buffer) {
+            Ok(0) => return (String::from_utf8_lossy(&received).into_owned(), true),
+            Ok(n) => received.extend_from_slice(&buffer[..n]),
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {}
+            Err(_) => return (String::from_utf8_lossy(&received).into_owned(), true),
+        }
+    }
+    (String::from_utf8_lossy(&received).into_owned(), false)
+}
+
+/// Real slow clients on raw sockets against the three limits: a head that never ends is closed
+/// after the header-read timeout, a body that never ends gets 408 after the request timeout,
+/// and connections beyond the limit wait until one closes.
+#[test]
+fn slow_and_idle_clients_are_bounded_by_timeouts_and_a_connection_limit() {
+    use std::io::Write;
+    use std::net::TcpStream;
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("farm.sqlite");
+    let limits = ["--header-read-timeout-s", "1", "--request-timeout-s", "1.5", "--max-connections", "3"];
+    let mut server = serve(&db, &[&["--test-jobs", "2"][..], &limits].concat());
+    let url = wait_for(&dir.path().join("farm.sqlite.url"), &mut server);
+    let address = url.trim().trim_start_matches("http://").to_string();
+    let token = std::fs::read_to_string(dir.path().join("farm.sqlite.token")).unwrap().trim().to_string();
+
+    // A head that stops half-way: closed after about a second, with no response.
+    let started = Instant::now();
+    let mut slow_head = TcpStream::connect(&address).unwrap();
+    slow_head.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: ").unwrap();
+    let (received, closed) = read_until_closed(&mut slow_head, Duration::from_secs(10));
+    assert!(closed, "a stalled head is not held forever");
+    assert!(!received.contains("200"), "{received}");
+    let waited = started.elapsed();
+    assert!(waited >= Duration::from_millis(900) && waited < Duration::from_secs(5), "{waited:?}");
+
+    // A whole head, then a body that stops half-way: 408 after the request timeout.
+    let started = Instant::now();
+    let mut slow_body = TcpStream::connect(&address).unwrap();
+    write!(
+        slow_body,
+        "POST /api/v1/lease HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer {token}\r\nContent-Type: application/json\r\nContent-Length: 200\r\n\r\n{{\"worker_id\""
+    )
+    .unwrap();
+    let (received, _) = read_until_closed(&mut slow_body, Duration::from_secs(10));
+    assert!(received.starts_with("HTTP/1.1 408"), "{received:?}");
+    assert!(started.elapsed() >= Duration::from_millis(1400), "{:?}", started.elapsed());
+    drop(slow_body);
+
+    // SAFETY: a signal to the child this test started.
+    assert_eq!(unsafe { libc::kill(server.id() as i32, libc::SIGTERM) }, 0);
+    let stopped = server.wait_with_output().unwrap();
+    assert!(stopped.status.success(), "{}", String::from_utf8_lossy(&stopped.stderr));
+
+    // At the default header timeout (30 s), three idle connections fill a limit of three: a
+    // fourth is accepted by the kernel but not answered until one of them closes.
+    let db = dir.path().join("limited.sqlite");
+    let mut server = serve(&db, &["--test-jobs", "2", "--max-connections", "3"]);
+    let url = wait_for(&dir.path().join("limited.sqlite.url"), &mut server);
+    let address = url.trim().trim_start_matches("http://").to_string();
+    let mut idle: Vec<TcpStream> = (0..3).map(|_| TcpStream::connect(&address).unwrap()).collect();
+    let mut fourth = TcpStream::connect(&address).unwrap();
+    fourth.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n").unwrap();
+    let (received, _) = read_until_closed(&mut fourth, Duration::from_secs(1));
+    assert_eq!(received, "", "the fourth connection waits while the limit is full");
+    idle.pop();
+    let (received, _) = read_until_closed(&mut fourth, Duration::from_secs(10));
+    assert!(received.starts_with("HTTP/1.1 200"), "served once a slot frees: {received:?}");
+    // SAFETY: as above. The idle connections do not hold the shutdown up.
+    assert_eq!(unsafe { libc::kill(server.id() as i32, libc::SIGTERM) }, 0);
+    let started = Instant::now();
+    let stopped = server.wait_with_output().unwrap();
+    assert!(stopped.status.success(), "{}", String::from_utf8_lossy(&stopped.stderr));
+    assert!(started.elapsed() < Duration::from_secs(10), "{:?}", started.elapsed());
+    drop(idle);
+}

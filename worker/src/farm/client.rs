@@ -86,6 +86,9 @@ impl Coordinator {
         let http = reqwest::Client::builder()
             .connect_timeout(Duration::from_secs(5))
             .timeout(Duration::from_secs(60))
+            // Below the coordinator's header-read timeout (30 s by default), so an idle pooled
+            // connection is dropped here before the server closes it under a new request.
+            .pool_idle_timeout(Duration::from_secs(20))
             .build()
             .map_err(|e| format!("cannot set up the HTTP client: {e}"))?;
         Ok(Coordinator {
