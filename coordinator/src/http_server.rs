@@ -2,8 +2,9 @@
 //! a server reachable beyond loopback needs (`docs/farm-api.md`, "Limits"):
 //! - a **header-read timeout** (hyper's): a connection that has not sent a whole request head
 //!   within it is closed — slow or stalled clients, and idle keep-alive connections;
-//! - a **request timeout** (tower-http's): a request whose response has not begun within it (a
-//!   body sent too slowly included) gets 408;
+//! - a **request timeout** (tower-http's, a layer of the router: [`crate::app`] reads it from the
+//!   state): a request whose response has not begun within it (a body sent too slowly included)
+//!   gets 408;
 //! - a **connection limit**: beyond it, new connections wait in the listen backlog until one
 //!   ends, so a flood of idle sockets cannot exhaust the process's file descriptors.
 //!
@@ -40,17 +41,14 @@ impl Default for HttpLimits {
     }
 }
 
-/// Serves `app` on `listener` until `shutdown` resolves, then drains the connections in flight.
+/// Serves `app` on `listener` until `shutdown` resolves, then drains the connections in flight
+/// (waiting at most `limits.request_timeout` and a margin).
 pub async fn serve(
     listener: TcpListener,
     app: Router,
     limits: HttpLimits,
     shutdown: impl Future<Output = ()>,
 ) -> std::io::Result<()> {
-    let app = app.layer(tower_http::timeout::TimeoutLayer::with_status_code(
-        axum::http::StatusCode::REQUEST_TIMEOUT,
-        limits.request_timeout,
-    ));
     let slots = Arc::new(Semaphore::new(limits.max_connections.max(1)));
     let graceful = hyper_util::server::graceful::GracefulShutdown::new();
     let mut builder = hyper::server::conn::http1::Builder::new();

@@ -209,7 +209,8 @@ pub async fn serve(options: ServeOptions) -> Result<(), ServeError> {
     std::fs::write(&url_file, format!("http://{address}\n")).map_err(io(&url_file))?;
     log(&format!("listening on http://{address} (token in {})", beside(&options.db, ".token").display()));
     let reaper = spawn_reaper(store.clone(), options.reaper_interval_s);
-    let state = AppState::new(store.clone(), token, Arc::new(SystemClock));
+    let mut state = AppState::new(store.clone(), token, Arc::new(SystemClock));
+    state.request_timeout = options.limits.request_timeout;
     let served = crate::http_server::serve(listener, app(state), options.limits, shutdown_signal()).await;
     reaper.abort();
     store.close().await;

@@ -283,3 +283,55 @@ async fn a_simulate_result_is_validated_stored_and_served_with_its_waveforms() {
     assert_eq!(variables["pp_mmhg"]["counts"], json!([1]));
     assert_eq!(variables["mbp_mmhg"]["edges"][0], 92.5);
 }
+
+/// Every error response is counted once in `/metrics`, by status and code, whichever layer
+/// made it: the token check, the body reader, the queue, the router's fallback and method check.
+#[tokio::test]
+async fn every_error_response_is_counted_by_status_and_code() {
+    let farm = Farm::noop(2).await;
+    let (job, token, _) = farm.lease("w").await;
+    let mut expected: std::collections::BTreeMap<(u16, &str), u64> = Default::default();
+    let mut expect = |status: StatusCode, code: &'static str| *expected.entry((status.as_u16(), code)).or_default() += 1;
+    let lease = json!({"worker_id": "w", "host": "h", "version": "0", "slots": 1}).to_string().into_bytes();
+    for _ in 0..7 {
+        let (status, _) = farm.call("POST", "/api/v1/lease", Some("wrong"), Some(lease.clone())).await;
+        expect(status, "unauthorized");
+    }
+    let uri = format!("/api/v1/jobs/{job}/complete");
+    for body in [b"{not json".to_vec(), b"[]".to_vec(), b"{\"lease_token\": 5}".to_vec()] {
+        let (status, _) = farm.call("POST", &uri, Some(TOKEN), Some(body)).await;
+        expect(status, "invalid_request");
+    }
+    for _ in 0..4 {
+        let (status, _) = farm.call("POST", &uri, Some(TOKEN), Some(vec![b' '; MAX_BODY_BYTES + 1])).await;
+        expect(status, "payload_too_large");
+    }
+    for uri in ["/api/v1/nothing", "/api/v1/jobs/999", "/nothing/at/all"] {
+        let (status, _) = farm.get(uri).await;
+        expect(status, "not_found");
+    }
+    let (status, _) = farm.post(&format!("/api/v1/jobs/{job}/heartbeat"), json!({"lease_token": "f".repeat(32)})).await;
+    expect(status, "lease_lost");
+    // A method the route does not take: axum's own 405, without the API's body.
+    let (status, _) = farm.call("DELETE", "/api/v1/status", None, None).await;
+    assert_eq!(status, StatusCode::METHOD_NOT_ALLOWED);
+    expect(status, "none");
+    let (_, beat) = farm.post(&format!("/api/v1/jobs/{job}/heartbeat"), json!({"lease_token": token})).await;
+    assert_eq!(beat["cancel"], false, "a success is not counted");
+
+    let (status, metrics) = farm.call("GET", "/metrics", None, None).await;
+    assert_eq!(status, StatusCode::OK);
+    let metrics = metrics.as_str().unwrap();
+    let counted: std::collections::BTreeMap<(u16, String), u64> = metrics
+        .lines()
+        .filter_map(|line| line.strip_prefix("pulsefarm_http_errors_total{status=\""))
+        .map(|rest| {
+            let (status, rest) = rest.split_once("\",code=\"").unwrap();
+            let (code, value) = rest.split_once("\"} ").unwrap();
+            ((status.parse().unwrap(), code.to_string()), value.parse().unwrap())
+        })
+        .collect();
+    let expected: std::collections::BTreeMap<(u16, String), u64> =
+        expected.into_iter().map(|((status, code), n)| ((status, code.to_string()), n)).collect();
+    assert_eq!(counted, expected, "{metrics}");
+}

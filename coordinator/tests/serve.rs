@@ -174,6 +174,10 @@ fn slow_and_idle_clients_are_bounded_by_timeouts_and_a_connection_limit() {
     assert!(received.starts_with("HTTP/1.1 408"), "{received:?}");
     assert!(started.elapsed() >= Duration::from_millis(1400), "{:?}", started.elapsed());
     drop(slow_body);
+    let mut scrape = TcpStream::connect(&address).unwrap();
+    scrape.write_all(b"GET /metrics HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n").unwrap();
+    let (metrics, _) = read_until_closed(&mut scrape, Duration::from_secs(5));
+    assert!(metrics.contains("pulsefarm_http_errors_total{status=\"408\",code=\"none\"} 1"), "{metrics}");
 
     // SAFETY: a signal to the child this test started.
     assert_eq!(unsafe { libc::kill(server.id() as i32, libc::SIGTERM) }, 0);

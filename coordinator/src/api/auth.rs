@@ -18,7 +18,6 @@ pub fn token_matches(header: Option<&str>, token: &str) -> bool {
 pub async fn require_token(State(state): State<AppState>, request: Request, next: Next) -> Result<Response, ApiError> {
     let header = request.headers().get(AUTHORIZATION).and_then(|h| h.to_str().ok());
     if !token_matches(header, &state.token) {
-        state.metrics.count_error("unauthorized");
         return Err(ApiError::Unauthorized);
     }
     Ok(next.run(request).await)

@@ -84,6 +84,13 @@ impl IntoResponse for ApiError {
             crate::log(&format!("internal error: {details}"));
         }
         let body = ApiErrorBody { code: self.code().into(), message: self.message() };
-        (self.status(), Json(body)).into_response()
+        let mut response = (self.status(), Json(body)).into_response();
+        // For the metrics layer, which counts every error response by status and code.
+        response.extensions_mut().insert(ErrorCode(self.code()));
+        response
     }
 }
+
+/// The code of an error response made from an [`ApiError`] (a response extension).
+#[derive(Clone, Copy, Debug)]
+pub struct ErrorCode(pub &'static str);

@@ -67,7 +67,7 @@ async fn complete(
     let prepared = tokio::task::spawn_blocking(move || prepare(&bytes))
         .await
         .map_err(|e| ApiError::Internal(format!("the result's preparation stopped: {e}")))?;
-    let (token, prepared) = prepared.inspect_err(|e| state.metrics.count_error(e.code()))?;
+    let (token, prepared) = prepared?;
     let outcome = state
         .write(
             move |store, clock| async move { queue::complete(&store, job_id, &token, &prepared, clock.as_ref()).await },

@@ -46,6 +46,8 @@ pub struct AppState {
     pub token: Arc<String>,
     pub clock: Arc<dyn Clock>,
     pub metrics: Arc<Metrics>,
+    /// How long a request may take before its response begins (408 past it).
+    pub request_timeout: std::time::Duration,
 }
 
 impl AppState {
@@ -60,7 +62,13 @@ impl AppState {
     }
 
     pub fn new(store: Store, token: String, clock: Arc<dyn Clock>) -> AppState {
-        AppState { store, token: Arc::new(token), clock, metrics: Arc::new(Metrics::default()) }
+        AppState {
+            store,
+            token: Arc::new(token),
+            clock,
+            metrics: Arc::new(Metrics::default()),
+            request_timeout: crate::http_server::HttpLimits::default().request_timeout,
+        }
     }
 }
 
@@ -77,6 +85,11 @@ pub fn app(state: AppState) -> Router {
         .merge(health::router())
         .fallback(|| async { ApiError::NotFound("no such endpoint".into()) })
         .layer(DefaultBodyLimit::max(protocol::farm::MAX_BODY_BYTES))
+        .layer(tower_http::timeout::TimeoutLayer::with_status_code(
+            axum::http::StatusCode::REQUEST_TIMEOUT,
+            state.request_timeout,
+        ))
+        .layer(axum::middleware::from_fn_with_state(Arc::clone(&state.metrics), metrics::count_errors))
         .with_state(state)
 }
 
