@@ -335,3 +335,36 @@ async fn every_error_response_is_counted_by_status_and_code() {
         expected.into_iter().map(|((status, code), n)| ((status, code.to_string()), n)).collect();
     assert_eq!(counted, expected, "{metrics}");
 }
+
+/// Identifiers with controls or invisible characters are refused, naming the field and the
+/// character; failure texts are stored with such characters escaped, their lines kept.
+#[tokio::test]
+async fn control_characters_are_refused_in_identifiers_and_escaped_in_stored_errors() {
+    let farm = Farm::noop(1).await;
+    for (field, value, code) in [
+        ("worker_id", "w\u{0}1", "U+0000"),
+        ("worker_id", "w\n2", "U+000A"),
+        ("host", "\u{1b}[31mh", "U+001B"),
+        ("version", "0.1\u{202E}", "U+202E"),
+    ] {
+        let mut lease = json!({"worker_id": "w", "host": "h", "version": "0", "slots": 1});
+        lease[field] = json!(value);
+        let (status, body) = farm.post("/api/v1/lease", lease).await;
+        assert_eq!(status, StatusCode::BAD_REQUEST, "{body}");
+        let message = body["message"].as_str().unwrap();
+        assert!(message.starts_with(&format!("{field}: character")) && message.contains(code), "{message}");
+    }
+    let (_, workers) = farm.get("/api/v1/workers").await;
+    assert_eq!(workers, json!([]), "no refused worker is stored");
+
+    let (job, token, _) = farm.lease("w").await;
+    let fail = json!({"lease_token": token, "permanent": true,
+                      "error": "\u{1b}[2J\u{202E}diverged at t = 1 s\u{0}\nsecond line", "log_tail": "step 1\r\nstep 2\u{7}"});
+    assert_eq!(farm.post(&format!("/api/v1/jobs/{job}/fail"), fail).await.0, StatusCode::OK);
+    let (_, view) = farm.get(&format!("/api/v1/jobs/{job}")).await;
+    // The queue keeps an error's first line.
+    assert_eq!(view["attempts"][0]["error"], "\\u{1b}[2J\\u{202e}diverged at t = 1 s\\u{0}");
+    assert_eq!(view["attempts"][0]["log_tail"], "step 1\\u{d}\nstep 2\\u{7}");
+    let (_, failures) = farm.get("/api/v1/failures").await;
+    assert_eq!(failures[0]["error"], "\\u{1b}[2J\\u{202e}diverged at t = 1 s\\u{0}");
+}

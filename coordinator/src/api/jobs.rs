@@ -86,10 +86,13 @@ async fn complete(
 
 async fn fail(State(state): State<AppState>, path: JobPath, bytes: Body) -> Result<Json<FailOutcome>, ApiError> {
     let job_id = body::job_id(path)?;
-    let request: FailRequest = body::json(&body::bytes(bytes)?)?;
+    let mut request: FailRequest = body::json(&body::bytes(bytes)?)?;
     if request.log_tail.len() > 4 * MAX_LOG_TAIL_BYTES {
         return Err(ApiError::InvalidRequest(format!("log_tail: more than {} bytes", 4 * MAX_LOG_TAIL_BYTES)));
     }
+    // Stored as sent, but with terminal escapes, NULs and bidirectional overrides made visible.
+    request.error = protocol::farm::text::escape_disguising(&request.error);
+    request.log_tail = protocol::farm::text::escape_disguising(&request.log_tail);
     let outcome = state
         .write(move |store, clock| async move { queue::fail(&store, job_id, &request, clock.as_ref()).await })
         .await;

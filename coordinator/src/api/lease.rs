@@ -5,7 +5,7 @@ use axum::extract::rejection::BytesRejection;
 use axum::extract::State;
 use axum::routing::post;
 use axum::{Json, Router};
-use protocol::farm::{LeaseRequest, LeaseResponse};
+use protocol::farm::{text, LeaseRequest, LeaseResponse, MAX_IDENTIFIER_CHARS};
 
 use super::{body, ApiError, AppState};
 use crate::queue;
@@ -16,11 +16,13 @@ pub fn router() -> Router<AppState> {
 
 fn check(request: &LeaseRequest) -> Result<(), ApiError> {
     let mut problems = Vec::new();
-    if request.worker_id.is_empty() || request.worker_id.len() > 200 {
-        problems.push("worker_id: 1 to 200 characters");
+    for (field, value) in [("worker_id", &request.worker_id), ("host", &request.host), ("version", &request.version)] {
+        if let Some(problem) = text::identifier_problem(value, MAX_IDENTIFIER_CHARS) {
+            problems.push(format!("{field}: {problem}"));
+        }
     }
     if request.slots == 0 {
-        problems.push("slots: at least 1");
+        problems.push("slots: at least 1".to_string());
     }
     if problems.is_empty() {
         Ok(())

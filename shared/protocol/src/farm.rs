@@ -10,6 +10,7 @@
 pub mod fit;
 pub mod result;
 pub mod study;
+pub mod text;
 pub mod views;
 
 use serde::{Deserialize, Serialize};
@@ -50,6 +51,9 @@ impl Split {
         }
     }
 }
+
+/// The longest `worker_id`, `host` or `version` a worker may send (characters).
+pub const MAX_IDENTIFIER_CHARS: usize = 200;
 
 /// `POST /api/v1/lease`: one call per free worker slot.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -297,8 +297,12 @@ pub(super) fn validate_provenance(problems: &mut Problems, provenance: &Provenan
     if provenance.wall_time_s < 0.0 {
         problems.push("result.provenance.wall_time_s", "a negative wall time");
     }
-    if provenance.worker_id.is_empty() {
-        problems.push("result.provenance.worker_id", "empty");
+    for (field, value) in
+        [("worker_id", &provenance.worker_id), ("host", &provenance.host), ("code_version", &provenance.code_version)]
+    {
+        if let Some(problem) = super::text::identifier_problem(value, super::MAX_IDENTIFIER_CHARS) {
+            problems.push(format!("result.provenance.{field}"), problem);
+        }
     }
 }
 
