@@ -225,15 +225,24 @@ fn a_bad_subject_file_gets_one_error_listing_every_problem() {
     subject["heart"]["chambers"]["left_ventricle"]["max_elastance_pa_m3"] = serde_json::json!(-5.0);
     subject["heart"]["valves"]["mitral"]["effective_length_m"] = serde_json::json!(0.0);
     subject["pressures"].as_object_mut().unwrap().remove("zero_flow_pa");
+    // A misspelt key beside the real one, and a 1 ns beat.
+    subject["heart"]["chambers"]["left_ventricle"]["max_elastanse_pa_m3"] = serde_json::json!(4.0e8);
+    subject["beats"][0]["duration_s"] = serde_json::json!(1e-9);
     let path = dir.join("bad.json");
     std::fs::write(&path, subject.to_string()).unwrap();
     let output = worker(&["simulate", "--subject", path.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()]);
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(stderr.contains("3 problem(s)"), "{stderr}");
-    assert!(stderr.contains("heart.chambers.left_ventricle.max_elastance_pa_m3: must be positive"), "{stderr}");
-    assert!(stderr.contains("heart.valves.mitral.effective_length_m: must be positive"), "{stderr}");
-    assert!(stderr.contains("pressures.zero_flow_pa: missing"), "{stderr}");
+    assert!(stderr.contains("5 problem(s)"), "{stderr}");
+    for problem in [
+        "heart.chambers.left_ventricle.max_elastance_pa_m3: -5 is outside 100000 ≤ v ≤ 10000000000",
+        "heart.chambers.left_ventricle.max_elastanse_pa_m3: unknown key (did you mean max_elastance_pa_m3?)",
+        "heart.valves.mitral.effective_length_m: 0 is outside 0.0001 ≤ v ≤ 0.1",
+        "beats[0].duration_s: 0.000000001 is outside 0.2 ≤ v ≤ 3",
+        "pressures.zero_flow_pa: missing",
+    ] {
+        assert!(stderr.contains(problem), "{problem} not in {stderr}");
+    }
     assert!(!stderr.contains("panicked"));
     assert!(!dir.join("out").join("summary.json").exists(), "nothing is written for a bad subject");
     let _ = std::fs::remove_dir_all(&dir);
