@@ -1,6 +1,7 @@
 //! `coordinator predict --model FILE --input timings.csv`: applies a saved predictor (a model
 //! file from `coordinator analyze`, `DIR/models/…`) to measured timings and prints
-//! `prediction,sd` per input row; the input's columns are named as the model file's
+//! `prediction,sd,outside_training_range` per input row (the inputs beyond the training data's
+//! range, also summarised on standard error); the input's columns are named as the model file's
 //! `input_names`. Every problem of either file is reported with its line and column.
 
 use std::fs;
@@ -19,7 +20,7 @@ pub struct PredictArgs {
     input: PathBuf,
 }
 
-fn predict_or_error(args: &PredictArgs) -> Result<String, String> {
+fn predict_or_error(args: &PredictArgs) -> Result<analysis::predict::Predicted, String> {
     let model = fs::read_to_string(&args.model).map_err(|e| format!("{}: {e}", args.model.display()))?;
     let input = fs::read_to_string(&args.input).map_err(|e| format!("{}: {e}", args.input.display()))?;
     analysis::predict::predict_csv(&model, &input)
@@ -28,8 +29,11 @@ fn predict_or_error(args: &PredictArgs) -> Result<String, String> {
 
 pub fn predict(args: PredictArgs) -> ExitCode {
     match predict_or_error(&args) {
-        Ok(table) => {
-            print!("{table}");
+        Ok(predicted) => {
+            print!("{}", predicted.csv);
+            for warning in &predicted.warnings {
+                eprintln!("coordinator: warning: {warning}");
+            }
             ExitCode::SUCCESS
         }
         Err(message) => {

@@ -80,14 +80,23 @@ fn analyze_writes_every_output_resumes_and_its_models_predict() {
 
     let model = out.join("models/PTT_LCA/ff+HR__DBP.json");
     let timings = dir.path().join("timings.csv");
-    std::fs::write(&timings, "hr_bpm,note,LCA_ptt_ff_ms\n70,a,60\n95.5,b,110\n").unwrap();
+    std::fs::write(&timings, "hr_bpm,note,LCA_ptt_ff_ms\n70,a,60\n95.5,b,110\n70,c,400\n20,d,1e308\n").unwrap();
     let predicted = coordinator(&["predict", "--model", model.to_str().unwrap(), "--input", timings.to_str().unwrap()]);
-    assert!(predicted.status.success(), "{}", String::from_utf8_lossy(&predicted.stderr));
+    let warnings = String::from_utf8_lossy(&predicted.stderr);
+    assert!(predicted.status.success(), "{warnings}");
     let lines: Vec<String> = String::from_utf8_lossy(&predicted.stdout).lines().map(String::from).collect();
-    assert_eq!(lines[0], "prediction,sd");
-    assert_eq!(lines.len(), 3);
-    let first_row: Vec<f64> = lines[1].split(',').map(|v| v.parse().unwrap()).collect();
-    assert!((first_row[0] - (50.0 + 0.4 * 70.0 + 1.5)).abs() < 5.0 && first_row[1] > 0.0, "{lines:?}");
+    assert_eq!(lines[0], "prediction,sd,outside_training_range");
+    assert_eq!(lines.len(), 5);
+    let first_row: Vec<&str> = lines[1].split(',').collect();
+    let (mean, sd): (f64, f64) = (first_row[0].parse().unwrap(), first_row[1].parse().unwrap());
+    assert!((mean - (50.0 + 0.4 * 70.0 + 1.5)).abs() < 5.0 && sd > 0.0, "{lines:?}");
+    assert_eq!(first_row[2], "", "inside the training data");
+    // Rows beyond the training data are flagged per input, and summarised on standard error.
+    assert!(lines[3].ends_with(",LCA_ptt_ff_ms"), "{lines:?}");
+    assert!(lines[4].ends_with(",LCA_ptt_ff_ms;hr_bpm"), "{lines:?}");
+    assert!(lines.iter().all(|line| line.len() < 80), "no 300-digit numbers: {lines:?}");
+    assert!(warnings.contains("warning: LCA_ptt_ff_ms: 2 of 4 rows outside the training data's range"), "{warnings}");
+    assert!(warnings.contains("(lines 4, 5)") && warnings.contains("hr_bpm: 1 of 4 rows"), "{warnings}");
 
     std::fs::write(&timings, "hr_bpm,LCA_ptt_ff_ms\n70,sixty\n,80\n").unwrap();
     let refused = coordinator(&["predict", "--model", model.to_str().unwrap(), "--input", timings.to_str().unwrap()]);

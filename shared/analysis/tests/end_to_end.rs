@@ -95,7 +95,7 @@ fn analyze_writes_every_output_and_each_parses() {
             }))
             .collect::<Vec<_>>()
             .join("\n");
-    let predicted = analysis::predict::predict_csv(&model_files["PTT_LCA/ff/aPWV"], &timings).unwrap();
+    let predicted = analysis::predict::predict_csv(&model_files["PTT_LCA/ff/aPWV"], &timings).unwrap().csv;
     let point = summaries.iter().find(|s| s.key == ff.key).unwrap().point.clone().unwrap();
     let means: Vec<f64> = predicted.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
     assert_eq!(means.len(), point.test_predictions.len());
