@@ -25,7 +25,9 @@ async fn database_with_one_result(dir: &std::path::Path) -> Store {
     let LeaseResponse::Leased { job_id, lease_token, .. } = lease(&store, &request, &Millis(1)).await.unwrap() else {
         panic!("no lease")
     };
-    let result: JobResult = serde_json::from_value(common::simulate_result(50, [50, 50])).unwrap();
+    let mut result = common::simulate_result(50, [50, 50]);
+    result["acceptance"]["reasons"][0]["criterion"] = "brachial_pp_below_25".into();
+    let result: JobResult = serde_json::from_value(result).unwrap();
     complete(&store, job_id, &lease_token, &PreparedResult::new(&result), &Millis(2)).await.unwrap();
     store
 }
@@ -40,14 +42,18 @@ async fn the_dataset_has_the_final_stages_layout_and_missing_cells_stay_empty() 
     let text = std::fs::read_to_string(&done.subjects_file).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let header: Vec<&str> = lines[0].split(',').collect();
-    assert_eq!(header[..8], ["subject", "split", "accepted", "hr_bpm", "apwv_m_s", "dbp_mmhg", "sbp_mmhg", "sv_ml"]);
-    assert_eq!(header[8..12], ["LCA_ptt_ff_ms", "LCA_ptt_p_ms", "LCA_ptt_d_ms", "LCA_ptt_dat_ms"]);
-    assert_eq!(header[12], "LCA_pat_ff_ms");
+    let flags: Vec<String> = pulse::acceptance::CRITERIA.iter().map(|c| format!("rejected_{c}")).collect();
+    assert_eq!(header[..4], ["subject", "split", "accepted", "simulated"]);
+    assert_eq!(header[4..9], flags);
+    assert_eq!(header[9..14], ["hr_bpm", "apwv_m_s", "dbp_mmhg", "sbp_mmhg", "sv_ml"]);
+    assert_eq!(header[14..18], ["LCA_ptt_ff_ms", "LCA_ptt_p_ms", "LCA_ptt_d_ms", "LCA_ptt_dat_ms"]);
+    assert_eq!(header[18], "LCA_pat_ff_ms");
+    assert!(header.iter().all(|name| !name.contains('-')), "names fit for pandas, R and SQL: {header:?}");
     for name in [
         "LFem_pat_dat_ms",
-        "LCA-Fem_ptt_ff_ms",
-        "LCA-RCA_ptt_dat_ms",
-        "LRad-RRad_ptt_d_ms",
+        "LCA_Fem_ptt_ff_ms",
+        "LCA_RCA_ptt_dat_ms",
+        "LRad_RRad_ptt_d_ms",
         "mbp_mmhg",
         "heart_rate_per_min",
     ] {
@@ -65,7 +71,12 @@ async fn the_dataset_has_the_final_stages_layout_and_missing_cells_stay_empty() 
     assert_eq!(cell(lines[1], "LCA_ptt_ff_ms"), "80");
     // The notch was "missing" in the result: an empty cell, never a guess.
     assert_eq!(cell(lines[1], "LCA_ptt_dat_ms"), "");
-    assert_eq!(cell(lines[1], "LCA-Fem_ptt_p_ms"), "50");
+    assert_eq!(cell(lines[1], "LCA_Fem_ptt_p_ms"), "50");
+    // Subject 0 was rejected by the low-PP criterion alone; 1 and 2 have no result.
+    assert_eq!(cell(lines[1], "simulated"), "true");
+    let rejected: Vec<String> = flags.iter().map(|flag| cell(lines[1], flag)).collect();
+    assert_eq!(rejected, ["false", "false", "false", "true", "false"]);
+    assert_eq!([cell(lines[2], "simulated"), cell(lines[2], "rejected_brachial_pp_above_100")], ["false", "false"]);
     assert_eq!(cell(lines[1], "mbp_mmhg"), "93");
     assert_eq!([cell(lines[1], "reflection_coefficient"), cell(lines[1], "wall_time_s")], ["0.05", "0.5"]);
     assert_eq!([cell(lines[1], "brachial_left_sbp_mmhg"), cell(lines[1], "brachial_right_dbp_mmhg")], ["131", "76.5"]);
@@ -86,6 +97,15 @@ async fn the_dataset_has_the_final_stages_layout_and_missing_cells_stay_empty() 
     let second: Vec<&str> = rows.nth(1).unwrap().split(',').collect();
     assert_eq!(second[..4], ["1", "0", "left_carotid", "0.001"]);
     assert_eq!(waveforms.lines().count(), 101);
+    // The sidecar describes the dataset.
+    let sidecar: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/subjects.json")).unwrap()).unwrap();
+    assert_eq!(sidecar["format"], "pulsefarm-dataset/2");
+    assert_eq!((sidecar["study"].as_str(), sidecar["seed"].as_str()), (Some("export"), Some("11")));
+    assert_eq!(sidecar["population_id"].as_str().unwrap(), coordinator::queue::population_id(&study));
+    assert_eq!((sidecar["rows"].as_str(), sidecar["test_rows"].as_str()), (Some("3"), Some("1")));
+    assert_eq!(sidecar["code_versions"], "0.1.0");
+    assert_eq!(sidecar["columns"].as_str().unwrap(), lines[0]);
 }
 
 #[tokio::test]
@@ -99,6 +119,16 @@ async fn parquet_holds_the_same_table() {
     assert_eq!(metadata.num_rows(), 3);
     let names: Vec<String> = metadata.schema_descr().columns().iter().map(|c| c.name().to_string()).collect();
     assert_eq!(names, table.names);
+    // Identifiers are integers (they sort 0, 1, 2, … 10), and the file says what it holds.
+    assert_eq!(metadata.schema_descr().column(0).physical_type(), parquet::basic::Type::INT64);
+    let key_values: Vec<(String, String)> = metadata
+        .key_value_metadata()
+        .unwrap()
+        .iter()
+        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+        .collect();
+    assert_eq!(key_values, table.metadata);
+    assert!(key_values.contains(&("seed".to_string(), "11".to_string())), "{key_values:?}");
     let Some(Column::Number(sbp)) = table.column("sbp_mmhg") else { panic!() };
     assert_eq!(sbp, &[Some(121.0), None, None]);
     let waveforms = SerializedFileReader::new(std::fs::File::open(&done.waveforms.unwrap().0).unwrap()).unwrap();
@@ -124,7 +154,11 @@ async fn gzip_holds_the_same_csv_in_reproducible_bytes_and_waveforms_can_stay_ou
     let names: Vec<_> = std::fs::read_dir(dir.path().join("first")).unwrap().map(|e| e.unwrap().file_name()).collect();
     let mut names: Vec<String> = names.into_iter().map(|n| n.into_string().unwrap()).collect();
     names.sort();
-    assert_eq!(names, ["study.toml", "subjects.csv.gz"], "the stored study, no waveforms, no partial file left");
+    assert_eq!(
+        names,
+        ["study.toml", "subjects.csv.gz", "subjects.json"],
+        "the stored study and the description, no waveforms, no partial file left"
+    );
     let stored = StudyFile::from_toml(&std::fs::read_to_string(dir.path().join("first/study.toml")).unwrap()).unwrap();
     assert_eq!(stored, StudyFile::from_toml(STUDY).unwrap());
 }
@@ -148,7 +182,7 @@ async fn a_chunk_draws_the_seeds_subjects_from_its_first_index() {
         Some(Column::Text(values)) => values.clone(),
         other => panic!("{name}: {other:?}"),
     };
-    assert_eq!(text(&chunk, "subject"), ["1", "2"]);
+    assert_eq!(chunk.column("subject"), Some(&Column::Integer(vec![1, 2])));
     assert_eq!(text(&chunk, "split"), ["train", "test"]);
     // The same draws: every sampled parameter of subjects 1 and 2 as the whole study has them.
     for name in ["heart_rate_per_min", "arterial_stiffness", "aortic_stiffening", "length_common"] {

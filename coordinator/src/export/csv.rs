@@ -23,6 +23,7 @@ pub fn number(value: Option<f64>) -> String {
 fn cell(column: &Column, row: usize) -> String {
     match column {
         Column::Text(v) => quote(&v[row]),
+        Column::Integer(v) => v[row].to_string(),
         Column::Boolean(v) => v[row].to_string(),
         Column::Number(v) => number(v[row]),
     }

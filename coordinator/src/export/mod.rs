@@ -1,8 +1,12 @@
 //! `coordinator export`: the dataset — one row per subject in the layout the final stage reads
-//! (issue 6: `subject`, `split`, `accepted`, `hr_bpm`, the four targets, the timings
-//! `<site>_<ptt|pat>_<ff|p|d|dat>_ms`, the differences `<pair>_ptt_<…>_ms`, then `mbp_mmhg`, the
-//! sensors' path lengths and the sampled parameters) — and the waveforms as one long table
+//! (`subject` (an integer), `split`, `accepted`, `simulated`, one `rejected_<criterion>` flag per
+//! acceptance criterion, `hr_bpm`, the four targets, the timings
+//! `<site>_<ptt|pat>_<ff|p|d|dat>_ms`, the differences `<A>_<B>_ptt_<…>_ms` (`LCA_Fem`: names
+//! fit for pandas, R and SQL), then `mbp_mmhg`, what the filters read, the cost, the sensors'
+//! path lengths, the sampled parameters and the provenance) — and the waveforms as one long table
 //! (`job`, `subject`, `site`, `t_s`, `pressure_pa`, `flow_m3_s`, `area_m2`), as CSV or Parquet.
+//! Beside the subjects file, `subjects.json` describes it (format, study, seed, population,
+//! code versions, rows, columns); a Parquet file carries the same as key-value metadata.
 //!
 //! [`subjects_table`] builds the dataset in memory (what `coordinator analyze --db` can reuse);
 //! [`csv`] and [`parquet`] write a [`Table`]. An empty cell is a missing value: a subject
@@ -24,6 +28,8 @@ use crate::queue::{load_study, QueueError, Store, StudyKind};
 #[derive(Clone, Debug, PartialEq)]
 pub enum Column {
     Text(Vec<String>),
+    /// Identifiers (subject index, job id): INT64 in Parquet, so they sort as numbers.
+    Integer(Vec<i64>),
     Boolean(Vec<bool>),
     Number(Vec<Option<f64>>),
 }
@@ -32,6 +38,7 @@ impl Column {
     pub fn len(&self) -> usize {
         match self {
             Column::Text(v) => v.len(),
+            Column::Integer(v) => v.len(),
             Column::Boolean(v) => v.len(),
             Column::Number(v) => v.len(),
         }
@@ -47,6 +54,9 @@ impl Column {
 pub struct Table {
     pub names: Vec<String>,
     pub columns: Vec<Column>,
+    /// What describes the table as a whole (key → value): Parquet key-value metadata, and the
+    /// sidecar `subjects.json` of a CSV.
+    pub metadata: Vec<(String, String)>,
 }
 
 impl Table {
@@ -129,6 +139,11 @@ pub async fn export(store: &Store, out: &Path, format: Format, waveforms: bool) 
     }
     std::fs::rename(&partial, &subjects_file)
         .map_err(|error| ExportError::Io { path: subjects_file.clone(), error })?;
+    let sidecar = out.join("subjects.json");
+    let description: serde_json::Map<String, serde_json::Value> =
+        table.metadata.iter().map(|(k, v)| (k.clone(), serde_json::Value::String(v.clone()))).collect();
+    let text = serde_json::to_string_pretty(&description).expect("a map of strings serialises") + "\n";
+    std::fs::write(&sidecar, text).map_err(|error| ExportError::Io { path: sidecar, error })?;
     if let Some(StudyKind::Simulate(study)) = load_study(store).await? {
         let file = out.join("study.toml");
         std::fs::write(&file, study.to_toml()).map_err(|error| ExportError::Io { path: file, error })?;

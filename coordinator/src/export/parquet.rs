@@ -1,12 +1,14 @@
 //! A [`Table`] as a Parquet file: one row group per batch, numbers as optional DOUBLE (a missing
-//! value is a null), text as UTF-8 BYTE_ARRAY, flags as BOOLEAN, Snappy-compressed.
+//! value is a null), identifiers as INT64, text as UTF-8 BYTE_ARRAY, flags as BOOLEAN,
+//! Snappy-compressed, with the table's metadata as the file's key-value metadata.
 
 use std::fs::File;
 use std::path::Path;
 use std::sync::Arc;
 
 use parquet::basic::{Compression, LogicalType, Repetition, Type as PhysicalType};
-use parquet::data_type::{BoolType, ByteArray, ByteArrayType, DoubleType};
+use parquet::data_type::{BoolType, ByteArray, ByteArrayType, DoubleType, Int64Type};
+use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
 use parquet::schema::types::Type;
@@ -20,6 +22,9 @@ fn schema(table: &Table) -> parquet::errors::Result<Type> {
             Column::Text(_) => Type::primitive_type_builder(name, PhysicalType::BYTE_ARRAY)
                 .with_logical_type(Some(LogicalType::String))
                 .with_repetition(Repetition::REQUIRED),
+            Column::Integer(_) => {
+                Type::primitive_type_builder(name, PhysicalType::INT64).with_repetition(Repetition::REQUIRED)
+            }
             Column::Boolean(_) => {
                 Type::primitive_type_builder(name, PhysicalType::BOOLEAN).with_repetition(Repetition::REQUIRED)
             }
@@ -41,7 +46,11 @@ impl ParquetWriter {
     /// Opens `path` for tables shaped like `like` (its names and column kinds).
     pub fn create(path: &Path, like: &Table) -> parquet::errors::Result<ParquetWriter> {
         let file = File::create(path).map_err(|e| parquet::errors::ParquetError::General(e.to_string()))?;
-        let properties = WriterProperties::builder().set_compression(Compression::SNAPPY).build();
+        let metadata = like.metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect::<Vec<_>>();
+        let properties = WriterProperties::builder()
+            .set_compression(Compression::SNAPPY)
+            .set_key_value_metadata((!metadata.is_empty()).then_some(metadata))
+            .build();
         let writer = SerializedFileWriter::new(file, Arc::new(schema(like)?), Arc::new(properties))?;
         Ok(ParquetWriter { writer })
     }
@@ -55,6 +64,9 @@ impl ParquetWriter {
                 Column::Text(values) => {
                     let bytes: Vec<ByteArray> = values.iter().map(|v| ByteArray::from(v.as_str())).collect();
                     writer.typed::<ByteArrayType>().write_batch(&bytes, None, None)?;
+                }
+                Column::Integer(values) => {
+                    writer.typed::<Int64Type>().write_batch(values, None, None)?;
                 }
                 Column::Boolean(values) => {
                     writer.typed::<BoolType>().write_batch(values, None, None)?;

@@ -32,9 +32,11 @@ fn numeric_columns() -> Vec<(String, Vec<String>)> {
         }
     }
     for pair in DIFFERENCE_NAMES {
+        // The wire names the pair `LCA-Fem`; the column `LCA_Fem_…` (analysis::grid owns it).
+        let stem = pair.replace('-', "_");
         for fiducial in FIDUCIALS {
             let field = format!("{fiducial}_ms");
-            columns.push((format!("{pair}_ptt_{fiducial}_ms"), path(&["differences", pair, &field])));
+            columns.push((format!("{stem}_ptt_{fiducial}_ms"), path(&["differences", pair, &field])));
         }
     }
     columns.push(("mbp_mmhg".to_string(), path(&["summary", "aortic_mbp_mmhg"])));
@@ -88,11 +90,22 @@ pub async fn subjects_table(store: &Store) -> Result<Table, QueueError> {
         results.push(result.as_deref().map(serde_json::from_str::<Value>).transpose().map_err(|e| corrupt(*index, e))?);
     }
     let mut table = Table::default();
-    table.push("subject", Column::Text(rows.iter().map(|r| r.0.to_string()).collect()));
+    table.push("subject", Column::Integer(rows.iter().map(|r| r.0).collect()));
     table.push("split", Column::Text(rows.iter().map(|r| r.1.clone()).collect()));
     let accepted =
         results.iter().map(|r| r.as_ref().and_then(|r| r["acceptance"]["accepted"].as_bool()).unwrap_or(false));
     table.push("accepted", Column::Boolean(accepted.collect()));
+    // Whether the subject has a result (a permanent failure or a job not yet run has none), and
+    // which criteria rejected it: one flag each, false without a result.
+    table.push("simulated", Column::Boolean(results.iter().map(Option::is_some).collect()));
+    for criterion in pulse::acceptance::CRITERIA {
+        let rejected = results.iter().map(|r| {
+            r.as_ref()
+                .and_then(|r| r["acceptance"]["reasons"].as_array())
+                .is_some_and(|reasons| reasons.iter().any(|reason| reason["criterion"] == criterion))
+        });
+        table.push(format!("rejected_{criterion}"), Column::Boolean(rejected.collect()));
+    }
     for (name, path) in numeric_columns() {
         let values = results.iter().map(|r| r.as_ref().and_then(|r| number_at(r, &path))).collect();
         table.push(name, Column::Number(values));
@@ -107,5 +120,38 @@ pub async fn subjects_table(store: &Store) -> Result<Table, QueueError> {
     table.push("seed", constant(study.as_ref().map(|s| s.seed.to_string()).unwrap_or_default()));
     table.push("population_id", constant(study.as_ref().map(population_id).unwrap_or_default()));
     table.push("code_version", Column::Text(rows.iter().map(|r| r.4.clone().unwrap_or_default()).collect()));
+    table.metadata = metadata(&table, study.as_ref(), &rows);
     Ok(table)
 }
+
+/// What describes the dataset: its format, the study it comes from and its columns.
+fn metadata(
+    table: &Table,
+    study: Option<&protocol::farm::StudyFile>,
+    rows: &[(i64, String, String, Option<String>, Option<String>)],
+) -> Vec<(String, String)> {
+    let mut code_versions: Vec<&str> = rows.iter().filter_map(|r| r.4.as_deref()).collect();
+    code_versions.sort_unstable();
+    code_versions.dedup();
+    let count = |split: &str| rows.iter().filter(|r| r.1 == split).count().to_string();
+    vec![
+        ("format".into(), DATASET_FORMAT.into()),
+        ("study".into(), study.map(|s| s.name.clone()).unwrap_or_default()),
+        ("seed".into(), study.map(|s| s.seed.to_string()).unwrap_or_default()),
+        ("population_id".into(), study.map(population_id).unwrap_or_default()),
+        ("code_versions".into(), code_versions.join("; ")),
+        ("exported_by".into(), format!("coordinator {}", env!("CARGO_PKG_VERSION"))),
+        ("rows".into(), rows.len().to_string()),
+        ("train_rows".into(), count("train")),
+        ("test_rows".into(), count("test")),
+        ("columns".into(), table.names.join(",")),
+        (
+            "missing_values".into(),
+            "an empty cell (CSV) or a null (Parquet): no result, or a fiducial the worker could not locate".into(),
+        ),
+    ]
+}
+
+/// The dataset layout's name and version: 2 has integer ids, the acceptance flags and
+/// underscore pair names (`LCA_Fem`); 1 (`LCA-Fem`, no flags) is still read by `analyze`.
+pub const DATASET_FORMAT: &str = "pulsefarm-dataset/2";

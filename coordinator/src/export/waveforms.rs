@@ -29,8 +29,8 @@ async fn batch(store: &Store, after_job: i64) -> Result<(Table, Option<i64>), Ex
         let waveforms = views::waveforms(store, *job_id).await?;
         for site in &waveforms.sites {
             for i in 0..waveforms.samples {
-                job_ids.push(job_id.to_string());
-                subjects.push(subject.to_string());
+                job_ids.push(*job_id);
+                subjects.push(*subject);
                 sites.push(site.name.clone());
                 times.push(Some(i as f64 * waveforms.sample_interval_s));
                 cells[0].push(Some(site.pressure_pa[i]));
@@ -42,15 +42,15 @@ async fn batch(store: &Store, after_job: i64) -> Result<(Table, Option<i64>), Ex
     cells[3] = times;
     let [pressure, flow, area, times] = cells;
     let columns = vec![
-        Column::Text(job_ids),
-        Column::Text(subjects),
+        Column::Integer(job_ids),
+        Column::Integer(subjects),
         Column::Text(sites),
         Column::Number(times),
         Column::Number(pressure),
         Column::Number(flow),
         Column::Number(area),
     ];
-    let table = Table { names: NAMES.iter().map(|s| s.to_string()).collect(), columns };
+    let table = Table { names: NAMES.iter().map(|s| s.to_string()).collect(), columns, metadata: Vec::new() };
     Ok((table, jobs.last().map(|(id, _)| *id)))
 }
 

@@ -5,7 +5,24 @@ use std::collections::BTreeMap;
 
 use crate::dataset::{Dataset, Split, IDENTITY_COLUMNS, MEASURE_COLUMNS, PROVENANCE_COLUMNS};
 use crate::dataset_problems::{DatasetError, DatasetProblem};
-use crate::grid::timing_columns;
+use crate::grid::{pair_column_stem, timing_columns, DIFFERENCES};
+
+/// A column of the first layout under its current name: `LCA-Fem_ptt_ff_ms` → `LCA_Fem_ptt_ff_ms`.
+fn current_name(name: &str) -> String {
+    for pair in DIFFERENCES {
+        if let Some(rest) = name.strip_prefix(pair) {
+            if rest.starts_with("_ptt_") {
+                return format!("{}{rest}", pair_column_stem(pair));
+            }
+        }
+    }
+    name.to_string()
+}
+
+/// A flag column of the export (`simulated`, `rejected_<criterion>`): `true`/`false`, read as 1/0.
+fn is_flag_column(name: &str) -> bool {
+    name == "simulated" || name.starts_with("rejected_")
+}
 
 /// A column name that is shaped like a timing (`…_ptt_…_ms`, `…_pat_…_ms`) but is not a layout name.
 pub(crate) fn column_name_problem(name: &str) -> Option<DatasetProblem> {
@@ -25,6 +42,7 @@ struct Header {
 }
 
 fn read_header(names: Vec<String>, problems: &mut Vec<DatasetProblem>) -> Option<Header> {
+    let names: Vec<String> = names.iter().map(|name| current_name(name)).collect();
     for (i, name) in names.iter().enumerate() {
         if names[..i].contains(name) {
             problems.push(DatasetProblem::DuplicateColumn { column: name.clone() });
@@ -66,6 +84,18 @@ fn parse_number(text: &str, line: usize, column: &str, problems: &mut Vec<Datase
         }
         Err(_) => {
             problems.push(DatasetProblem::NotANumber { line, column: column.to_string(), value: text.to_string() });
+            None
+        }
+    }
+}
+
+fn parse_flag(text: &str, line: usize, column: &str, problems: &mut Vec<DatasetProblem>) -> Option<f64> {
+    match text.trim() {
+        "true" | "1" => Some(1.0),
+        "false" | "0" => Some(0.0),
+        "" => None,
+        other => {
+            problems.push(DatasetProblem::NotANumber { line, column: column.to_string(), value: other.to_string() });
             None
         }
     }
@@ -148,7 +178,13 @@ pub(crate) fn read_dataset(text: &str) -> Result<Dataset, DatasetError> {
         splits.push(parse_split(&record[header.split], line, &mut problems));
         accepted.push(parse_accepted(&record[header.accepted], line, &mut problems));
         for (slot, &field) in header.numeric.iter().enumerate() {
-            values[slot].push(parse_number(&record[field], line, &header.names[field], &mut problems));
+            let name = &header.names[field];
+            let value = if is_flag_column(name) {
+                parse_flag(&record[field], line, name, &mut problems)
+            } else {
+                parse_number(&record[field], line, name, &mut problems)
+            };
+            values[slot].push(value);
         }
         for (seen, (_, field)) in provenance.iter_mut().zip(&header.provenance) {
             let value = record[*field].trim();

@@ -234,7 +234,7 @@ impl Setup {
         match self {
             Setup::TransitTime { site } => format!("{site}_ptt_{suffix}_ms"),
             Setup::ArrivalTime { site } => format!("{site}_pat_{suffix}_ms"),
-            Setup::Difference { pair } => format!("{pair}_ptt_{suffix}_ms"),
+            Setup::Difference { pair } => format!("{}_ptt_{suffix}_ms", pair_column_stem(pair)),
         }
     }
 
@@ -278,6 +278,13 @@ pub fn all_setups() -> Vec<Setup> {
 
 /// Every timing column a dataset may hold: PTT and PAT of each fiducial at each site, then the
 /// differences (the export's column order).
+/// The columns' stem of a pair: `LCA-Fem` → `LCA_Fem` (a name pandas, R and SQL take as it is;
+/// the setup keeps the paper's `PTT_LCA-Fem`). Datasets of the first layout, with `LCA-Fem_…`
+/// columns, are read under these names.
+pub fn pair_column_stem(pair: &str) -> String {
+    pair.replace('-', "_")
+}
+
 pub fn timing_columns() -> Vec<String> {
     let fiducials = [Input::Foot, Input::Peak, Input::SteepestRise, Input::DicroticNotch];
     let mut columns = Vec::new();
@@ -418,7 +425,7 @@ mod tests {
         };
         assert_eq!(key.name(), "PTT_LCA-Fem/ff+D+HR/SBP");
         assert_eq!(ModelKey::parse(&key.name()), Some(key.clone()));
-        assert_eq!(key.setup.columns(&key.inputs), ["LCA-Fem_ptt_ff_ms", "LCA-Fem_ptt_d_ms", "hr_bpm"]);
+        assert_eq!(key.setup.columns(&key.inputs), ["LCA_Fem_ptt_ff_ms", "LCA_Fem_ptt_d_ms", "hr_bpm"]);
         assert_eq!(Setup::ArrivalTime { site: "RRad" }.column(Input::DicroticNotch), "RRad_pat_dat_ms");
         assert!(ModelKey::parse("PTT_LCA/ff+x/SBP").is_none());
         assert!(Setup::parse("PTT_Aorta").is_none());

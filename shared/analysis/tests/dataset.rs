@@ -5,7 +5,7 @@ use analysis::{Dataset, DatasetProblem, Split, SubjectRecord};
 use std::collections::BTreeMap;
 
 const HEADER: &str =
-    "subject,split,accepted,hr_bpm,apwv_m_s,dbp_mmhg,sbp_mmhg,sv_ml,LCA_ptt_ff_ms,LCA-Fem_ptt_d_ms,r_f";
+    "subject,split,accepted,hr_bpm,apwv_m_s,dbp_mmhg,sbp_mmhg,sv_ml,LCA_ptt_ff_ms,LCA_Fem_ptt_d_ms,r_f";
 
 #[test]
 fn a_good_file_reads_with_missing_cells_and_round_trips() {
@@ -22,7 +22,7 @@ fn a_good_file_reads_with_missing_cells_and_round_trips() {
         ("s,9", Split::Train, false, true)
     );
     assert_eq!(dataset.column("LCA_ptt_ff_ms").unwrap(), [Some(61.25), None, Some(55.0)]);
-    assert_eq!(dataset.column("LCA-Fem_ptt_d_ms").unwrap(), [None, Some(-12.5), Some(10.0)]);
+    assert_eq!(dataset.column("LCA_Fem_ptt_d_ms").unwrap(), [None, Some(-12.5), Some(10.0)]);
     assert_eq!(dataset.column("r_f").unwrap()[1], None, "a sampled parameter column, read as numbers");
     let written = dataset.to_csv();
     assert_eq!(Dataset::from_csv(&written).unwrap(), dataset);
@@ -92,7 +92,7 @@ fn records_build_the_export_layout() {
     let text = dataset.to_csv();
     let header = text.lines().next().unwrap();
     assert!(header.starts_with("subject,split,accepted,hr_bpm,apwv_m_s,dbp_mmhg,sbp_mmhg,sv_ml,LCA_ptt_ff_ms,"));
-    assert!(header.ends_with(",LRad-RRad_ptt_dat_ms,heart.e_max"), "{header}");
+    assert!(header.ends_with(",LRad_RRad_ptt_dat_ms,heart.e_max"), "{header}");
     assert_eq!(header.split(',').count(), 3 + 5 + 60 + 1);
     let back = Dataset::from_csv(&text).unwrap();
     assert_eq!(back.column("RFem_pat_dat_ms").unwrap()[1], Some(0.1 + 0.2), "shortest round-trip numbers");
@@ -153,4 +153,26 @@ fn chunks_of_one_database_merge_in_order_and_others_are_refused_naming_them() {
         "{}",
         layout.0
     );
+}
+
+/// Files of the first layout (`LCA-Fem_…` pair columns) read under the current names, and the
+/// export's flags (`simulated`, `rejected_<criterion>`) read as 1/0.
+#[test]
+fn the_first_layouts_pair_names_and_the_exports_flags_are_read() {
+    let old = format!("{}\n7,train,true,72.5,6.1,78,121,70.2,61.25,-3,0.12\n", HEADER.replace("LCA_Fem", "LCA-Fem"));
+    let dataset = Dataset::from_csv(&old).unwrap();
+    assert_eq!(dataset.column("LCA_Fem_ptt_d_ms").unwrap(), [Some(-3.0)]);
+    assert_eq!(Dataset::from_csv(&old.replace("LCA-Fem", "LCA_Fem")).unwrap(), dataset, "the same dataset");
+    let both = format!("{HEADER},LCA-Fem_ptt_d_ms\n7,train,true,72.5,6.1,78,121,70.2,61.25,-3,0.12,-3\n");
+    let problems = Dataset::from_csv(&both).unwrap_err().problems;
+    assert!(problems.contains(&DatasetProblem::DuplicateColumn { column: "LCA_Fem_ptt_d_ms".into() }), "{problems:?}");
+    let flags = format!(
+        "{HEADER},simulated,rejected_brachial_pp_above_100\n7,train,false,72.5,6.1,78,121,70.2,61.25,-3,0.12,true,true\n\
+         8,train,false,,,,,,,,0.1,false,false\n"
+    );
+    let dataset = Dataset::from_csv(&flags).unwrap();
+    assert_eq!(dataset.column("simulated").unwrap(), [Some(1.0), Some(0.0)]);
+    assert_eq!(dataset.column("rejected_brachial_pp_above_100").unwrap(), [Some(1.0), Some(0.0)]);
+    let bad = Dataset::from_csv(&flags.replace(",true,true", ",true,maybe")).unwrap_err().problems;
+    assert!(matches!(&bad[0], DatasetProblem::NotANumber { line: 2, value, .. } if value == "maybe"), "{bad:?}");
 }

@@ -56,8 +56,18 @@ pub enum Rejection {
     ReflectionCoefficientTooLarge { reflection_coefficient: f64 },
 }
 
+/// Every criterion's name ([`Rejection::criterion`]), in the paper's order of the filters.
+pub const CRITERIA: [&str; 5] = [
+    "brachial_dbp_below_40",
+    "brachial_sbp_above_200",
+    "brachial_pp_above_100",
+    "brachial_pp_below_25",
+    "reflection_coefficient_above_0_3",
+];
+
 impl Rejection {
-    /// A short stable name for counting (the paper reports counts per criterion).
+    /// A short stable name for counting (the paper reports counts per criterion), one of
+    /// [`CRITERIA`].
     pub fn criterion(&self) -> &'static str {
         match self {
             Rejection::BrachialDiastolicTooLow { .. } => "brachial_dbp_below_40",

@@ -92,3 +92,16 @@ fn pulse_pressure_too_low_is_its_own_criterion_and_every_probe_is_reported() {
         assert_eq!(brachial_rejections(probe).len(), 2);
     }
 }
+
+#[test]
+fn every_rejection_names_one_of_the_listed_criteria() {
+    let all = [
+        Rejection::BrachialDiastolicTooLow { side: "left", dbp_mmhg: 30.0 },
+        Rejection::BrachialSystolicTooHigh { side: "left", sbp_mmhg: 210.0 },
+        Rejection::BrachialPulsePressureTooHigh { side: "left", pp_mmhg: 110.0 },
+        Rejection::BrachialPulsePressureTooLow { side: "left", pp_mmhg: 20.0 },
+        Rejection::ReflectionCoefficientTooLarge { reflection_coefficient: 0.4 },
+    ];
+    let names: Vec<&str> = all.iter().map(Rejection::criterion).collect();
+    assert_eq!(names, pulse::acceptance::CRITERIA);
+}

@@ -142,7 +142,8 @@ fn header() -> Vec<String> {
         }
     }
     for (pair, _, _) in DIFFERENCE_SITES {
-        names.extend(FIDUCIALS.iter().map(|f| format!("{pair}_ptt_{f}_ms")));
+        let stem = analysis::grid::pair_column_stem(pair);
+        names.extend(FIDUCIALS.iter().map(|f| format!("{stem}_ptt_{f}_ms")));
     }
     names
 }

@@ -46,7 +46,7 @@ pub fn synthetic_dataset(train: usize, test: usize, rejected_every: usize, seed:
                 values.insert("LCA_ptt_dat_ms".to_string(), random.between(250.0, 350.0));
             }
             for fiducial in ["ff", "p", "d", "dat"] {
-                values.insert(format!("LCA-Fem_ptt_{fiducial}_ms"), random.between(20.0, 80.0));
+                values.insert(format!("LCA_Fem_ptt_{fiducial}_ms"), random.between(20.0, 80.0));
             }
             values.insert("hr_bpm".to_string(), hr);
             values.insert("apwv_m_s".to_string(), 12.0 - 0.05 * ptt_ff + random.between(-0.1, 0.1));
