@@ -8,10 +8,9 @@
 //! `--local-workers N` starts N workers on this machine.
 
 use std::fs::{self, File, OpenOptions};
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
 
 use analysis::grid::{all_setups, grid_with, paper_setups, Combinations, ModelKey, Setup};
 use analysis::outputs::{model_file_path, render_outputs};
@@ -212,49 +211,22 @@ fn load_dataset(args: &AnalyzeArgs) -> Result<(Dataset, String), String> {
     Ok((dataset, format!("{} (farm database)", db.display())))
 }
 
-/// A one-line progress bar with ETA on standard error, drawn only on a terminal (the house
-/// style of the worker's bar). The ETA counts only items done in this run, not resumed ones.
-struct ProgressBar {
-    started: Instant,
-    enabled: bool,
-    resumed: Option<usize>,
-    last_drawn: f64,
-}
+/// The fits' progress: a bar with ETA on a terminal (the ETA counts only fits done in this run).
+struct ProgressBar(coordinator::progress::Progress);
 
 impl ProgressBar {
     fn new() -> Self {
-        ProgressBar {
-            started: Instant::now(),
-            enabled: std::io::stderr().is_terminal(),
-            resumed: None,
-            last_drawn: -1.0,
-        }
+        ProgressBar(coordinator::progress::Progress::new(
+            "analyze [{bar:25}] {pos}/{len} fits  {elapsed_precise} elapsed, ETA {eta}",
+        ))
     }
 
     fn update(&mut self, done: usize, total: usize) {
-        let resumed = *self.resumed.get_or_insert(done);
-        let elapsed = self.started.elapsed().as_secs_f64();
-        if !self.enabled || (elapsed - self.last_drawn < 0.5 && done < total) {
-            return;
-        }
-        self.last_drawn = elapsed;
-        let fraction = if total == 0 { 1.0 } else { done as f64 / total as f64 };
-        let new = done.saturating_sub(resumed);
-        let eta = match new {
-            0 => "      ?".to_string(),
-            _ => format!("{:7.0}", elapsed / new as f64 * (total - done) as f64),
-        };
-        let filled = (fraction * 25.0).floor() as usize;
-        let bar = "#".repeat(filled) + &"-".repeat(25 - filled);
-        let mut err = std::io::stderr();
-        let _ = write!(err, "\ranalyze [{bar}] {done}/{total} fits  {elapsed:7.0} s elapsed, ETA {eta} s ");
-        let _ = err.flush();
+        self.0.set(done as u64, total as u64);
     }
 
     fn finish(&self) {
-        if self.enabled {
-            eprintln!();
-        }
+        self.0.finish();
     }
 }
 
@@ -404,7 +376,11 @@ fn start_local_workers(args: &AnalyzeArgs, serving: &coordinator::fit_farm::Serv
             &log,
         )?);
     }
-    eprintln!("analyze: {} local workers started (logs in {})", args.local_workers, logs.display());
+    coordinator::progress::print_line(&format!(
+        "analyze: {} local workers started (logs in {})",
+        args.local_workers,
+        logs.display()
+    ));
     Ok(workers)
 }
 

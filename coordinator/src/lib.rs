@@ -19,6 +19,7 @@ pub mod database;
 pub mod export;
 pub mod fit_farm;
 pub mod http_server;
+pub mod progress;
 pub mod queue;
 pub mod serve;
 
@@ -32,5 +33,8 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 
 /// One line on standard error with a UTC timestamp (the coordinator's log).
 pub fn log(message: &str) {
-    eprintln!("{} coordinator: {message}", humantime::format_rfc3339_seconds(std::time::SystemTime::now()));
+    progress::print_line(&format!(
+        "{} coordinator: {message}",
+        humantime::format_rfc3339_seconds(std::time::SystemTime::now())
+    ));
 }

@@ -15,7 +15,7 @@
 //! `serve`, prints how to resume and exits 130 or 143.
 
 use std::fs;
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, ExitStatus, Stdio};
@@ -260,29 +260,53 @@ fn fetch_status(client: &reqwest::blocking::Client, url: &str) -> Option<StatusV
     client.get(format!("{url}/api/v1/status")).send().ok()?.json().ok()
 }
 
-/// One line on a terminal: done/total, rate, ETA, acceptance.
-fn draw_progress(status: &StatusView, started: Instant, terminal: bool) {
-    let c = &status.counts;
-    let total = c.queued + c.leased + c.succeeded + c.failed + c.cancelled;
-    let ended = c.succeeded + c.failed + c.cancelled;
-    let fraction = if total == 0 { 1.0 } else { ended as f64 / total as f64 };
-    let filled = (fraction * 30.0).round() as usize;
-    let eta = status.eta_s.map_or("?".to_string(), |s| format!("{s:.0} s"));
-    let line = format!(
-        "[{}{}] {ended}/{total} jobs ({} running, {} failed), {:.0}/h, ETA {eta}, accepted {}/{}, {:.0} s",
-        "#".repeat(filled),
-        "-".repeat(30 - filled.min(30)),
-        c.leased,
-        c.failed,
-        status.throughput_per_hour,
-        status.acceptance.accepted,
-        status.acceptance.results,
-        started.elapsed().as_secs_f64()
-    );
-    if terminal {
-        eprint!("\r{line}  ");
-    } else {
-        eprintln!("{line}");
+/// The study's progress: a bar on a terminal (done/total, running, failed, rate, the
+/// coordinator's ETA, acceptance), else a line every 30 s for the logs.
+struct StudyProgress {
+    bar: Option<coordinator::progress::Progress>,
+    started: Instant,
+    last_line: Option<Instant>,
+}
+
+impl StudyProgress {
+    fn new() -> StudyProgress {
+        let bar = coordinator::progress::Progress::new("[{bar:30}] {pos}/{len} jobs {msg}, {elapsed}");
+        let bar = bar.is_drawn().then_some(bar);
+        StudyProgress { bar, started: Instant::now(), last_line: None }
+    }
+
+    fn draw(&mut self, status: &StatusView, finished: bool) {
+        let c = &status.counts;
+        let total = c.queued + c.leased + c.succeeded + c.failed + c.cancelled;
+        let ended = c.succeeded + c.failed + c.cancelled;
+        let eta = match status.eta_s {
+            Some(s) => format!("{s:.0} s"),
+            None if status.workers.active == 0 && ended < total => "? (no active worker)".to_string(),
+            None => "?".to_string(),
+        };
+        let message = format!(
+            "({} running, {} failed), {:.0}/h, ETA {eta}, accepted {}/{}",
+            c.leased, c.failed, status.throughput_per_hour, status.acceptance.accepted, status.acceptance.results
+        );
+        match &self.bar {
+            Some(bar) => {
+                bar.set(ended, total);
+                bar.set_message(message);
+            }
+            None => {
+                if finished || self.last_line.is_none_or(|t| t.elapsed() >= Duration::from_secs(30)) {
+                    let fraction = if total == 0 { 1.0 } else { ended as f64 / total as f64 };
+                    let filled = ((fraction * 30.0).round() as usize).min(30);
+                    eprintln!(
+                        "[{}{}] {ended}/{total} jobs {message}, {:.0} s",
+                        "#".repeat(filled),
+                        "-".repeat(30 - filled),
+                        self.started.elapsed().as_secs_f64()
+                    );
+                    self.last_line = Some(Instant::now());
+                }
+            }
+        }
     }
 }
 
@@ -365,23 +389,14 @@ fn watch(farm: &mut Farm, url: &str, interrupts: &Interrupts) -> Result<StatusVi
         .timeout(Duration::from_secs(10))
         .build()
         .map_err(|e| format!("cannot make an HTTP client: {e}"))?;
-    let terminal = std::io::stderr().is_terminal();
-    let started = Instant::now();
-    let mut last_drawn = Instant::now() - Duration::from_secs(3600);
+    let mut progress = StudyProgress::new();
     let mut last_status = None;
     loop {
         if let Some(signal) = interrupts.received() {
-            if terminal {
-                eprintln!();
-            }
             return Err(Stopped::Interrupted(signal));
         }
         if let Some(status) = fetch_status(&client, url) {
-            let interval = if terminal { Duration::from_millis(500) } else { Duration::from_secs(30) };
-            if last_drawn.elapsed() >= interval || study_is_over(&status) {
-                draw_progress(&status, started, terminal);
-                last_drawn = Instant::now();
-            }
+            progress.draw(&status, study_is_over(&status));
             let over = study_is_over(&status);
             last_status = Some(status);
             if over {
@@ -410,9 +425,7 @@ fn watch(farm: &mut Farm, url: &str, interrupts: &Interrupts) -> Result<StatusVi
         }
         std::thread::sleep(Duration::from_millis(250));
     }
-    if terminal {
-        eprintln!();
-    }
+    drop(progress);
     // The workers see `done` on their next lease request and leave on their own.
     let deadline = Instant::now() + Duration::from_secs(60);
     for (worker, _) in &mut farm.workers {
