@@ -8,6 +8,7 @@ use crate::runner::{EvaluationOptions, JackknifeChoice};
 use crate::summary::ModelSummary;
 use crate::tables::{cell_text, setup_tables, setup_title, HIGHLIGHT_LEGEND};
 use learn::bootstrap::QuantileRule;
+use std::collections::BTreeMap;
 use std::fmt::Write;
 
 /// What the page says about how it was made.
@@ -139,16 +140,52 @@ fn html_tables(summaries: &[ModelSummary]) -> String {
     out
 }
 
-fn problems(summaries: &[ModelSummary]) -> String {
-    let lines: Vec<String> = summaries
-        .iter()
-        .flat_map(|s| s.problems.iter().map(move |p| format!("<li>{}: {}</li>", escape(&s.key.name()), escape(p))))
-        .collect();
-    if lines.is_empty() {
-        "<p>Every fit succeeded and every interval was formed.</p>".to_string()
-    } else {
-        format!("<ul>{}</ul>", lines.join(""))
+/// What kind of problem a summary's message is: its leading count dropped, then the text up to
+/// its first colon (the second, after `interval:`), so "point fit failed: …", "interval: BCa
+/// interval undefined: …" and "3 bootstrap fit(s) failed …" each count as one kind.
+fn problem_kind(message: &str) -> String {
+    let text = message.trim_start_matches(|c: char| c.is_ascii_digit()).trim_start();
+    let mut parts = text.splitn(3, ':');
+    let first = parts.next().unwrap_or("").trim();
+    match (first, parts.next()) {
+        ("interval", Some(second)) => format!("interval: {}", second.trim()),
+        _ => first.to_string(),
     }
+}
+
+/// The problems summarised by kind, with counts, each kind's models and messages expandable.
+fn problems(summaries: &[ModelSummary]) -> String {
+    let mut kinds: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for s in summaries {
+        for p in &s.problems {
+            kinds.entry(problem_kind(p)).or_default().push(format!("<li>{}: {}</li>", escape(&s.key.name()), escape(p)));
+        }
+    }
+    if kinds.is_empty() {
+        return "<p>Every fit succeeded and every interval was formed.</p>".to_string();
+    }
+    let models = summaries.iter().filter(|s| !s.problems.is_empty()).count();
+    let mut out = format!(
+        "<p>{models} of {} models have a problem; {} problems of {} kinds. Each kind opens to its models.</p>",
+        summaries.len(),
+        kinds.values().map(Vec::len).sum::<usize>(),
+        kinds.len()
+    );
+    out.push_str("<table><tr><th>kind</th><th>problems</th></tr>");
+    for (kind, lines) in &kinds {
+        let _ = write!(out, "<tr><td>{}</td><td>{}</td></tr>", escape(kind), lines.len());
+    }
+    out.push_str("</table>");
+    for (kind, lines) in &kinds {
+        let _ = write!(
+            out,
+            "<details class=\"problem-kind\"><summary>{} ({})</summary><ul>{}</ul></details>",
+            escape(kind),
+            lines.len(),
+            lines.join("")
+        );
+    }
+    out
 }
 
 /// The peak-fiducial diagnostic (`crate::diagnostics`), when the dataset has β.
@@ -195,24 +232,57 @@ pub fn report_html(
          td,th{border:1px solid #bbb;padding:2px 6px;font-size:13px}th{background:#eee}figure{margin:1em 0}\
          figure svg{max-width:100%;height:auto}</style></head><body>\n<h1>Predicting aPWV, DBP, SBP and SV from pulse timings</h1>\n",
     );
-    let _ = write!(out, "<h2>Options</h2><table><tr><td>dataset</td><td>{}</td></tr>", escape(&context.dataset_source));
-    let _ = write!(out, "<tr><td>worker threads</td><td>{}</td></tr>", context.threads);
-    for (name, value) in describe_options(&context.options) {
-        let _ = write!(out, "<tr><td>{}</td><td>{}</td></tr>", escape(&name), escape(&value));
-    }
-    out.push_str("</table>\n<h2>Subjects</h2>");
-    out.push_str(&dataset_counts(dataset));
-    out.push_str(&left_out_table(summaries));
-    out.push_str("\n<h2>Problems</h2>");
-    out.push_str(&problems(summaries));
+    // Results first (the tables, then the figures); then what they rest on: the subjects, the
+    // options, the diagnostics and the problems, summarised by kind.
+    let _ = write!(
+        out,
+        "<p>Dataset: {} · {} models · {}</p>",
+        escape(&context.dataset_source),
+        summaries.len(),
+        if summaries.iter().any(|s| !s.problems.is_empty()) {
+            "some models have problems: see <a href=\"#problems\">Problems</a>"
+        } else {
+            "every fit succeeded"
+        }
+    );
     out.push_str("\n<h2>Tables: Pearson r on the test set</h2>");
     out.push_str(&html_tables(summaries));
-    out.push_str(&peak_section(peak));
     out.push_str("\n<h2>Figures</h2>");
     for (caption, svg) in figures {
         let svg = svg.trim_start_matches("<?xml version=\"1.0\" encoding=\"UTF-8\"?>");
         let _ = writeln!(out, "<figure>{svg}<figcaption>{}</figcaption></figure>", escape(caption));
     }
+    out.push_str("\n<h2>Subjects</h2>");
+    out.push_str(&dataset_counts(dataset));
+    out.push_str(&left_out_table(summaries));
+    let _ = write!(out, "\n<h2>Options</h2><table><tr><td>dataset</td><td>{}</td></tr>", escape(&context.dataset_source));
+    let _ = write!(out, "<tr><td>worker threads</td><td>{}</td></tr>", context.threads);
+    for (name, value) in describe_options(&context.options) {
+        let _ = write!(out, "<tr><td>{}</td><td>{}</td></tr>", escape(&name), escape(&value));
+    }
+    out.push_str("</table>");
+    out.push_str(&peak_section(peak));
+    out.push_str("\n<h2 id=\"problems\">Problems</h2>");
+    out.push_str(&problems(summaries));
     out.push_str("</body></html>\n");
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::problem_kind;
+
+    #[test]
+    fn problems_are_grouped_by_their_kind_not_their_details() {
+        assert_eq!(problem_kind("point fit failed: the Cholesky factor of K is not positive"), "point fit failed");
+        assert_eq!(
+            problem_kind("interval: BCa interval undefined: all 3 replicates lie on one side of the estimate 0.86"),
+            "interval: BCa interval undefined"
+        );
+        assert_eq!(
+            problem_kind("12 bootstrap fit(s) failed and were left out of the interval"),
+            "bootstrap fit(s) failed and were left out of the interval"
+        );
+        assert_eq!(problem_kind("3 jackknife fit(s) failed"), problem_kind("40 jackknife fit(s) failed"));
+    }
 }

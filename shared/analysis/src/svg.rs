@@ -4,12 +4,12 @@
 
 use std::fmt::Write;
 
-pub const PANEL_WIDTH: f64 = 300.0;
-pub const PANEL_HEIGHT: f64 = 270.0;
-const MARGIN_LEFT: f64 = 52.0;
+pub const PANEL_WIDTH: f64 = 340.0;
+pub const PANEL_HEIGHT: f64 = 310.0;
+const MARGIN_LEFT: f64 = 58.0;
 const MARGIN_RIGHT: f64 = 14.0;
 const MARGIN_TOP: f64 = 30.0;
-const MARGIN_BOTTOM: f64 = 44.0;
+const MARGIN_BOTTOM: f64 = 48.0;
 pub const FONT_FAMILY: &str = "DejaVu Sans";
 
 /// What a panel draws.
@@ -101,7 +101,7 @@ fn draw_axes(out: &mut String, frame: &Frame, panel: &Panel, origin: (f64, f64))
                 );
                 let _ = write!(
                     out,
-                    r#"<text x="{x:.1}" y="{:.1}" font-size="10" text-anchor="middle">{label}</text>"#,
+                    r#"<text x="{x:.1}" y="{:.1}" font-size="11" text-anchor="middle">{label}</text>"#,
                     fy + fh + 15.0
                 );
             } else {
@@ -110,7 +110,7 @@ fn draw_axes(out: &mut String, frame: &Frame, panel: &Panel, origin: (f64, f64))
                     write!(out, r##"<line x1="{:.1}" y1="{y:.1}" x2="{fx:.1}" y2="{y:.1}" stroke="#333"/>"##, fx - 4.0);
                 let _ = write!(
                     out,
-                    r#"<text x="{:.1}" y="{:.1}" font-size="10" text-anchor="end">{label}</text>"#,
+                    r#"<text x="{:.1}" y="{:.1}" font-size="11" text-anchor="end">{label}</text>"#,
                     fx - 6.0,
                     y + 3.5
                 );
@@ -120,14 +120,14 @@ fn draw_axes(out: &mut String, frame: &Frame, panel: &Panel, origin: (f64, f64))
     let (ox, oy) = origin;
     let _ = write!(
         out,
-        r#"<text x="{:.1}" y="{:.1}" font-size="12" text-anchor="middle" font-weight="bold">{}</text>"#,
+        r#"<text x="{:.1}" y="{:.1}" font-size="13" text-anchor="middle" font-weight="bold">{}</text>"#,
         fx + fw / 2.0,
         oy + 18.0,
         escape(&panel.title)
     );
     let _ = write!(
         out,
-        r#"<text x="{:.1}" y="{:.1}" font-size="11" text-anchor="middle">{}</text>"#,
+        r#"<text x="{:.1}" y="{:.1}" font-size="12" text-anchor="middle">{}</text>"#,
         fx + fw / 2.0,
         fy + fh + 32.0,
         escape(&panel.x_label)
@@ -135,7 +135,7 @@ fn draw_axes(out: &mut String, frame: &Frame, panel: &Panel, origin: (f64, f64))
     let (lx, ly) = (ox + 13.0, fy + fh / 2.0);
     let _ = write!(
         out,
-        r#"<text x="{lx:.1}" y="{ly:.1}" font-size="11" text-anchor="middle" transform="rotate(-90 {lx:.1} {ly:.1})">{}</text>"#,
+        r#"<text x="{lx:.1}" y="{ly:.1}" font-size="12" text-anchor="middle" transform="rotate(-90 {lx:.1} {ly:.1})">{}</text>"#,
         escape(&panel.y_label)
     );
 }
@@ -179,7 +179,7 @@ fn draw_panel(out: &mut String, panel: &Panel, origin: (f64, f64)) {
             }
             let _ = write!(
                 out,
-                r##"<path d="{path}" stroke="#1f5fa8" stroke-opacity="0.45" stroke-width="3" stroke-linecap="round" fill="none"/>"##
+                r##"<path d="{path}" stroke="#174a85" stroke-opacity="0.6" stroke-width="5" stroke-linecap="round" fill="none"/>"##
             );
             let (l, h) = frame.x;
             let _ = write!(

@@ -84,6 +84,10 @@ fn analyze_writes_every_output_and_each_parses() {
     assert!(report.starts_with("<!DOCTYPE html>") && report.trim_end().ends_with("</html>"));
     assert_eq!(report.matches("<svg").count(), svgs.len());
     assert!(report.contains("not accepted") && report.contains("synthetic.csv"));
+    // Results first: the tables, then the figures, then subjects, options and problems.
+    let at = |text: &str| report.find(text).unwrap_or_else(|| panic!("{text} not in the report"));
+    assert!(at("<h2>Tables") < at("<h2>Figures") && at("<h2>Figures") < at("<h2>Subjects"));
+    assert!(at("<h2>Subjects") < at("<h2>Options") && at("<h2>Options") < at("<h2 id=\"problems\">Problems"));
 
     assert_eq!(model_files.len(), 92);
     let ff = models.iter().find(|m| m.key.name() == "PTT_LCA/ff/aPWV").unwrap();
