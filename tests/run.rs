@@ -14,7 +14,16 @@ const STUDY: &str = "name = \"interrupted\"\nseed = 7\ntrain_subjects = 4\ntest_
 
 fn start_run(study: &Path, out: &Path) -> Child {
     Command::new(coordinator_binary())
-        .args(["run", study.to_str().unwrap(), "--local-workers", "1", "--slots-per-worker", "1", "--no-analysis", "--out"])
+        .args([
+            "run",
+            study.to_str().unwrap(),
+            "--local-workers",
+            "1",
+            "--slots-per-worker",
+            "1",
+            "--no-analysis",
+            "--out",
+        ])
         .arg(out)
         .env("PULSEFARM_WORKER_BIN", worker_binary())
         .stdout(Stdio::piped())
@@ -43,7 +52,15 @@ fn stored_results(out: &Path) -> usize {
     let export = out.join("export");
     let _ = std::fs::remove_dir_all(&export);
     let output = Command::new(coordinator_binary())
-        .args(["export", "--db", out.join("farm.sqlite").to_str().unwrap(), "--format", "csv", "--no-waveforms", "--out"])
+        .args([
+            "export",
+            "--db",
+            out.join("farm.sqlite").to_str().unwrap(),
+            "--format",
+            "csv",
+            "--no-waveforms",
+            "--out",
+        ])
         .arg(&export)
         .output()
         .unwrap();

@@ -488,7 +488,10 @@ fn run_or_error(args: RunArgs, interrupts: &Interrupts) -> Result<(), Stopped> {
     eprintln!("dashboard: {url}/   (logs in {})", out.join("logs").display());
     let watched = watch(&mut farm, &url, interrupts);
     if let Err(Stopped::Interrupted(signal)) = &watched {
-        eprintln!("{}: stopping the workers (their unfinished jobs are released) and the coordinator", signal_name(*signal));
+        eprintln!(
+            "{}: stopping the workers (their unfinished jobs are released) and the coordinator",
+            signal_name(*signal)
+        );
     }
     farm.stop(interrupts);
     let status = watched?;

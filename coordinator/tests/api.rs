@@ -291,7 +291,8 @@ async fn every_error_response_is_counted_by_status_and_code() {
     let farm = Farm::noop(2).await;
     let (job, token, _) = farm.lease("w").await;
     let mut expected: std::collections::BTreeMap<(u16, &str), u64> = Default::default();
-    let mut expect = |status: StatusCode, code: &'static str| *expected.entry((status.as_u16(), code)).or_default() += 1;
+    let mut expect =
+        |status: StatusCode, code: &'static str| *expected.entry((status.as_u16(), code)).or_default() += 1;
     let lease = json!({"worker_id": "w", "host": "h", "version": "0", "slots": 1}).to_string().into_bytes();
     for _ in 0..7 {
         let (status, _) = farm.call("POST", "/api/v1/lease", Some("wrong"), Some(lease.clone())).await;

@@ -97,7 +97,11 @@ pub async fn render(metrics: &Metrics, store: &Store, now: crate::queue::Millis)
     }
     let gauges = [
         ("pulsefarm_jobs_delayed", "Queued jobs backing off.", status.delayed as f64),
-        ("pulsefarm_throughput_per_hour", "Jobs succeeded per hour over the last hour (or since the work resumed within it).", status.throughput_per_hour),
+        (
+            "pulsefarm_throughput_per_hour",
+            "Jobs succeeded per hour over the last hour (or since the work resumed within it).",
+            status.throughput_per_hour,
+        ),
         ("pulsefarm_workers_active", "Workers holding a lease.", status.workers.active as f64),
         ("pulsefarm_workers_quarantined", "Quarantined workers.", status.workers.quarantined as f64),
         (

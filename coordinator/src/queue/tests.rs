@@ -399,7 +399,9 @@ async fn throughput_counts_successes_since_the_work_resumed_and_no_eta_without_w
         if i == 1 {
             fail(&q.store, job, &failure(&token, true), &Millis(t + 20_000)).await.unwrap();
         } else {
-            complete(&q.store, job, &token, &PreparedResult::new(&noop_result("w2")), &Millis(t + 20_000)).await.unwrap();
+            complete(&q.store, job, &token, &PreparedResult::new(&noop_result("w2")), &Millis(t + 20_000))
+                .await
+                .unwrap();
         }
     }
     let (_running, _, _) = lease_one(&q.store, "w2", resumed + 60_000).await;

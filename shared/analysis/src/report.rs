@@ -158,7 +158,11 @@ fn problems(summaries: &[ModelSummary]) -> String {
     let mut kinds: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for s in summaries {
         for p in &s.problems {
-            kinds.entry(problem_kind(p)).or_default().push(format!("<li>{}: {}</li>", escape(&s.key.name()), escape(p)));
+            kinds.entry(problem_kind(p)).or_default().push(format!(
+                "<li>{}: {}</li>",
+                escape(&s.key.name()),
+                escape(p)
+            ));
         }
     }
     if kinds.is_empty() {
@@ -255,7 +259,8 @@ pub fn report_html(
     out.push_str("\n<h2>Subjects</h2>");
     out.push_str(&dataset_counts(dataset));
     out.push_str(&left_out_table(summaries));
-    let _ = write!(out, "\n<h2>Options</h2><table><tr><td>dataset</td><td>{}</td></tr>", escape(&context.dataset_source));
+    let _ =
+        write!(out, "\n<h2>Options</h2><table><tr><td>dataset</td><td>{}</td></tr>", escape(&context.dataset_source));
     let _ = write!(out, "<tr><td>worker threads</td><td>{}</td></tr>", context.threads);
     for (name, value) in describe_options(&context.options) {
         let _ = write!(out, "<tr><td>{}</td><td>{}</td></tr>", escape(&name), escape(&value));
