@@ -19,7 +19,7 @@ use analysis::results_log::{read_log, record_line, LogHeader};
 use analysis::runner::{plan, run, EvaluationOptions, JackknifeChoice, ReplicateFits};
 use analysis::summary::summarise;
 use analysis::work::CompletedWork;
-use analysis::Dataset;
+use analysis::{Dataset, Split};
 use clap::{Args, ValueEnum};
 use learn::bootstrap::QuantileRule;
 
@@ -100,6 +100,11 @@ pub struct AnalyzeArgs {
     /// Start every bootstrap/jackknife refit at fitrgp's initial values, not the point fit's θ̂
     #[arg(long)]
     cold_replicates: bool,
+    /// Fit on the first N accepted training subjects only (in the dataset's subject order, so
+    /// each smaller set lies inside the larger): a point of a learning curve; the test split is
+    /// unchanged
+    #[arg(long)]
+    train_subjects: Option<usize>,
     /// Hand the fits to farm workers as jobs (served from DIR/fits.sqlite; workers connect with
     /// `worker --url $(cat DIR/fits.sqlite.url) --token-file DIR/fits.sqlite.token`)
     #[arg(long)]
@@ -262,7 +267,14 @@ fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
     let setups = parse_setups(&args.setups)?;
     let options = evaluation_options(&args);
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
-    let (dataset, source) = load_dataset(&args)?;
+    let (mut dataset, mut source) = load_dataset(&args)?;
+    if let Some(n) = args.train_subjects {
+        let available = (0..dataset.rows()).filter(|&r| dataset.split(r) == Split::Train && dataset.accepted(r)).count();
+        dataset = dataset.with_training_subjects(n).ok_or_else(|| {
+            format!("--train-subjects {n}: the dataset has {available} accepted training subjects (at least 1 is needed)")
+        })?;
+        source.push_str(&format!(" (training cut to its first {n} accepted subjects)"));
+    }
     let grid = if args.models.is_empty() {
         grid_with(&setups, args.combinations)
     } else {

@@ -286,3 +286,33 @@ async fn analyze_reads_the_farm_database_through_the_export() {
     // The paper's row order: HR first.
     assert_eq!(text(&out.join("tables.csv")).lines().nth(1), Some("PAT_LCA,HR,aPWV,,,"));
 }
+
+/// A learning curve's point: `--train-subjects N` fits on the first N accepted training
+/// subjects and says so; more than the dataset has is refused with the count.
+#[test]
+fn train_subjects_cuts_the_training_split_for_a_learning_curve() {
+    let dir = tempfile::tempdir().unwrap();
+    let dataset = dir.path().join("subjects.csv");
+    std::fs::write(&dataset, common::synthetic_csv(60, 20)).unwrap();
+    let run = |out: &str, extra: &[&str]| {
+        let out = dir.path().join(out);
+        let mut args = vec!["analyze", "--dataset", dataset.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend(["--bootstrap", "0", "--models", "PTT_LCA/ff/aPWV"]);
+        args.extend(extra);
+        (coordinator(&args), out)
+    };
+    let (all, all_out) = run("all", &[]);
+    assert!(all.status.success(), "{}", String::from_utf8_lossy(&all.stderr));
+    let (cut, cut_out) = run("cut", &["--train-subjects", "20"]);
+    assert!(cut.status.success(), "{}", String::from_utf8_lossy(&cut.stderr));
+    assert!(text(&cut_out.join("report.html")).contains("(training cut to its first 20 accepted subjects)"));
+    let model = |out: &Path| -> serde_json::Value {
+        serde_json::from_str(&text(&out.join("models/PTT_LCA/ff__aPWV.json"))).unwrap()
+    };
+    assert_eq!(model(&cut_out)["training_inputs"].as_array().unwrap().len(), 20);
+    assert_eq!(model(&all_out)["training_inputs"].as_array().unwrap().len(), 54, "60 less the 6 rejected");
+    let (refused, _) = run("refused", &["--train-subjects", "55"]);
+    assert!(!refused.status.success());
+    let message = String::from_utf8_lossy(&refused.stderr);
+    assert!(message.contains("--train-subjects 55: the dataset has 54 accepted training subjects"), "{message}");
+}

@@ -211,6 +211,29 @@ impl Dataset {
         Ok(merged)
     }
 
+    /// The dataset with its training split cut to the first `n` accepted training subjects, in
+    /// row order (the export's subject order: the seed's draws, so a random subsample, and each
+    /// smaller cut inside the larger one), for learning curves. The test split and the rejected
+    /// training rows are kept as they are (the latter are never fitted). `None` if the dataset
+    /// has fewer than `n` accepted training subjects (or `n` is 0).
+    pub fn with_training_subjects(&self, n: usize) -> Option<Dataset> {
+        let accepted_training = (0..self.rows()).filter(|&r| self.splits[r] == Split::Train && self.accepted[r]);
+        if n == 0 || accepted_training.clone().count() < n {
+            return None;
+        }
+        let cut: std::collections::HashSet<usize> = accepted_training.skip(n).collect();
+        let keep: Vec<usize> = (0..self.rows()).filter(|r| !cut.contains(r)).collect();
+        let mut kept = Dataset::assemble(
+            keep.iter().map(|&r| self.subjects[r].clone()).collect(),
+            keep.iter().map(|&r| self.splits[r]).collect(),
+            keep.iter().map(|&r| self.accepted[r]).collect(),
+            self.columns.clone(),
+            self.values.iter().map(|column| keep.iter().map(|&r| column[r]).collect()).collect(),
+        );
+        kept.provenance = self.provenance.clone();
+        Some(kept)
+    }
+
     /// A subject named twice, reported at its second line; `line_of(row)` is the row's line.
     pub(crate) fn duplicate_subject_problems(&self, line_of: impl Fn(usize) -> usize) -> Vec<DatasetProblem> {
         let mut first_line: HashMap<&str, usize> = HashMap::new();

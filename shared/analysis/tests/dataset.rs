@@ -176,3 +176,25 @@ fn the_first_layouts_pair_names_and_the_exports_flags_are_read() {
     let bad = Dataset::from_csv(&flags.replace(",true,true", ",true,maybe")).unwrap_err().problems;
     assert!(matches!(&bad[0], DatasetProblem::NotANumber { line: 2, value, .. } if value == "maybe"), "{bad:?}");
 }
+
+/// A learning curve's training sets: the first n accepted training subjects, nested, the test
+/// split untouched.
+#[test]
+fn a_training_cut_keeps_the_first_accepted_training_subjects_and_the_whole_test_split() {
+    let mut text = format!("{HEADER}\n");
+    for i in 0..10 {
+        let split = if i < 7 { "train" } else { "test" };
+        let accepted = if i == 1 { "false" } else { "true" };
+        text.push_str(&format!("{i},{split},{accepted},70,6,80,120,70,60,,{i}\n"));
+    }
+    let dataset = Dataset::from_csv(&text).unwrap();
+    let cut = dataset.with_training_subjects(3).unwrap();
+    let subjects: Vec<&str> = (0..cut.rows()).map(|r| cut.subject(r)).collect();
+    // Accepted training subjects 0, 2, 3; rejected 1 kept (never fitted); tests 7, 8, 9.
+    assert_eq!(subjects, ["0", "1", "2", "3", "7", "8", "9"]);
+    assert_eq!(cut.column("r_f").unwrap(), [Some(0.0), Some(1.0), Some(2.0), Some(3.0), Some(7.0), Some(8.0), Some(9.0)]);
+    assert_ne!(cut.fingerprint(), dataset.fingerprint());
+    assert_eq!(dataset.with_training_subjects(6).unwrap(), dataset, "all six accepted: the whole dataset");
+    assert_eq!(dataset.with_training_subjects(7), None);
+    assert_eq!(dataset.with_training_subjects(0), None);
+}
