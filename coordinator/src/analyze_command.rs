@@ -269,9 +269,12 @@ fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
     let (mut dataset, mut source) = load_dataset(&args)?;
     if let Some(n) = args.train_subjects {
-        let available = (0..dataset.rows()).filter(|&r| dataset.split(r) == Split::Train && dataset.accepted(r)).count();
+        let available =
+            (0..dataset.rows()).filter(|&r| dataset.split(r) == Split::Train && dataset.accepted(r)).count();
         dataset = dataset.with_training_subjects(n).ok_or_else(|| {
-            format!("--train-subjects {n}: the dataset has {available} accepted training subjects (at least 1 is needed)")
+            format!(
+                "--train-subjects {n}: the dataset has {available} accepted training subjects (at least 1 is needed)"
+            )
         })?;
         source.push_str(&format!(" (training cut to its first {n} accepted subjects)"));
     }

@@ -1,43 +1,46 @@
-//! A one-line progress bar on standard error, drawn only when it is a terminal.
+//! A one-line progress bar on standard error (indicatif), drawn only when it is a terminal: the
+//! fraction of a run done, the time spent and indicatif's estimate of the time left.
 
-use std::io::{IsTerminal, Write};
-use std::time::Instant;
+use std::time::Duration;
 
 pub struct ProgressBar {
-    label: String,
-    started: Instant,
-    enabled: bool,
-    last_percent: i64,
+    bar: indicatif::ProgressBar,
 }
+
+/// Positions of the bar: a fraction is drawn to 0.1 %.
+const STEPS: u64 = 1000;
 
 impl ProgressBar {
     pub fn new(label: &str) -> Self {
-        ProgressBar {
-            label: label.to_string(),
-            started: Instant::now(),
-            enabled: std::io::stderr().is_terminal(),
-            last_percent: -1,
-        }
+        let bar = indicatif::ProgressBar::new(STEPS);
+        let style = indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:25}] {percent:>3}%  {elapsed_precise} elapsed, ETA {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("#>-");
+        bar.set_style(style);
+        bar.set_prefix(label.to_string());
+        bar.enable_steady_tick(Duration::from_millis(500));
+        ProgressBar { bar }
     }
 
     pub fn update(&mut self, fraction: f64) {
-        let percent = (fraction.clamp(0.0, 1.0) * 100.0).floor() as i64;
-        if !self.enabled || percent == self.last_percent {
-            return;
-        }
-        self.last_percent = percent;
-        let elapsed = self.started.elapsed().as_secs_f64();
-        let eta = if fraction > 0.0 { elapsed * (1.0 - fraction) / fraction } else { f64::NAN };
-        let filled = (percent / 4) as usize;
-        let bar: String = "#".repeat(filled) + &"-".repeat(25 - filled);
-        let mut err = std::io::stderr();
-        let _ = write!(err, "\r{} [{bar}] {percent:3}%  {elapsed:6.1} s elapsed, ETA {eta:6.1} s ", self.label);
-        let _ = err.flush();
+        self.bar.set_position((fraction.clamp(0.0, 1.0) * STEPS as f64).round() as u64);
     }
 
+    /// Leaves the bar on its last state, on a line of its own.
     pub fn finish(&mut self) {
-        if self.enabled {
-            eprintln!();
+        if !self.bar.is_finished() {
+            self.bar.abandon();
+            if !self.bar.is_hidden() {
+                eprintln!();
+            }
         }
+    }
+}
+
+impl Drop for ProgressBar {
+    fn drop(&mut self) {
+        self.finish();
     }
 }

@@ -192,7 +192,10 @@ fn a_training_cut_keeps_the_first_accepted_training_subjects_and_the_whole_test_
     let subjects: Vec<&str> = (0..cut.rows()).map(|r| cut.subject(r)).collect();
     // Accepted training subjects 0, 2, 3; rejected 1 kept (never fitted); tests 7, 8, 9.
     assert_eq!(subjects, ["0", "1", "2", "3", "7", "8", "9"]);
-    assert_eq!(cut.column("r_f").unwrap(), [Some(0.0), Some(1.0), Some(2.0), Some(3.0), Some(7.0), Some(8.0), Some(9.0)]);
+    assert_eq!(
+        cut.column("r_f").unwrap(),
+        [Some(0.0), Some(1.0), Some(2.0), Some(3.0), Some(7.0), Some(8.0), Some(9.0)]
+    );
     assert_ne!(cut.fingerprint(), dataset.fingerprint());
     assert_eq!(dataset.with_training_subjects(6).unwrap(), dataset, "all six accepted: the whole dataset");
     assert_eq!(dataset.with_training_subjects(7), None);
