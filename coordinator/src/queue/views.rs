@@ -77,7 +77,8 @@ pub async fn status(store: &Store, now: Millis) -> Result<StatusView, QueueError
     .bind(window_start)
     .fetch_one(&store.reader)
     .await?;
-    let window_s = first_start.map_or(0.0, |start| (now.0 - start) as f64 / 1000.0);
+    // No attempt started in the hour (every running job is older than it): the whole hour.
+    let window_s = (now.0 - first_start.unwrap_or(window_start)) as f64 / 1000.0;
     let per_s = |jobs: i64| if window_s > 0.0 { jobs as f64 / window_s } else { 0.0 };
     let workers = workers_summary(store).await?;
     let remaining = (counts.queued + counts.leased) as f64;
