@@ -33,7 +33,7 @@ fn numeric_columns() -> Vec<(String, Vec<String>)> {
     }
     for pair in DIFFERENCE_NAMES {
         // The wire names the pair `LCA-Fem`; the column `LCA_Fem_…` (analysis::grid owns it).
-        let stem = pair.replace('-', "_");
+        let stem = analysis::grid::pair_column_stem(pair);
         for fiducial in FIDUCIALS {
             let field = format!("{fiducial}_ms");
             columns.push((format!("{stem}_ptt_{fiducial}_ms"), path(&["differences", pair, &field])));
