@@ -86,6 +86,7 @@ fn library_crates_do_no_io_and_read_no_clock_environment_or_randomness() {
         "shared/learn",
         "shared/analysis",
         "shared/random-streams",
+        "shared/normal-distribution",
     ] {
         for (path, text) in sources_of(krate) {
             for word in forbidden {

@@ -16,7 +16,7 @@ use analysis::grid::{all_setups, grid_with, paper_setups, Combinations, ModelKey
 use analysis::outputs::{model_file_path, render_outputs};
 use analysis::report::ReportContext;
 use analysis::results_log::{read_log, record_line, LogHeader};
-use analysis::runner::{plan, run, EvaluationOptions, JackknifeChoice, ReplicateFits};
+use analysis::runner::{plan, run, EvaluationOptions, JackknifeChoice, PlannedModel, ReplicateFits};
 use analysis::summary::summarise;
 use analysis::work::CompletedWork;
 use analysis::{Dataset, Split};
@@ -263,40 +263,62 @@ fn write_file(out: &Path, relative: &str, bytes: &[u8]) -> Result<(), String> {
     fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// `--train-subjects N`: the dataset with its first N accepted training subjects.
+fn with_training_subjects(dataset: Dataset, n: usize) -> Result<Dataset, String> {
+    let available = (0..dataset.rows()).filter(|&r| dataset.split(r) == Split::Train && dataset.accepted(r)).count();
+    dataset.with_training_subjects(n).ok_or_else(|| {
+        format!("--train-subjects {n}: the dataset has {available} accepted training subjects (at least 1 is needed)")
+    })
+}
+
+/// The models asked for: `--models` (each once, in the order given), else the grid of the setups.
+fn chosen_models(args: &AnalyzeArgs, setups: &[Setup]) -> Result<Vec<ModelKey>, String> {
+    if args.models.is_empty() {
+        return Ok(grid_with(setups, args.combinations));
+    }
+    let unknown: Vec<&str> = args.models.iter().filter(|m| ModelKey::parse(m).is_none()).map(String::as_str).collect();
+    if !unknown.is_empty() {
+        return Err(format!(
+            "--models: not a model of the grid: {} (a model is SETUP/INPUTS/TARGET, e.g. PTT_LCA/ff+p/aPWV)",
+            unknown.join(", ")
+        ));
+    }
+    let mut keys: Vec<ModelKey> = Vec::new();
+    for key in args.models.iter().filter_map(|m| ModelKey::parse(m)) {
+        if !keys.contains(&key) {
+            keys.push(key);
+        }
+    }
+    Ok(keys)
+}
+
+/// The cost up front: what a model costs, and in all.
+fn announce_cost(models: &[PlannedModel], options: &EvaluationOptions) {
+    let jackknife = match options.jackknife {
+        _ if options.bootstrap_reps == 0 => "no intervals".to_string(),
+        JackknifeChoice::Full => "a full jackknife (one refit per training row)".to_string(),
+        JackknifeChoice::Partial { reps, .. } => format!("{reps} jackknife refits (fewer if fewer rows)"),
+    };
+    eprintln!(
+        "analyze: {} models × (1 point fit + {} bootstrap refits + {jackknife}) = {} fits, {} reps {}",
+        models.len(),
+        options.bootstrap_reps,
+        analysis::runner::total_items(models, options),
+        options.replicate_fits.label(),
+        if options.replicate_fits == ReplicateFits::Refit { "(each estimates its θ)" } else { "(θ̂ kept)" }
+    );
+}
+
 fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
     let setups = parse_setups(&args.setups)?;
     let options = evaluation_options(&args);
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
     let (mut dataset, mut source) = load_dataset(&args)?;
     if let Some(n) = args.train_subjects {
-        let available =
-            (0..dataset.rows()).filter(|&r| dataset.split(r) == Split::Train && dataset.accepted(r)).count();
-        dataset = dataset.with_training_subjects(n).ok_or_else(|| {
-            format!(
-                "--train-subjects {n}: the dataset has {available} accepted training subjects (at least 1 is needed)"
-            )
-        })?;
+        dataset = with_training_subjects(dataset, n)?;
         source.push_str(&format!(" (training cut to its first {n} accepted subjects)"));
     }
-    let grid = if args.models.is_empty() {
-        grid_with(&setups, args.combinations)
-    } else {
-        let unknown: Vec<&str> =
-            args.models.iter().filter(|m| ModelKey::parse(m).is_none()).map(String::as_str).collect();
-        if !unknown.is_empty() {
-            return Err(format!(
-                "--models: not a model of the grid: {} (a model is SETUP/INPUTS/TARGET, e.g. PTT_LCA/ff+p/aPWV)",
-                unknown.join(", ")
-            ));
-        }
-        let mut keys: Vec<ModelKey> = Vec::new();
-        for key in args.models.iter().filter_map(|m| ModelKey::parse(m)) {
-            if !keys.contains(&key) {
-                keys.push(key);
-            }
-        }
-        keys
-    };
+    let grid = chosen_models(&args, &setups)?;
     let models = plan(&dataset, &grid).map_err(|missing| {
         let lines: Vec<String> = missing.iter().map(|m| format!("\n  {m}")).collect();
         format!("the dataset cannot serve the chosen setups (choose others with --setups):{}", lines.concat())
@@ -308,20 +330,7 @@ fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
     if !previous.is_empty() {
         eprintln!("analyze: resuming from {} ({} fits done)", log_path.display(), previous.len());
     }
-    // The cost up front: what a model costs, and in all.
-    let jackknife = match options.jackknife {
-        _ if options.bootstrap_reps == 0 => "no intervals".to_string(),
-        JackknifeChoice::Full => "a full jackknife (one refit per training row)".to_string(),
-        JackknifeChoice::Partial { reps, .. } => format!("{reps} jackknife refits (fewer if fewer rows)"),
-    };
-    eprintln!(
-        "analyze: {} models × (1 point fit + {} bootstrap refits + {jackknife}) = {} fits, {} reps {}",
-        models.len(),
-        options.bootstrap_reps,
-        analysis::runner::total_items(&models, &options),
-        options.replicate_fits.label(),
-        if options.replicate_fits == ReplicateFits::Refit { "(each estimates its θ)" } else { "(θ̂ kept)" }
-    );
+    announce_cost(&models, &options);
     let mut bar = ProgressBar::new();
     let mut handle = |done: &CompletedWork| -> Result<(), String> {
         log.write_all(record_line(&done.record).as_bytes()).map_err(|e| format!("{}: {e}", log_path.display()))?;

@@ -16,7 +16,6 @@
 use std::collections::HashSet;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::Duration;
 
 use analysis::runner::{
@@ -27,9 +26,9 @@ use analysis::Dataset;
 use protocol::farm::{FitSettings, FitSpec};
 use serde_json::json;
 
+use crate::log;
 use crate::queue::{self, QueueSettings, Store, SystemClock};
-use crate::serve::{beside, load_or_create_token, lock_database};
-use crate::{app, log, AppState};
+use crate::serve::{beside, lock_database};
 
 /// How the fits are served.
 #[derive(Clone, Debug)]
@@ -89,8 +88,9 @@ fn keys(records: &[ResultRecord]) -> HashSet<(String, WorkKind)> {
     records.iter().map(|r| (r.model.clone(), r.kind)).collect()
 }
 
-/// The in-progress state of a farm run.
-struct Farm<'a> {
+/// The final stage's fits on the farm in progress: the queue they go to, the plan, and what is
+/// done.
+struct FitQueue<'a> {
     store: Store,
     fingerprint: String,
     options: &'a EvaluationOptions,
@@ -104,7 +104,7 @@ struct Farm<'a> {
     imported_jobs: HashSet<i64>,
 }
 
-impl Farm<'_> {
+impl FitQueue<'_> {
     /// Hands every newly finished record to `handle` (point records with their model files).
     async fn import(&mut self, handle: &mut dyn FnMut(&CompletedWork) -> Result<(), String>) -> Result<(), String> {
         // By id, not by a watermark: a job that was retried finishes after jobs with higher ids.
@@ -261,27 +261,25 @@ pub async fn run_on_farm(
     .await
     .map_err(|e| e.to_string())?;
     queue::reopen_fit_study(&store).await.map_err(|e| e.to_string())?;
-    let token = load_or_create_token(&farm.db).map_err(|e| e.to_string())?;
-    queue::grant_grace(&store, &SystemClock).await.map_err(|e| e.to_string())?;
-    let listener = tokio::net::TcpListener::bind(farm.listen).await.map_err(|e| format!("{}: {e}", farm.listen))?;
-    let address = listener.local_addr().map_err(|e| e.to_string())?;
-    let url = format!("http://{address}");
-    let url_file = beside(&farm.db, ".url");
-    std::fs::write(&url_file, format!("{url}\n")).map_err(|e| format!("{}: {e}", url_file.display()))?;
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-    let state = AppState::new(store.clone(), token, Arc::new(SystemClock));
-    let server = tokio::spawn(async move {
-        crate::http_server::serve(listener, app(state), crate::http_server::HttpLimits::default(), async {
+    let served = crate::serve::start_serving(
+        &store,
+        &farm.db,
+        farm.listen,
+        crate::http_server::HttpLimits::default(),
+        farm.reaper_interval_s,
+        async {
             let _ = stopped.await;
-        })
-        .await
-    });
-    let reaper = crate::serve::spawn_reaper(store.clone(), farm.reaper_interval_s);
+        },
+    )
+    .await
+    .map_err(|e| e.to_string())?;
+    let url = served.url.clone();
     let token_file = beside(&farm.db, ".token");
     log(&format!("serving the analysis's fits on {url} (token in {})", token_file.display()));
 
     let planned: HashSet<(String, WorkKind)> = planned_keys(models, options).into_iter().collect();
-    let mut state = Farm {
+    let mut state = FitQueue {
         store: store.clone(),
         fingerprint,
         options,
@@ -293,36 +291,7 @@ pub async fn run_on_farm(
     };
     let outcome = async {
         serving(&Serving { url: url.clone(), token_file: token_file.clone() })?;
-        let total = total_items(models, options);
-        state.import(handle).await?;
-        let points = point_items(models, options, &state.done);
-        let no_reps = options.bootstrap_reps == 0;
-        let jobs = state.enqueue(points.clone(), 1, no_reps).await?;
-        log(&format!("phase 1: {jobs} point-fit jobs queued"));
-        state.drain(total, progress, handle).await?;
-        let mut missing = unanswered(&state.store, &points, &state.done).await?;
-        if !no_reps {
-            let mut reps = replicate_items(models, options, &state.records, &state.done);
-            if options.warm_start_replicates || options.replicate_fits == ReplicateFits::FixedHyperparameters {
-                // A model whose point fit no job answered keeps its reps for the rerun, which
-                // warm-starts them from that point fit as the in-process runner would.
-                let (held, ready): (Vec<WorkItem>, Vec<WorkItem>) =
-                    reps.into_iter().partition(|item| !state.done.contains(&(item.model.clone(), WorkKind::Point)));
-                missing.extend(held.iter().map(|item| ResultRecord {
-                    model: item.model.clone(),
-                    kind: item.kind,
-                    r: None,
-                    error: Some("held back: no job answered this model's point fit, which the rep starts from".into()),
-                    point: None,
-                }));
-                reps = ready;
-            }
-            let jobs = state.enqueue(reps.clone(), farm.fits_per_job, true).await?;
-            log(&format!("phase 2: {} bootstrap and jackknife fits in {jobs} jobs", reps.len()));
-            state.drain(total, progress, handle).await?;
-            missing.extend(unanswered(&state.store, &reps, &state.done).await?);
-        }
-        Ok::<_, String>(missing)
+        state.run_phases(models, progress, handle).await
     }
     .await;
     if outcome.is_ok() {
@@ -330,8 +299,10 @@ pub async fn run_on_farm(
         tokio::time::sleep(farm.linger).await;
     }
     let _ = stop.send(());
-    let _ = server.await;
-    reaper.abort();
+    if let Err(e) = served.finish().await {
+        // Every answer is stored already; a failed drain loses nothing.
+        log(&format!("the fits' server stopped with an error: {e}"));
+    }
     store.close().await;
     let missing = outcome?;
     if !missing.is_empty() {
@@ -343,6 +314,50 @@ pub async fn run_on_farm(
     let mut records = state.records;
     records.extend(missing);
     Ok(records)
+}
+
+impl FitQueue<'_> {
+    /// Phase 1, the point fits of every model not done; phase 2, their bootstrap and jackknife
+    /// reps (held back for a model whose point fit no job answered, when the reps start from
+    /// it). Returns the records of the items no job answered.
+    async fn run_phases(
+        &mut self,
+        models: &[PlannedModel],
+        progress: &mut dyn FnMut(usize, usize),
+        handle: &mut dyn FnMut(&CompletedWork) -> Result<(), String>,
+    ) -> Result<Vec<ResultRecord>, String> {
+        let (options, farm) = (self.options, self.farm);
+        let total = total_items(models, options);
+        self.import(handle).await?;
+        let points = point_items(models, options, &self.done);
+        let no_reps = options.bootstrap_reps == 0;
+        let jobs = self.enqueue(points.clone(), 1, no_reps).await?;
+        log(&format!("phase 1: {jobs} point-fit jobs queued"));
+        self.drain(total, progress, handle).await?;
+        let mut missing = unanswered(&self.store, &points, &self.done).await?;
+        if !no_reps {
+            let mut reps = replicate_items(models, options, &self.records, &self.done);
+            if options.warm_start_replicates || options.replicate_fits == ReplicateFits::FixedHyperparameters {
+                // A model whose point fit no job answered keeps its reps for the rerun, which
+                // warm-starts them from that point fit as the in-process runner would.
+                let (held, ready): (Vec<WorkItem>, Vec<WorkItem>) =
+                    reps.into_iter().partition(|item| !self.done.contains(&(item.model.clone(), WorkKind::Point)));
+                missing.extend(held.iter().map(|item| ResultRecord {
+                    model: item.model.clone(),
+                    kind: item.kind,
+                    r: None,
+                    error: Some("held back: no job answered this model's point fit, which the rep starts from".into()),
+                    point: None,
+                }));
+                reps = ready;
+            }
+            let jobs = self.enqueue(reps.clone(), farm.fits_per_job, true).await?;
+            log(&format!("phase 2: {} bootstrap and jackknife fits in {jobs} jobs", reps.len()));
+            self.drain(total, progress, handle).await?;
+            missing.extend(unanswered(&self.store, &reps, &self.done).await?);
+        }
+        Ok(missing)
+    }
 }
 
 /// The fit database of an analysis output folder.

@@ -31,10 +31,8 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// One line on standard error with a UTC timestamp (the coordinator's log).
+/// One event of the coordinator's log (`tracing`, set up by `farm-log`: text or JSON lines on
+/// standard error, above any live progress bar).
 pub fn log(message: &str) {
-    progress::print_line(&format!(
-        "{} coordinator: {message}",
-        humantime::format_rfc3339_seconds(std::time::SystemTime::now())
-    ));
+    tracing::info!("{message}");
 }

@@ -26,6 +26,10 @@ use population::{PopulationSpec, Sampler};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// How log lines are written: `text`, or `json` (one object a line, for a cluster's log
+    /// collector). `RUST_LOG` filters them (default `info`; `debug` adds every HTTP request).
+    #[arg(long, global = true, value_enum, env = "PULSEFARM_LOG_FORMAT", default_value = "text")]
+    log_format: farm_log::LogFormat,
 }
 
 #[derive(Subcommand)]
@@ -94,6 +98,13 @@ fn sample(seed: u64, index: u64, variables: bool) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(message) = farm_log::init(cli.log_format, coordinator::progress::print_line) {
+        eprintln!("coordinator: error: {message}");
+        return ExitCode::from(2);
+    }
+    // Every process a command starts (serve, workers, a calibration's run) logs the same way.
+    // Set before any thread exists.
+    std::env::set_var("PULSEFARM_LOG_FORMAT", cli.log_format.as_str());
     match cli.command {
         Command::Sample { seed, index, variables } => sample(seed, index, variables),
         Command::Run(args) => run_command::run(args),

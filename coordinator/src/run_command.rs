@@ -314,7 +314,8 @@ fn study_is_over(status: &StatusView) -> bool {
     status.counts.queued == 0 && status.counts.leased == 0
 }
 
-struct Farm {
+/// The processes of `coordinator run`: its `serve` and its local workers, each with its log.
+struct LocalFarm {
     coordinator: Child,
     workers: Vec<(Child, PathBuf)>,
 }
@@ -325,7 +326,7 @@ const WORKER_STOP_LIMIT: Duration = Duration::from_secs(30);
 /// How long the stopping coordinator may take to finish its requests and close the database.
 const COORDINATOR_STOP_LIMIT: Duration = Duration::from_secs(30);
 
-impl Farm {
+impl LocalFarm {
     /// Drains the workers (SIGTERM), then stops the coordinator: the workers release their
     /// leases while it still answers. A process past its limit is killed.
     fn stop(&mut self, interrupts: &Interrupts) {
@@ -346,7 +347,7 @@ fn start_farm(
     db: &Path,
     workers: usize,
     interrupts: &Interrupts,
-) -> Result<(Farm, String), Stopped> {
+) -> Result<(LocalFarm, String), Stopped> {
     let (coordinator_bin, worker_bin) = binaries()?;
     let logs = out.join("logs");
     fs::create_dir_all(&logs).map_err(|e| format!("cannot create {}: {e}", logs.display()))?;
@@ -367,7 +368,7 @@ fn start_farm(
         .map_err(|e| format!("cannot start {}: {e}", coordinator_bin.display()))?;
     let url = wait_for_url(&mut coordinator, &url_file, &logs.join("coordinator.stderr.log"), interrupts)?;
     let token_file = coordinator::serve::beside(db, ".token");
-    let mut farm = Farm { coordinator, workers: Vec::new() };
+    let mut farm = LocalFarm { coordinator, workers: Vec::new() };
     for i in 0..workers {
         let log = logs.join(format!("worker-{i}.log"));
         let spool = out.join("spool").join(format!("worker-{i}"));
@@ -384,7 +385,7 @@ fn start_farm(
 
 /// Polls the status until every job has ended and the workers have left; fails if every
 /// worker stopped while jobs remain.
-fn watch(farm: &mut Farm, url: &str, interrupts: &Interrupts) -> Result<StatusView, Stopped> {
+fn watch(farm: &mut LocalFarm, url: &str, interrupts: &Interrupts) -> Result<StatusView, Stopped> {
     let client = reqwest::blocking::Client::builder()
         .timeout(Duration::from_secs(10))
         .build()

@@ -1,7 +1,8 @@
 //! `coordinator serve`: one coordinator per database (an flock'd `<db>.lock`), the study created
 //! or checked, the bearer token in `<db>.token` (mode 0600), open leases given one TTL of grace,
 //! the reaper every few seconds, the API on the listen address (also written to `<db>.url`), and
-//! a graceful shutdown on SIGTERM or SIGINT.
+//! a graceful shutdown on SIGTERM or SIGINT. [`start_serving`] is the one start of the HTTP
+//! service, which `analyze --farm` uses too.
 
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -180,6 +181,59 @@ pub fn spawn_reaper(store: Store, interval_s: f64) -> tokio::task::JoinHandle<()
     })
 }
 
+/// A store being served: the API bound and running, `<db>.url` written, the reaper reaping.
+pub struct Served {
+    pub url: String,
+    pub address: SocketAddr,
+    server: tokio::task::JoinHandle<std::io::Result<()>>,
+    reaper: tokio::task::JoinHandle<()>,
+}
+
+/// The one start of a farm's HTTP service, for `serve` and `analyze --farm` alike: the bearer
+/// token (`<db>.token`), one lease TTL of grace for open leases, the API bound on `listen` with
+/// `limits` (the URL written to `<db>.url`), and the reaper every `reaper_interval_s`. It serves
+/// until `shutdown` completes; [`Served::finish`] then waits for the drain.
+pub async fn start_serving(
+    store: &Store,
+    db: &Path,
+    listen: SocketAddr,
+    limits: crate::http_server::HttpLimits,
+    reaper_interval_s: f64,
+    shutdown: impl std::future::Future<Output = ()> + Send + 'static,
+) -> Result<Served, ServeError> {
+    let token = load_or_create_token(db)?;
+    let graced = queue::grant_grace(store, &SystemClock).await?;
+    if graced > 0 {
+        log(&format!("{graced} open leases get one lease TTL of grace"));
+    }
+    let listener = tokio::net::TcpListener::bind(listen)
+        .await
+        .map_err(|error| ServeError::Io { path: PathBuf::from(listen.to_string()), error })?;
+    let address = listener.local_addr().map_err(io(db))?;
+    let url = format!("http://{address}");
+    let url_file = beside(db, ".url");
+    std::fs::write(&url_file, format!("{url}\n")).map_err(io(&url_file))?;
+    let reaper = spawn_reaper(store.clone(), reaper_interval_s);
+    let mut state = AppState::new(store.clone(), token, Arc::new(SystemClock));
+    state.request_timeout = limits.request_timeout;
+    let server = tokio::spawn(crate::http_server::serve(listener, app(state), limits, shutdown));
+    Ok(Served { url, address, server, reaper })
+}
+
+impl Served {
+    /// Waits for the server to drain after its shutdown, then stops the reaper.
+    pub async fn finish(self) -> Result<(), ServeError> {
+        let served = self.server.await;
+        self.reaper.abort();
+        let error = match served {
+            Ok(Ok(())) => return Ok(()),
+            Ok(Err(error)) => error,
+            Err(join) => std::io::Error::other(join.to_string()),
+        };
+        Err(ServeError::Io { path: PathBuf::from(self.address.to_string()), error })
+    }
+}
+
 /// Serves the database until SIGTERM or SIGINT.
 pub async fn serve(options: ServeOptions) -> Result<(), ServeError> {
     let fresh = !options.db.exists();
@@ -196,25 +250,19 @@ pub async fn serve(options: ServeOptions) -> Result<(), ServeError> {
         }
         return Err(refused);
     }
-    let token = load_or_create_token(&options.db)?;
-    let graced = queue::grant_grace(&store, &SystemClock).await?;
-    if graced > 0 {
-        log(&format!("{graced} open leases get one lease TTL of grace"));
-    }
-    let listener = tokio::net::TcpListener::bind(options.listen)
-        .await
-        .map_err(|error| ServeError::Io { path: PathBuf::from(options.listen.to_string()), error })?;
-    let address = listener.local_addr().map_err(io(&options.db))?;
-    let url_file = beside(&options.db, ".url");
-    std::fs::write(&url_file, format!("http://{address}\n")).map_err(io(&url_file))?;
-    log(&format!("listening on http://{address} (token in {})", beside(&options.db, ".token").display()));
-    let reaper = spawn_reaper(store.clone(), options.reaper_interval_s);
-    let mut state = AppState::new(store.clone(), token, Arc::new(SystemClock));
-    state.request_timeout = options.limits.request_timeout;
-    let served = crate::http_server::serve(listener, app(state), options.limits, shutdown_signal()).await;
-    reaper.abort();
+    let served = start_serving(
+        &store,
+        &options.db,
+        options.listen,
+        options.limits,
+        options.reaper_interval_s,
+        shutdown_signal(),
+    )
+    .await?;
+    log(&format!("listening on {} (token in {})", served.url, beside(&options.db, ".token").display()));
+    let finished = served.finish().await;
     store.close().await;
-    served.map_err(|error| ServeError::Io { path: PathBuf::from(address.to_string()), error })?;
+    finished?;
     log("stopped");
     Ok(())
 }

@@ -103,3 +103,54 @@ fn a_worker_that_fails_job_after_job_is_quarantined_and_exits_78() {
     assert_eq!(coordinator.status()["workers"]["quarantined"], 1);
     coordinator.assert_consistent();
 }
+
+/// `--log-format json` on both sides: every log line is one JSON object, and each job's lease,
+/// result and completion name the job and the worker as keys, on the coordinator and the worker.
+#[test]
+fn json_logs_name_the_job_and_the_worker_of_every_lease_and_result() {
+    let coordinator = serve_noop("json-logs", "6", &["--log-format", "json"]);
+    let mut worker = Worker::start(&coordinator, "json-w", &["--slots", "2", "--log-format", "json"]);
+    worker.assert_exits_with(0, Duration::from_secs(60));
+    let parse = |log: &str, who: &str| -> Vec<serde_json::Value> {
+        log.lines()
+            .map(|line| {
+                serde_json::from_str(line).unwrap_or_else(|e| panic!("{who}: not one JSON object ({e}): {line}"))
+            })
+            .collect()
+    };
+    let served = parse(&coordinator.log(), "coordinator");
+    let worked = parse(&worker.log(), "worker");
+    let with = |events: &[serde_json::Value], message: &str, job: u64| {
+        events.iter().any(|e| {
+            e["message"] == message && e["job"].as_u64() == Some(job) && e["worker"] == "json-w" && e["level"] == "INFO"
+        })
+    };
+    let mut leased: Vec<u64> =
+        served.iter().filter(|e| e["message"] == "leased").filter_map(|e| e["job"].as_u64()).collect();
+    leased.sort_unstable();
+    leased.dedup();
+    assert_eq!(leased.len(), 6, "six jobs leased: {served:?}");
+    for job in leased {
+        assert!(with(&served, "leased", job), "job {job}'s lease has no worker key: {served:?}");
+        assert!(with(&served, "result", job), "no result of job {job} in the coordinator's log: {served:?}");
+        let worker_names = worked.iter().any(|e| {
+            e["job"].as_u64() == Some(job)
+                && e["worker"] == "json-w"
+                && e["message"].as_str().is_some_and(|m| m.starts_with(&format!("job {job} complete")))
+        });
+        assert!(worker_names, "the worker's completion of job {job} has no job and worker keys: {worked:?}");
+    }
+    coordinator.assert_finished_and_consistent();
+}
+
+#[test]
+fn a_rust_log_that_does_not_parse_is_refused_at_start() {
+    let output = std::process::Command::new(crate::coordinator_binary())
+        .args(["sample", "--seed", "1", "--index", "0"])
+        .env("RUST_LOG", "info,[oops")
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("RUST_LOG=\"info,[oops\""), "{stderr}");
+}

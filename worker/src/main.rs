@@ -27,6 +27,10 @@ struct Cli {
     /// Without a subcommand: the farm worker.
     #[command(flatten)]
     farm: farm::FarmArgs,
+    /// How log lines are written: `text`, or `json` (one object a line, for a cluster's log
+    /// collector). `RUST_LOG` filters them (default `info`).
+    #[arg(long, global = true, value_enum, env = "PULSEFARM_LOG_FORMAT", default_value = "text")]
+    log_format: farm_log::LogFormat,
 }
 
 #[derive(Subcommand)]
@@ -49,6 +53,10 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(message) = farm_log::init(cli.log_format, farm_log::to_stderr) {
+        eprintln!("worker: error: {message}");
+        return ExitCode::from(2);
+    }
     let result = match cli.command {
         None => return farm::run(cli.farm),
         Some(Command::Run(args)) => return farm::run(args),

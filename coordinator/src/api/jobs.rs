@@ -44,8 +44,9 @@ async fn heartbeat(
     Ok(Json(answer?))
 }
 
-/// Parses, validates and compresses a result (CPU work, off the async threads).
-fn prepare(bytes: &[u8]) -> Result<(String, PreparedResult), ApiError> {
+/// Parses, validates and compresses a result (CPU work, off the async threads): the lease token,
+/// the result ready to store, and the worker that made it.
+fn prepare(bytes: &[u8]) -> Result<(String, PreparedResult, String), ApiError> {
     let request: CompleteRequest = body::json(bytes)?;
     let problems = request.result.validate();
     if !problems.is_empty() {
@@ -54,7 +55,8 @@ fn prepare(bytes: &[u8]) -> Result<(String, PreparedResult), ApiError> {
         let more = if more > 0 { format!(" (and {more} more)") } else { String::new() };
         return Err(ApiError::InvalidRequest(format!("the result is invalid: {}{more}", listed.join("; "))));
     }
-    Ok((request.lease_token, PreparedResult::new(&request.result)))
+    let worker = request.result.provenance().worker_id.clone();
+    Ok((request.lease_token, PreparedResult::new(&request.result), worker))
 }
 
 async fn complete(
@@ -67,7 +69,7 @@ async fn complete(
     let prepared = tokio::task::spawn_blocking(move || prepare(&bytes))
         .await
         .map_err(|e| ApiError::Internal(format!("the result's preparation stopped: {e}")))?;
-    let (token, prepared) = prepared?;
+    let (token, prepared, worker) = prepared?;
     let outcome = state
         .write(
             move |store, clock| async move { queue::complete(&store, job_id, &token, &prepared, clock.as_ref()).await },
@@ -81,6 +83,10 @@ async fn complete(
         Err(_) => "refused",
     };
     state.metrics.count("pulsefarm_completions_total", label);
+    match &outcome {
+        Ok(_) => tracing::info!(job = job_id, worker = %worker, outcome = label, "result"),
+        Err(error) => tracing::warn!(job = job_id, worker = %worker, %error, "result refused"),
+    }
     Ok(Json(outcome?))
 }
 
@@ -93,6 +99,7 @@ async fn fail(State(state): State<AppState>, path: JobPath, bytes: Body) -> Resu
     // Stored as sent, but with terminal escapes, NULs and bidirectional overrides made visible.
     request.error = protocol::farm::text::escape_disguising(&request.error);
     request.log_tail = protocol::farm::text::escape_disguising(&request.log_tail);
+    let (permanent, first_line) = (request.permanent, request.error.lines().next().unwrap_or("").to_string());
     let outcome = state
         .write(move |store, clock| async move { queue::fail(&store, job_id, &request, clock.as_ref()).await })
         .await;
@@ -102,6 +109,7 @@ async fn fail(State(state): State<AppState>, path: JobPath, bytes: Body) -> Resu
         Err(_) => "refused",
     };
     state.metrics.count("pulsefarm_failures_total", label);
+    tracing::warn!(job = job_id, outcome = label, permanent, error = %first_line, "failure reported");
     Ok(Json(outcome?))
 }
 
@@ -115,6 +123,9 @@ async fn release(State(state): State<AppState>, path: JobPath, bytes: Body) -> R
             })
             .await;
     state.metrics.count("pulsefarm_releases_total", if outcome.is_ok() { "released" } else { "refused" });
+    if outcome.is_ok() {
+        tracing::info!(job = job_id, "released");
+    }
     Ok(Json(outcome?))
 }
 

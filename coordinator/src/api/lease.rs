@@ -37,6 +37,7 @@ async fn lease(
 ) -> Result<Json<LeaseResponse>, ApiError> {
     let request: LeaseRequest = body::json(&body::bytes(bytes)?)?;
     check(&request)?;
+    let worker = request.worker_id.clone();
     let response =
         state.write(move |store, clock| async move { queue::lease(&store, &request, clock.as_ref()).await }).await;
     let label = match &response {
@@ -47,5 +48,14 @@ async fn lease(
         Err(_) => "error",
     };
     state.metrics.count("pulsefarm_leases_total", label);
+    match &response {
+        Ok(LeaseResponse::Leased { job_id, attempt, .. }) => {
+            tracing::info!(job = *job_id, worker = %worker, attempt = *attempt, "leased")
+        }
+        Err(queue::QueueError::WorkerQuarantined { .. }) => {
+            tracing::warn!(worker = %worker, "lease refused: quarantined")
+        }
+        Ok(_) | Err(_) => {}
+    }
     Ok(Json(response?))
 }

@@ -90,6 +90,8 @@ pub fn app(state: AppState) -> Router {
             state.request_timeout,
         ))
         .layer(axum::middleware::from_fn_with_state(Arc::clone(&state.metrics), metrics::count_errors))
+        // Every request as a debug span and event (method, path, status, latency): `RUST_LOG=debug`.
+        .layer(tower_http::trace::TraceLayer::new_for_http())
         .with_state(state)
 }
 

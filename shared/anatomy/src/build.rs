@@ -23,7 +23,7 @@ use circulation::heart::{BedInletSpec, Chamber, CoronaryBedSpec, CoronaryLayerSp
 use circulation::{End, Fluid, InvalidNetwork, Network, NetworkBuilder, SegmentSpec, WallLaw};
 
 use crate::subject::{CoronaryLayerScaling, Subject};
-use crate::tables::{SegmentRow, Tables, VesselKind};
+use crate::tables::{BedRow, SegmentRow, Tables, VesselKind};
 
 /// The spatial discretization of a subject's network: polynomial orders and element counts
 /// (the paper: 3/2 for training, 4/3 for testing, N_el = ⌈0.5 L[cm]⌉).
@@ -224,6 +224,66 @@ pub fn adult_circulation(tables: &Tables, subject: &Subject, mesh: &Mesh) -> Res
     builder.build()
 }
 
+/// What every bed of a subject is built from: the subject's scalings and the
+/// segments it joins (for their characteristic impedances).
+struct BedContext<'a> {
+    subject: &'a Subject,
+    specs: &'a BTreeMap<String, SegmentSpec>,
+    fluid: &'a Fluid,
+}
+
+impl BedContext<'_> {
+    /// The characteristic impedance at one end of a named segment (0 for an unknown name, which
+    /// the network's own checks report).
+    fn impedance(&self, name: &str, end: End) -> f64 {
+        self.specs.get(name).map(|s| characteristic_impedance(s, end, self.fluid)).unwrap_or(0.0)
+    }
+
+    /// One arterial inlet of a generic or hepatic bed. The tables' R0 is the bed's whole
+    /// resistance (PWDB's R_bed share); the arterial characteristic impedance Z_art is in series
+    /// with R_vb, so R_vb gets the rest (as PWDB's R2 = R_total − R1), at least a tenth of the
+    /// whole.
+    fn inlet(&self, bed: &BedRow, initial: f64) -> BedInletSpec {
+        let scaling = self.subject.bed_scaling(&bed.terminal);
+        let z = self.impedance(&bed.terminal, End::Outlet);
+        let total = bed.r0_pa_s_m3 * scaling.resistance * self.subject.resistance_scale;
+        BedInletSpec {
+            impedance_pa_s_m3: z,
+            compliance_m3_pa: bed.c_art_m3_pa * scaling.arterial_compliance,
+            resistance_pa_s_m3: (total - z).max(0.1 * total),
+            initial_pressure_pa: initial,
+        }
+    }
+
+    /// Σ C_ven of some beds, each with its subject's scaling.
+    fn venous_compliance(&self, beds: &[&BedRow]) -> f64 {
+        beds.iter().map(|b| b.c_ven_m3_pa * self.subject.bed_scaling(&b.terminal).venous_compliance).sum()
+    }
+}
+
+/// The beds of the tables, by kind: the generic (and pulmonary) ones grouped by the vein they
+/// drain to, the portal ones and the hepatic artery's; coronary beds are built from
+/// `CORONARY_VEINS`.
+struct BedGroups<'t> {
+    generic: BTreeMap<&'t str, Vec<&'t BedRow>>,
+    portal: Vec<&'t BedRow>,
+    hepatic: Option<&'t BedRow>,
+}
+
+fn group_beds<'t>(tables: &'t Tables, problems: &mut Vec<String>) -> BedGroups<'t> {
+    let mut groups = BedGroups { generic: BTreeMap::new(), portal: Vec::new(), hepatic: None };
+    for bed in &tables.beds {
+        match bed.bed_type.as_str() {
+            "generic" | "pulmonary" => groups.generic.entry(bed.drains_to.as_str()).or_default().push(bed),
+            "portal" => groups.portal.push(bed),
+            "hepatic_arterial" => groups.hepatic = Some(bed),
+            t if t.starts_with("coronary") => {}
+            other => problems.push(format!("beds.csv: unknown bed type {other:?} at {}", bed.terminal)),
+        }
+    }
+    groups
+}
+
 fn add_beds(
     mut builder: NetworkBuilder,
     tables: &Tables,
@@ -232,86 +292,13 @@ fn add_beds(
     fluid: &Fluid,
     problems: &mut Vec<String>,
 ) -> NetworkBuilder {
-    let p = &subject.pressures;
-    let mut generic: BTreeMap<&str, Vec<&crate::tables::BedRow>> = BTreeMap::new();
-    let mut portal = Vec::new();
-    let mut hepatic = None;
-    for bed in &tables.beds {
-        match bed.bed_type.as_str() {
-            "generic" | "pulmonary" => generic.entry(bed.drains_to.as_str()).or_default().push(bed),
-            "portal" => portal.push(bed),
-            "hepatic_arterial" => hepatic = Some(bed),
-            t if t.starts_with("coronary") => {}
-            other => problems.push(format!("beds.csv: unknown bed type {other:?} at {}", bed.terminal)),
-        }
+    let context = BedContext { subject, specs, fluid };
+    let groups = group_beds(tables, problems);
+    for (vein, beds) in &groups.generic {
+        builder = add_generic_bed(builder, &context, vein, beds);
     }
-    let impedance =
-        |name: &str, end: End| specs.get(name).map(|s| characteristic_impedance(s, end, fluid)).unwrap_or(0.0);
-    // The tables' R0 is the bed's whole resistance (PWDB's R_bed share); the arterial
-    // characteristic impedance Z_art is in series with R_vb, so R_vb gets the rest (as PWDB's
-    // R2 = R_total − R1), at least a tenth of the whole.
-    let inlet = |bed: &crate::tables::BedRow, initial: f64| {
-        let scaling = subject.bed_scaling(&bed.terminal);
-        let z = impedance(&bed.terminal, End::Outlet);
-        let total = bed.r0_pa_s_m3 * scaling.resistance * subject.resistance_scale;
-        BedInletSpec {
-            impedance_pa_s_m3: z,
-            compliance_m3_pa: bed.c_art_m3_pa * scaling.arterial_compliance,
-            resistance_pa_s_m3: (total - z).max(0.1 * total),
-            initial_pressure_pa: initial,
-        }
-    };
-    for (vein, beds) in &generic {
-        let pulmonary = beds[0].bed_type == "pulmonary";
-        let (arterial, venous, reference) = if pulmonary {
-            (p.initial_pulmonary_arterial_bed_pa, p.initial_pulmonary_venous_bed_pa, p.pulmonary_bed_reference_pa)
-        } else {
-            (p.initial_systemic_arterial_bed_pa, p.initial_systemic_venous_bed_pa, p.systemic_bed_reference_pa)
-        };
-        let spec = GenericBedSpec {
-            inlets: beds.iter().map(|b| inlet(b, arterial)).collect(),
-            venous_compliance_m3_pa: beds
-                .iter()
-                .map(|b| b.c_ven_m3_pa * subject.bed_scaling(&b.terminal).venous_compliance)
-                .sum(),
-            venous_impedance_pa_s_m3: impedance(vein, End::Inlet),
-            venous_initial_pressure_pa: venous,
-            zero_flow_pressure_pa: p.zero_flow_pa,
-            reference_transmural_pressure_pa: reference,
-            external_pressure_pa: 0.0,
-        };
-        let arteries: Vec<&str> = beds.iter().map(|b| b.terminal.as_str()).collect();
-        builder = builder.generic_bed(&format!("bed_{vein}"), spec, &arteries, vein);
-    }
-    match hepatic {
-        Some(liver) => {
-            let scaling = subject.bed_scaling(&liver.terminal);
-            let portal_compliance = liver.c_portal_m3_pa.unwrap_or(liver.c_ven_m3_pa) * scaling.venous_compliance
-                + portal
-                    .iter()
-                    .map(|b| b.c_ven_m3_pa * subject.bed_scaling(&b.terminal).venous_compliance)
-                    .sum::<f64>();
-            let mut inlets = vec![inlet(liver, p.initial_systemic_arterial_bed_pa)];
-            inlets.extend(portal.iter().map(|b| inlet(b, p.initial_systemic_arterial_bed_pa)));
-            let spec = HepaticBedSpec {
-                inlets,
-                portal_compliance_m3_pa: portal_compliance,
-                portal_initial_pressure_pa: 1.5 * p.initial_systemic_venous_bed_pa,
-                liver_resistance_pa_s_m3: liver.r_portal_pa_s_m3.unwrap_or(liver.r0_pa_s_m3 * 0.01)
-                    * scaling.resistance
-                    * subject.resistance_scale,
-                venous_compliance_m3_pa: liver.c_ven_m3_pa * scaling.venous_compliance,
-                venous_impedance_pa_s_m3: impedance(&liver.drains_to, End::Inlet),
-                venous_initial_pressure_pa: p.initial_systemic_venous_bed_pa,
-                zero_flow_pressure_pa: p.zero_flow_pa,
-                reference_transmural_pressure_pa: p.systemic_bed_reference_pa,
-                portal_reference_transmural_pressure_pa: 1.5 * p.initial_systemic_venous_bed_pa,
-                external_pressure_pa: 0.0,
-            };
-            let mut arteries = vec![liver.terminal.as_str()];
-            arteries.extend(portal.iter().map(|b| b.terminal.as_str()));
-            builder = builder.hepatic_bed("bed_liver", spec, &arteries, &liver.drains_to);
-        }
+    match groups.hepatic {
+        Some(liver) => builder = add_hepatic_bed(builder, &context, liver, &groups.portal),
         None => problems.push("beds.csv has no hepatic bed".into()),
     }
     for (artery, vein) in CORONARY_VEINS {
@@ -319,34 +306,101 @@ fn add_beds(
             problems.push(format!("beds.csv has no coronary bed for {artery}"));
             continue;
         };
-        let scaling = subject.bed_scaling(artery);
-        // The bed's resistance factor is the paper's R_0,m: it scales R_m alone; R1 and R2
-        // take their layer's own factors (the paper: R_0,m 𝒩(1.2 R̄_0,m, 20 %), R1 and R2 10 %).
-        let r_layer = 3.0 * bed.r0_pa_s_m3 * subject.resistance_scale;
-        let c = bed.c_art_m3_pa * scaling.arterial_compliance;
-        let layer = |cavity_fraction: f64, s: &CoronaryLayerScaling| CoronaryLayerSpec {
-            r1_pa_s_m3: 0.5 * r_layer * s.r1,
-            rm_pa_s_m3: 0.125 * r_layer * scaling.resistance,
-            r2_pa_s_m3: 0.25 * r_layer * s.r2,
-            c1_m3_pa: 0.8 * c / 3.0 * 0.25,
-            c2_m3_pa: 0.8 * c / 3.0 * 0.75,
-            v01_m3: 1.5 * ML * s.v01,
-            v02_m3: 3.5 * ML * s.v02,
-            cavity_fraction,
-            contraction_volume_m3: 0.0,
-        };
-        let [endo, mid, epi] = &scaling.coronary_layers;
-        let spec = CoronaryBedSpec {
-            arterial_impedance_pa_s_m3: impedance(artery, End::Outlet),
-            arterial_compliance_m3_pa: 0.2 * c,
-            arterial_initial_pressure_pa: p.initial_systemic_arterial_bed_pa,
-            layers: [layer(5.0 / 6.0, endo), layer(0.5, mid), layer(1.0 / 6.0, epi)],
-            venous_compliance_m3_pa: bed.c_ven_m3_pa * scaling.venous_compliance,
-            venous_impedance_pa_s_m3: impedance(vein, End::Inlet),
-            venous_initial_pressure_pa: p.initial_systemic_venous_bed_pa,
-            ventricle: if artery == "right_coronary" { Chamber::RightVentricle } else { Chamber::LeftVentricle },
-        };
-        builder = builder.coronary_bed(&format!("bed_{artery}"), spec, artery, vein);
+        builder = add_coronary_bed(builder, &context, bed, artery, vein);
     }
     builder
+}
+
+/// A generic (or pulmonary) bed: every artery draining to `vein`.
+fn add_generic_bed(builder: NetworkBuilder, context: &BedContext, vein: &str, beds: &[&BedRow]) -> NetworkBuilder {
+    let p = &context.subject.pressures;
+    let pulmonary = beds[0].bed_type == "pulmonary";
+    let (arterial, venous, reference) = if pulmonary {
+        (p.initial_pulmonary_arterial_bed_pa, p.initial_pulmonary_venous_bed_pa, p.pulmonary_bed_reference_pa)
+    } else {
+        (p.initial_systemic_arterial_bed_pa, p.initial_systemic_venous_bed_pa, p.systemic_bed_reference_pa)
+    };
+    let spec = GenericBedSpec {
+        inlets: beds.iter().map(|b| context.inlet(b, arterial)).collect(),
+        venous_compliance_m3_pa: context.venous_compliance(beds),
+        venous_impedance_pa_s_m3: context.impedance(vein, End::Inlet),
+        venous_initial_pressure_pa: venous,
+        zero_flow_pressure_pa: p.zero_flow_pa,
+        reference_transmural_pressure_pa: reference,
+        external_pressure_pa: 0.0,
+    };
+    let arteries: Vec<&str> = beds.iter().map(|b| b.terminal.as_str()).collect();
+    builder.generic_bed(&format!("bed_{vein}"), spec, &arteries, vein)
+}
+
+/// The hepatic bed: the hepatic artery and the portal (splanchnic) beds into the liver.
+fn add_hepatic_bed(
+    builder: NetworkBuilder,
+    context: &BedContext,
+    liver: &BedRow,
+    portal: &[&BedRow],
+) -> NetworkBuilder {
+    let (subject, p) = (context.subject, &context.subject.pressures);
+    let scaling = subject.bed_scaling(&liver.terminal);
+    let portal_compliance = liver.c_portal_m3_pa.unwrap_or(liver.c_ven_m3_pa) * scaling.venous_compliance
+        + context.venous_compliance(portal);
+    let mut inlets = vec![context.inlet(liver, p.initial_systemic_arterial_bed_pa)];
+    inlets.extend(portal.iter().map(|b| context.inlet(b, p.initial_systemic_arterial_bed_pa)));
+    let spec = HepaticBedSpec {
+        inlets,
+        portal_compliance_m3_pa: portal_compliance,
+        portal_initial_pressure_pa: 1.5 * p.initial_systemic_venous_bed_pa,
+        liver_resistance_pa_s_m3: liver.r_portal_pa_s_m3.unwrap_or(liver.r0_pa_s_m3 * 0.01)
+            * scaling.resistance
+            * subject.resistance_scale,
+        venous_compliance_m3_pa: liver.c_ven_m3_pa * scaling.venous_compliance,
+        venous_impedance_pa_s_m3: context.impedance(&liver.drains_to, End::Inlet),
+        venous_initial_pressure_pa: p.initial_systemic_venous_bed_pa,
+        zero_flow_pressure_pa: p.zero_flow_pa,
+        reference_transmural_pressure_pa: p.systemic_bed_reference_pa,
+        portal_reference_transmural_pressure_pa: 1.5 * p.initial_systemic_venous_bed_pa,
+        external_pressure_pa: 0.0,
+    };
+    let mut arteries = vec![liver.terminal.as_str()];
+    arteries.extend(portal.iter().map(|b| b.terminal.as_str()));
+    builder.hepatic_bed("bed_liver", spec, &arteries, &liver.drains_to)
+}
+
+/// A coronary bed between its artery and its vein, in three intramyocardial layers.
+fn add_coronary_bed(
+    builder: NetworkBuilder,
+    context: &BedContext,
+    bed: &BedRow,
+    artery: &str,
+    vein: &str,
+) -> NetworkBuilder {
+    let (subject, p) = (context.subject, &context.subject.pressures);
+    let scaling = subject.bed_scaling(artery);
+    // The bed's resistance factor is the paper's R_0,m: it scales R_m alone; R1 and R2
+    // take their layer's own factors (the paper: R_0,m 𝒩(1.2 R̄_0,m, 20 %), R1 and R2 10 %).
+    let r_layer = 3.0 * bed.r0_pa_s_m3 * subject.resistance_scale;
+    let c = bed.c_art_m3_pa * scaling.arterial_compliance;
+    let layer = |cavity_fraction: f64, s: &CoronaryLayerScaling| CoronaryLayerSpec {
+        r1_pa_s_m3: 0.5 * r_layer * s.r1,
+        rm_pa_s_m3: 0.125 * r_layer * scaling.resistance,
+        r2_pa_s_m3: 0.25 * r_layer * s.r2,
+        c1_m3_pa: 0.8 * c / 3.0 * 0.25,
+        c2_m3_pa: 0.8 * c / 3.0 * 0.75,
+        v01_m3: 1.5 * ML * s.v01,
+        v02_m3: 3.5 * ML * s.v02,
+        cavity_fraction,
+        contraction_volume_m3: 0.0,
+    };
+    let [endo, mid, epi] = &scaling.coronary_layers;
+    let spec = CoronaryBedSpec {
+        arterial_impedance_pa_s_m3: context.impedance(artery, End::Outlet),
+        arterial_compliance_m3_pa: 0.2 * c,
+        arterial_initial_pressure_pa: p.initial_systemic_arterial_bed_pa,
+        layers: [layer(5.0 / 6.0, endo), layer(0.5, mid), layer(1.0 / 6.0, epi)],
+        venous_compliance_m3_pa: bed.c_ven_m3_pa * scaling.venous_compliance,
+        venous_impedance_pa_s_m3: context.impedance(vein, End::Inlet),
+        venous_initial_pressure_pa: p.initial_systemic_venous_bed_pa,
+        ventricle: if artery == "right_coronary" { Chamber::RightVentricle } else { Chamber::LeftVentricle },
+    };
+    builder.coronary_bed(&format!("bed_{artery}"), spec, artery, vein)
 }

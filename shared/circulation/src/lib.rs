@@ -23,6 +23,7 @@ mod legendre;
 mod local_time_stepping;
 mod multistep;
 mod network;
+mod network_checks;
 mod recorder;
 mod segment;
 mod simulation;

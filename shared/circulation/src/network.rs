@@ -5,11 +5,11 @@
 //! After that the description is immutable; the solver lowers it into flat arrays.
 //! SI units throughout.
 
-use std::collections::HashMap;
 use std::fmt;
 
 use crate::boundary::BoundaryKind;
 use crate::heart::{CoronaryBedSpec, GenericBedSpec, HeartSpec, HepaticBedSpec, ValveSpec};
+use crate::network_checks::{check_component_order, check_fluid, check_inflow, EndClaims};
 use crate::tube_law::TubeLawExponent;
 
 /// Index of a segment in its network.
@@ -379,146 +379,22 @@ impl NetworkBuilder {
         self
     }
 
-    /// Validates the whole description; returns every problem found.
+    /// Validates the whole description; returns every problem found, in this order: the fluid,
+    /// the segments, the junctions, the boundaries and the components (each claiming its segment
+    /// ends), then the ends nothing claims, the components' order and the inflow.
     pub fn build(self) -> Result<Network, InvalidNetwork> {
         let mut problems = self.problems;
         let mut report = |location: String, message: String| {
             problems.push(NetworkProblem { location, message });
         };
         check_fluid(&self.fluid, &mut report);
-        let mut index: HashMap<&str, SegmentId> = HashMap::new();
-        for (i, segment) in self.segments.iter().enumerate() {
-            check_segment(segment, &self.fluid, &mut report);
-            if index.insert(segment.name.as_str(), SegmentId(i)).is_some() {
-                report(format!("segment {}", segment.name), "the name is used by more than one segment".into());
-            }
-        }
-        if self.segments.is_empty() {
-            report("network".into(), "it has no segments".into());
-        }
-        let mut owner: HashMap<SegmentEnd, String> = HashMap::new();
-        // Looks a named end up and claims it for `by`, reporting unknown names and ends claimed
-        // twice (a doubly claimed end is still returned, so that later checks see it).
-        let mut resolve = |name: &str, end: End, by: &str, report: &mut dyn FnMut(String, String)| {
-            let Some(&segment) = index.get(name) else {
-                report(by.to_string(), format!("unknown segment {name:?}"));
-                return None;
-            };
-            let at = SegmentEnd { segment, end };
-            if let Some(first) = owner.get(&at) {
-                report(by.to_string(), format!("the end {name}:{end} is already used by {first}"));
-            } else {
-                owner.insert(at, by.to_string());
-            }
-            Some(at)
-        };
-        let mut junctions = Vec::new();
-        let mut junction_names = HashMap::new();
-        for junction in &self.junctions {
-            let location = format!("junction {}", junction.name);
-            if junction_names.insert(junction.name.clone(), ()).is_some() {
-                report(location.clone(), "the name is used by more than one junction".into());
-            }
-            if junction.ends.len() < 2 {
-                report(location.clone(), format!("a junction needs at least two ends, it has {}", junction.ends.len()));
-            }
-            let ends =
-                junction.ends.iter().filter_map(|(name, end)| resolve(name, *end, &location, &mut report)).collect();
-            junctions.push(JunctionSpec { name: junction.name.clone(), ends });
-        }
-        let mut boundaries = Vec::new();
-        for boundary in &self.boundaries {
-            let location = format!("boundary {}:{}", boundary.segment, boundary.end);
-            for message in boundary.kind.problems() {
-                report(location.clone(), message);
-            }
-            if let Some(at) = resolve(&boundary.segment, boundary.end, &location, &mut report) {
-                boundaries.push(BoundarySpec { at, kind: boundary.kind.clone() });
-            }
-        }
-        let mut components = Vec::new();
-        let mut component_names = HashMap::new();
-        for component in &self.components {
-            let location = format!("component {}", component.name);
-            if component_names.insert(component.name.clone(), ()).is_some() {
-                report(location.clone(), "the name is used by more than one component".into());
-            }
-            let messages = match &component.kind {
-                ComponentKind::Heart { spec, left_veins } => {
-                    let mut m = spec.problems();
-                    let right_veins = component.ends.len().saturating_sub(left_veins + 2);
-                    if *left_veins == 0 || right_veins == 0 {
-                        m.push("the heart needs at least one vein into each atrium".into());
-                    }
-                    m
-                }
-                ComponentKind::Valve(spec) => {
-                    let mut m = spec.problems();
-                    if component.ends.len() < 2 {
-                        m.push("a valve needs a segment downstream".into());
-                    }
-                    m
-                }
-                ComponentKind::HepaticBed(spec) => {
-                    let mut m = spec.problems();
-                    if spec.inlets.len() + 1 != component.ends.len() {
-                        m.push(format!(
-                            "{} inlet parameter sets for {} arteries",
-                            spec.inlets.len(),
-                            component.ends.len().saturating_sub(1)
-                        ));
-                    }
-                    m
-                }
-                ComponentKind::CoronaryBed(spec) => spec.problems(),
-                ComponentKind::GenericBed(spec) => {
-                    let mut m = spec.problems();
-                    if spec.inlets.len() + 1 != component.ends.len() {
-                        m.push(format!(
-                            "{} inlet parameter sets for {} arteries",
-                            spec.inlets.len(),
-                            component.ends.len().saturating_sub(1)
-                        ));
-                    }
-                    if spec.inlets.is_empty() {
-                        m.push("a bed needs at least one arterial inlet".into());
-                    }
-                    m
-                }
-            };
-            for message in messages {
-                report(location.clone(), message);
-            }
-            let ends =
-                component.ends.iter().filter_map(|(name, end)| resolve(name, *end, &location, &mut report)).collect();
-            components.push(ComponentSpec { name: component.name.clone(), kind: component.kind.clone(), ends });
-        }
-        for (i, segment) in self.segments.iter().enumerate() {
-            for end in [End::Inlet, End::Outlet] {
-                if !owner.contains_key(&SegmentEnd { segment: SegmentId(i), end }) {
-                    report(
-                        format!("segment {}", segment.name),
-                        format!("its {end} is dangling: it is in no junction and has no boundary condition"),
-                    );
-                }
-            }
-        }
-        let has_heart = components.iter().any(|c| matches!(c.kind, ComponentKind::Heart { .. }));
-        let heart_position = components.iter().position(|c| matches!(c.kind, ComponentKind::Heart { .. }));
-        for (i, component) in components.iter().enumerate() {
-            if matches!(component.kind, ComponentKind::CoronaryBed(_)) && heart_position.is_none_or(|h| h > i) {
-                report(
-                    format!("component {}", component.name),
-                    "a coronary bed needs the heart listed before it".into(),
-                );
-            }
-        }
-        if !self.segments.is_empty() && !has_heart && !boundaries.iter().any(|b| b.kind.drives_flow()) {
-            report(
-                "network".into(),
-                "it has no inflow: no heart, and no boundary prescribes a flow or a pressure".into(),
-            );
-        }
+        let mut claims = EndClaims::of_segments(&self.segments, &self.fluid, &mut report);
+        let junctions = claims.junctions(&self.junctions, &mut report);
+        let boundaries = claims.boundaries(&self.boundaries, &mut report);
+        let components = claims.components(&self.components, &mut report);
+        claims.report_dangling(&self.segments, &mut report);
+        check_component_order(&components, &mut report);
+        check_inflow(&self.segments, &boundaries, &components, &mut report);
         if problems.is_empty() {
             Ok(Network {
                 name: self.name,
@@ -530,84 +406,6 @@ impl NetworkBuilder {
             })
         } else {
             Err(InvalidNetwork { problems })
-        }
-    }
-}
-
-fn positive_finite(value: f64) -> bool {
-    value.is_finite() && value > 0.0
-}
-
-fn check_fluid(fluid: &Fluid, report: &mut impl FnMut(String, String)) {
-    if !positive_finite(fluid.density_kg_m3) {
-        report("fluid".into(), format!("density must be positive and finite, got {}", fluid.density_kg_m3));
-    }
-    if !(fluid.viscosity_pa_s.is_finite() && fluid.viscosity_pa_s >= 0.0) {
-        report("fluid".into(), format!("viscosity must be non-negative and finite, got {}", fluid.viscosity_pa_s));
-    }
-    if !positive_finite(fluid.velocity_profile_gamma) {
-        report(
-            "fluid".into(),
-            format!("the velocity profile γ must be positive, got {}", fluid.velocity_profile_gamma),
-        );
-    }
-}
-
-fn check_segment(segment: &SegmentSpec, fluid: &Fluid, report: &mut impl FnMut(String, String)) {
-    let location = format!("segment {}", segment.name);
-    let mut check = |ok: bool, message: String| {
-        if !ok {
-            report(location.clone(), message);
-        }
-    };
-    check(!segment.name.is_empty(), "the name is empty".into());
-    check(positive_finite(segment.length_m), format!("length must be positive, got {} m", segment.length_m));
-    check(
-        positive_finite(segment.inlet_radius_m),
-        format!("inlet radius must be positive, got {} m", segment.inlet_radius_m),
-    );
-    check(
-        positive_finite(segment.outlet_radius_m),
-        format!("outlet radius must be positive, got {} m", segment.outlet_radius_m),
-    );
-    check(
-        segment.reference_pressure_pa.is_finite(),
-        format!("reference pressure must be finite, got {}", segment.reference_pressure_pa),
-    );
-    check(
-        positive_finite(segment.tube_law_exponent),
-        format!("tube-law exponent b must be positive, got {}", segment.tube_law_exponent),
-    );
-    check((1..=5).contains(&segment.order), format!("polynomial order must be 1–5, got {}", segment.order));
-    check(segment.elements >= 1, "it needs at least one element".into());
-    match segment.wall {
-        WallLaw::Elastic { youngs_modulus_pa, thickness_m } => {
-            check(
-                positive_finite(youngs_modulus_pa),
-                format!("Young's modulus must be positive, got {youngs_modulus_pa} Pa"),
-            );
-            check(positive_finite(thickness_m), format!("wall thickness must be positive, got {thickness_m} m"));
-        }
-        WallLaw::Olufsen { k1_pa, k2_per_m, k3_pa } => {
-            check(
-                k1_pa.is_finite() && k2_per_m.is_finite() && k3_pa.is_finite(),
-                "Olufsen constants must be finite".into(),
-            );
-        }
-        WallLaw::WaveSpeed { inlet_m_s, outlet_m_s } => {
-            check(
-                positive_finite(inlet_m_s) && positive_finite(outlet_m_s),
-                format!("wave speeds must be positive, got {inlet_m_s} and {outlet_m_s} m/s"),
-            );
-        }
-    }
-    if positive_finite(segment.inlet_radius_m) && positive_finite(segment.outlet_radius_m) {
-        for (s, radius) in [(0.0, segment.inlet_radius_m), (1.0, segment.outlet_radius_m)] {
-            let c0 = segment.wall.reference_wave_speed(radius, s, fluid.density_kg_m3);
-            check(
-                positive_finite(c0),
-                format!("the wall law gives a non-positive or non-finite wave speed ({c0} m/s) at r0 = {radius} m"),
-            );
         }
     }
 }

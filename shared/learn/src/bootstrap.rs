@@ -17,9 +17,9 @@
 //! [`JackknifeScale::PartialCorrected`] multiplies it by √(k/n), an estimate of the full
 //! jackknife's a.
 
-use crate::normal::{standard_normal_cdf, standard_normal_quantile};
 use crate::random::{Stream, RESAMPLE_DOMAIN};
 use crate::LearnError;
+use normal_distribution::{cdf as standard_normal_cdf, quantile as standard_normal_quantile};
 
 /// How a quantile of the bootstrap replicates is interpolated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -13,7 +13,8 @@
 //!
 //! Underneath: `kernel` (covariances and their derivatives), `likelihood` (the profiled negative
 //! log-likelihood and its analytic gradient), `optimiser` (BFGS with a Wolfe line search),
-//! `random` (portable SplitMix64/xoshiro256** draws), `normal` (Φ and Φ⁻¹).
+//! `random` (portable SplitMix64/xoshiro256** draws); Φ and Φ⁻¹ are the `normal-distribution`
+//! crate's, the same Φ⁻¹ the population draws with.
 //!
 //! Dense linear algebra is faer's, sequential (`Par::Seq`) unless [`FitOptions::threads`] asks
 //! otherwise, so that one fit per core never oversubscribes. f64 throughout. No I/O, no clock, no
@@ -27,7 +28,6 @@ mod kernel;
 mod likelihood;
 mod linalg;
 mod model_file;
-mod normal;
 mod optimiser;
 mod pearson;
 mod prediction;
@@ -38,5 +38,5 @@ pub use gp::{fit, FitOptions, FitSummary, GaussianProcess, Hyperparameters, Pred
 pub use inputs::Inputs;
 pub use likelihood::{profiled_likelihood, ProfiledLikelihood};
 pub use model_file::{ModelFile, MODEL_FILE_FORMAT};
-pub use normal::{standard_normal_cdf, standard_normal_quantile};
+pub use normal_distribution::{cdf as standard_normal_cdf, quantile as standard_normal_quantile};
 pub use pearson::pearson;

@@ -89,96 +89,21 @@ impl Problems {
     }
 }
 
-/// Parses and validates a network file.
+/// Parses and validates a network file: its header keys, the fluid and defaults, the
+/// segments, junctions, boundaries, probes and run, then the network they make, every problem
+/// listed at once.
 pub fn parse_network_file(text: &str) -> Result<NetworkFile, NetworkFileError> {
     let mut table: Table = text.parse().map_err(|e: toml::de::Error| NetworkFileError {
         problems: vec![NetworkProblem { location: "file".into(), message: e.to_string().trim().to_string() }],
     })?;
     let mut problems = Problems(Vec::new());
-    let string_key = |table: &mut Table, key: &str, problems: &mut Problems| match table.remove(key) {
-        Some(Value::String(s)) => Some(s),
-        Some(other) => {
-            problems.add("file", format!("`{key}` must be a string, got {}", other.type_str()));
-            None
-        }
-        None => None,
-    };
-    match string_key(&mut table, "format", &mut problems) {
-        Some(f) if f == FORMAT => {}
-        Some(f) => problems.add("file", format!("unsupported format {f:?}; expected {FORMAT:?}")),
-        None => problems.add("file", format!("the `format` key is missing; expected format = {FORMAT:?}")),
-    }
-    let name = string_key(&mut table, "name", &mut problems).unwrap_or_else(|| {
-        problems.add("file", "the `name` key is missing");
-        String::new()
-    });
-    let description = string_key(&mut table, "description", &mut problems);
-    let source = string_key(&mut table, "source", &mut problems);
-
-    let fluid = match table.remove("fluid") {
-        Some(value) => problems.read::<RawFluid>("fluid", value),
-        None => {
-            problems.add("fluid", "the [fluid] table is missing");
-            None
-        }
-    };
-    let defaults = match table.remove("defaults") {
-        Some(value) => problems.read::<RawDefaults>("defaults", value).unwrap_or_default(),
-        None => RawDefaults::default(),
-    };
-    let fluid = fluid.map(|f| Fluid {
-        density_kg_m3: f.density_kg_m3,
-        viscosity_pa_s: f.viscosity_pa_s,
-        velocity_profile_gamma: f.velocity_profile_gamma.unwrap_or(9.0),
-    });
-    let mut builder = NetworkBuilder::new(&name, fluid.unwrap_or(Fluid::blood()));
-
-    for (i, value) in entries(&mut table, "segments", &mut problems) {
-        let location = entry_location("segment", i, &value);
-        if let Some(raw) = problems.read::<RawSegment>(&location, value) {
-            builder = builder.segment(lower_segment(raw, &defaults));
-        }
-    }
-    for (i, value) in entries(&mut table, "junctions", &mut problems) {
-        let location = entry_location("junction", i, &value);
-        if let Some(raw) = problems.read::<RawJunction>(&location, value) {
-            let mut ends = Vec::new();
-            for end in &raw.ends {
-                match parse_end(end) {
-                    Ok(end) => ends.push(end),
-                    Err(message) => problems.add(&location, message),
-                }
-            }
-            builder = builder.junction_input(JunctionInput { name: raw.name, ends });
-        }
-    }
-    for (i, mut value) in entries(&mut table, "boundaries", &mut problems) {
-        let end = value.as_table_mut().and_then(|t| t.remove("end"));
-        let location = match &end {
-            Some(Value::String(end)) => format!("boundary {end}"),
-            _ => format!("boundary #{}", i + 1),
-        };
-        let end = match end {
-            Some(Value::String(end)) => parse_end(&end).map_err(|m| problems.add(&location, m)).ok(),
-            _ => {
-                problems.add(&location, "the boundary needs `end = \"segment:inlet\"` or `\"segment:outlet\"`");
-                None
-            }
-        };
-        let kind = problems
-            .read::<RawBoundaryKind>(&location, value)
-            .and_then(|k| lower_boundary(k, &location, &mut problems));
-        if let (Some((segment, end)), Some(kind)) = (end, kind) {
-            builder = builder.boundary(&segment, end, kind);
-        }
-    }
-    let mut probes = Vec::new();
-    for (i, value) in entries(&mut table, "probes", &mut problems) {
-        let location = entry_location("probe", i, &value);
-        if let Some(raw) = problems.read::<RawProbe>(&location, value) {
-            probes.push(ProbeSpec { name: raw.name, segment: raw.segment, position: raw.position });
-        }
-    }
+    let header = read_header(&mut table, &mut problems);
+    let (fluid, defaults) = read_fluid_and_defaults(&mut table, &mut problems);
+    let mut builder = NetworkBuilder::new(&header.name, fluid.unwrap_or(Fluid::blood()));
+    builder = add_segments(builder, &mut table, &defaults, &mut problems);
+    builder = add_junctions(builder, &mut table, &mut problems);
+    builder = add_boundaries(builder, &mut table, &mut problems);
+    let probes = read_probes(&mut table, &mut problems);
     let run = table.remove("run").and_then(|value| problems.read::<RawRun>("run", value)).map(|raw| RunSpec {
         cardiac_period_s: raw.cardiac_period_s,
         cycles: raw.cycles.unwrap_or(1),
@@ -200,10 +125,130 @@ pub fn parse_network_file(text: &str) -> Result<NetworkFile, NetworkFileError> {
     if let Some(run) = &run {
         check_run(run, &mut all);
     }
+    let Header { description, source, .. } = header;
     match network {
         Some(network) if all.is_empty() => Ok(NetworkFile { network, description, source, probes, run }),
         _ => Err(NetworkFileError { problems: all }),
     }
+}
+
+/// The file's top-level strings.
+struct Header {
+    name: String,
+    description: Option<String>,
+    source: Option<String>,
+}
+
+fn read_header(table: &mut Table, problems: &mut Problems) -> Header {
+    let string_key = |table: &mut Table, key: &str, problems: &mut Problems| match table.remove(key) {
+        Some(Value::String(s)) => Some(s),
+        Some(other) => {
+            problems.add("file", format!("`{key}` must be a string, got {}", other.type_str()));
+            None
+        }
+        None => None,
+    };
+    match string_key(table, "format", problems) {
+        Some(f) if f == FORMAT => {}
+        Some(f) => problems.add("file", format!("unsupported format {f:?}; expected {FORMAT:?}")),
+        None => problems.add("file", format!("the `format` key is missing; expected format = {FORMAT:?}")),
+    }
+    let name = string_key(table, "name", problems).unwrap_or_else(|| {
+        problems.add("file", "the `name` key is missing");
+        String::new()
+    });
+    let description = string_key(table, "description", problems);
+    let source = string_key(table, "source", problems);
+    Header { name, description, source }
+}
+
+/// The [fluid] table (required; γ = 9 unless given) and the segments' [defaults].
+fn read_fluid_and_defaults(table: &mut Table, problems: &mut Problems) -> (Option<Fluid>, RawDefaults) {
+    let fluid = match table.remove("fluid") {
+        Some(value) => problems.read::<RawFluid>("fluid", value),
+        None => {
+            problems.add("fluid", "the [fluid] table is missing");
+            None
+        }
+    };
+    let defaults = match table.remove("defaults") {
+        Some(value) => problems.read::<RawDefaults>("defaults", value).unwrap_or_default(),
+        None => RawDefaults::default(),
+    };
+    let fluid = fluid.map(|f| Fluid {
+        density_kg_m3: f.density_kg_m3,
+        viscosity_pa_s: f.viscosity_pa_s,
+        velocity_profile_gamma: f.velocity_profile_gamma.unwrap_or(9.0),
+    });
+    (fluid, defaults)
+}
+
+fn add_segments(
+    mut builder: NetworkBuilder,
+    table: &mut Table,
+    defaults: &RawDefaults,
+    problems: &mut Problems,
+) -> NetworkBuilder {
+    for (i, value) in entries(table, "segments", problems) {
+        let location = entry_location("segment", i, &value);
+        if let Some(raw) = problems.read::<RawSegment>(&location, value) {
+            builder = builder.segment(lower_segment(raw, defaults));
+        }
+    }
+    builder
+}
+
+fn add_junctions(mut builder: NetworkBuilder, table: &mut Table, problems: &mut Problems) -> NetworkBuilder {
+    for (i, value) in entries(table, "junctions", problems) {
+        let location = entry_location("junction", i, &value);
+        if let Some(raw) = problems.read::<RawJunction>(&location, value) {
+            let mut ends = Vec::new();
+            for end in &raw.ends {
+                match parse_end(end) {
+                    Ok(end) => ends.push(end),
+                    Err(message) => problems.add(&location, message),
+                }
+            }
+            builder = builder.junction_input(JunctionInput { name: raw.name, ends });
+        }
+    }
+    builder
+}
+
+/// Each boundary is located by its `end` ("segment:inlet"), which is taken out of the table
+/// before the rest is read as a boundary kind.
+fn add_boundaries(mut builder: NetworkBuilder, table: &mut Table, problems: &mut Problems) -> NetworkBuilder {
+    for (i, mut value) in entries(table, "boundaries", problems) {
+        let end = value.as_table_mut().and_then(|t| t.remove("end"));
+        let location = match &end {
+            Some(Value::String(end)) => format!("boundary {end}"),
+            _ => format!("boundary #{}", i + 1),
+        };
+        let end = match end {
+            Some(Value::String(end)) => parse_end(&end).map_err(|m| problems.add(&location, m)).ok(),
+            _ => {
+                problems.add(&location, "the boundary needs `end = \"segment:inlet\"` or `\"segment:outlet\"`");
+                None
+            }
+        };
+        let kind =
+            problems.read::<RawBoundaryKind>(&location, value).and_then(|k| lower_boundary(k, &location, problems));
+        if let (Some((segment, end)), Some(kind)) = (end, kind) {
+            builder = builder.boundary(&segment, end, kind);
+        }
+    }
+    builder
+}
+
+fn read_probes(table: &mut Table, problems: &mut Problems) -> Vec<ProbeSpec> {
+    let mut probes = Vec::new();
+    for (i, value) in entries(table, "probes", problems) {
+        let location = entry_location("probe", i, &value);
+        if let Some(raw) = problems.read::<RawProbe>(&location, value) {
+            probes.push(ProbeSpec { name: raw.name, segment: raw.segment, position: raw.position });
+        }
+    }
+    probes
 }
 
 /// The array-of-tables `key`, each entry with its index.

@@ -205,16 +205,45 @@ impl Sampler {
     }
 
     /// Subject `index` of the study `seed`: bit-identical for the same (spec, seed, index) on
-    /// every machine (see [`crate::random`]).
+    /// every machine (see [`crate::random`]). Each parameter family draws from its own stream,
+    /// keyed by (seed, index, family, item), so the order of the steps below changes no draw.
     pub fn sample(&self, seed: u64, index: u64) -> Result<VirtualSubject, SamplingError> {
         let stream = |family: u64, item: u64| Stream::new(seed, index, family, item);
+        // 1. Subject-level multipliers.
+        let mut variables = self.subject_variables(&stream)?;
+        let mut subject = self.baseline.clone();
+        // 2. Segments.
+        for (name, kind) in &self.segments {
+            let scaling = self.segment_scaling(&variables, name, *kind, &stream)?;
+            subject.segments.insert(name.clone(), scaling);
+        }
+        // 3. Heart.
+        self.sample_beats(&mut subject, &mut variables, &stream)?;
+        // 4. Valves.
+        let valves = &mut subject.heart.valves;
+        for (name, valve) in [
+            ("mitral", &mut valves.mitral),
+            ("aortic", &mut valves.aortic),
+            ("tricuspid", &mut valves.tricuspid),
+            ("pulmonary", &mut valves.pulmonary),
+        ] {
+            *valve = self.valve(valve, &mut stream(family::VALVE, name_key(name)), name)?;
+        }
+        // 5. Beds.
+        for terminal in &self.beds {
+            let scaling = self.bed_scaling(terminal, &stream)?;
+            subject.beds.insert(terminal.clone(), scaling);
+        }
+        Ok(VirtualSubject { subject, variables })
+    }
+
+    /// The subject-level multipliers (the heart's are drawn with the beats).
+    fn subject_variables(&self, stream: &impl Fn(u64, u64) -> Stream) -> Result<SampledVariables, SamplingError> {
+        let spec = &self.spec;
         let subject_level = |family: u64, d: &RelativeNormal, name: &'static str| {
             positive(&mut stream(family, 0), d, || name.to_string())
         };
-        let spec = &self.spec;
-
-        // 1. Subject-level multipliers.
-        let mut variables = SampledVariables {
+        Ok(SampledVariables {
             length_common: subject_level(family::LENGTH_COMMON, &spec.length_common, "length_common")?,
             aortic_diameter_common: subject_level(
                 family::AORTIC_DIAMETER_COMMON,
@@ -234,60 +263,38 @@ impl Sampler {
             heart_rate_per_min: 0.0,
             beat_duration_sd_s: 0.0,
             contractility_percent: 0.0,
+        })
+    }
+
+    /// One bed's scaling. The paper draws R0 ~ 𝒩(1.2 R̄0, 20 %) to raise MS2015's low pressures;
+    /// our baseline's resistances are already calibrated to the targets, so they are 1.2 R̄0 and
+    /// each bed's factor on them is the draw ÷ 1.2 (mean 1 with the paper's spec).
+    fn bed_scaling(&self, terminal: &str, stream: &impl Fn(u64, u64) -> Stream) -> Result<BedScaling, SamplingError> {
+        let spec = &self.spec;
+        let key = name_key(terminal);
+        let mut compliance = stream(family::BED_COMPLIANCE, key);
+        let arterial_compliance =
+            positive(&mut compliance, &spec.bed_compliance, || format!("bed_compliance (arterial) of {terminal}"))?;
+        let venous_compliance =
+            positive(&mut compliance, &spec.bed_compliance, || format!("bed_compliance (venous) of {terminal}"))?;
+        let resistance = positive(&mut stream(family::BED_RESISTANCE, key), &spec.bed_resistance, || {
+            format!("bed_resistance of {terminal}")
+        })? / PAPER_RESISTANCE_FACTOR;
+        let mean = self.baseline.bed_scaling(terminal);
+        let mut scaling = BedScaling {
+            resistance: mean.resistance * resistance,
+            arterial_compliance: mean.arterial_compliance * arterial_compliance,
+            venous_compliance: mean.venous_compliance * venous_compliance,
+            ..BedScaling::default()
         };
-        let mut subject = self.baseline.clone();
-
-        // 2. Segments.
-        for (name, kind) in &self.segments {
-            let scaling = self.segment_scaling(&variables, name, *kind, &stream)?;
-            subject.segments.insert(name.clone(), scaling);
-        }
-
-        // 3. Heart.
-        self.sample_beats(&mut subject, &mut variables, &stream)?;
-
-        // 4. Valves.
-        let valves = &mut subject.heart.valves;
-        for (name, valve) in [
-            ("mitral", &mut valves.mitral),
-            ("aortic", &mut valves.aortic),
-            ("tricuspid", &mut valves.tricuspid),
-            ("pulmonary", &mut valves.pulmonary),
-        ] {
-            *valve = self.valve(valve, &mut stream(family::VALVE, name_key(name)), name)?;
-        }
-
-        // 5. Beds. The paper draws R0 ~ 𝒩(1.2 R̄0, 20 %) to raise MS2015's low pressures; our
-        // baseline's resistances are already calibrated to the targets, so they are 1.2 R̄0 and
-        // each bed's factor on them is the draw ÷ 1.2 (mean 1 with the paper's spec).
-        for terminal in &self.beds {
-            let key = name_key(terminal);
-            let mut compliance = stream(family::BED_COMPLIANCE, key);
-            let arterial_compliance =
-                positive(&mut compliance, &spec.bed_compliance, || format!("bed_compliance (arterial) of {terminal}"))?;
-            let venous_compliance =
-                positive(&mut compliance, &spec.bed_compliance, || format!("bed_compliance (venous) of {terminal}"))?;
-            let resistance = positive(&mut stream(family::BED_RESISTANCE, key), &spec.bed_resistance, || {
-                format!("bed_resistance of {terminal}")
-            })? / PAPER_RESISTANCE_FACTOR;
-            let mean = self.baseline.bed_scaling(terminal);
-            let mut scaling = BedScaling {
-                resistance: mean.resistance * resistance,
-                arterial_compliance: mean.arterial_compliance * arterial_compliance,
-                venous_compliance: mean.venous_compliance * venous_compliance,
-                ..BedScaling::default()
-            };
-            if self.coronary_beds.contains(terminal) {
-                let mut s = stream(family::CORONARY_LAYERS, key);
-                for layer in &mut scaling.coronary_layers {
-                    let mut next =
-                        || positive(&mut s, &spec.coronary_layer, || format!("coronary_layer of {terminal}"));
-                    *layer = CoronaryLayerScaling { r1: next()?, r2: next()?, v01: next()?, v02: next()? };
-                }
+        if self.coronary_beds.iter().any(|c| c == terminal) {
+            let mut s = stream(family::CORONARY_LAYERS, key);
+            for layer in &mut scaling.coronary_layers {
+                let mut next = || positive(&mut s, &spec.coronary_layer, || format!("coronary_layer of {terminal}"));
+                *layer = CoronaryLayerScaling { r1: next()?, r2: next()?, v01: next()?, v02: next()? };
             }
-            subject.beds.insert(terminal.clone(), scaling);
         }
-        Ok(VirtualSubject { subject, variables })
+        Ok(scaling)
     }
 
     /// L = L̄ a b_ℓ; r0 = r̄0 × (aortic or other common factor) × b; k1, k3 × (αβ)² (aorta),

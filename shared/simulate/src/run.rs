@@ -354,55 +354,64 @@ impl SnapshotRing {
     }
 }
 
-/// Steps through every beat, recording the beat before the last (aortic pressure) and the last
-/// at exact sample times from their R-waves, linearly interpolated between the two network
-/// steps around each.
-fn run_beats(
-    mut simulation: Simulation,
-    subject: &Subject,
-    settings: &RunSettings,
-    switches: Vec<Switch>,
-    progress: &mut dyn FnMut(f64),
-) -> Result<SubjectRun, SimulationError> {
-    let mut switches = switches.into_iter().peekable();
-    let onsets = subject.onsets();
-    let last = onsets.len() - 1;
-    let (previous_start, last_start) = (onsets[last - 1], onsets[last]);
-    let last_duration = subject.beats[last].duration_s;
-    let end = last_start + last_duration;
-    let interval = settings.sample_interval_s;
-    let initial_volume = simulation.segment_volume_m3() + simulation.lumped_volume_m3();
-    let mut record = BeatRecord {
-        r_wave_s: last_start,
-        duration_s: last_duration,
-        sample_interval_s: interval,
-        sites: SITES.iter().map(|s| SiteRecord { name: s.name.to_string(), ..Default::default() }).collect(),
-        chambers: CHAMBERS.iter().map(|n| ChamberRecord { name: n.to_string(), ..Default::default() }).collect(),
-        aortic_valve_flow_m3_s: Vec::new(),
-    };
-    let mut previous_beat = Vec::new();
-    let samples_last = (last_duration / interval).floor() as usize;
-    let samples_previous = ((last_start - previous_start) / interval).floor() as usize;
-    let sample_time = |k: usize| {
-        if k < samples_previous {
-            previous_start + k as f64 * interval
+/// The two recorded beats' sample times: the beat before the last (its aortic pressure alone,
+/// for the summary's beat-to-beat check) and the last, each from its R-wave.
+struct SampleTimes {
+    previous_start: f64,
+    last_start: f64,
+    interval: f64,
+    samples_previous: usize,
+    total: usize,
+}
+
+impl SampleTimes {
+    fn new(previous_start: f64, last_start: f64, last_duration: f64, interval: f64) -> SampleTimes {
+        let samples_previous = ((last_start - previous_start) / interval).floor() as usize;
+        let samples_last = (last_duration / interval).floor() as usize;
+        SampleTimes { previous_start, last_start, interval, samples_previous, total: samples_previous + samples_last }
+    }
+
+    fn at(&self, k: usize) -> f64 {
+        if k < self.samples_previous {
+            self.previous_start + k as f64 * self.interval
         } else {
-            last_start + (k - samples_previous) as f64 * interval
+            self.last_start + (k - self.samples_previous) as f64 * self.interval
         }
-    };
-    let total_samples = samples_previous + samples_last;
-    // Made when recording starts, after any change of mesh (its probes are the mesh's).
-    let mut snapshot: Option<Snapshot> = None;
-    let mut ring = SnapshotRing::default();
-    // The window recorded: from a few steps before the first sample to the end.
-    let recording_from = previous_start - 0.005;
-    let mut next = 0usize;
-    let mut reported = 0.0;
-    let mut emit = |ring: &SnapshotRing, until: f64, next: &mut usize| {
-        while *next < total_samples && sample_time(*next) <= until {
-            let value = |k: usize| ring.at(k, sample_time(*next));
-            if *next < samples_previous {
-                previous_beat.push(value(0));
+    }
+}
+
+/// The recording in progress: the last four steps' snapshots and every sample interpolated from
+/// them so far.
+struct Recording {
+    times: SampleTimes,
+    record: BeatRecord,
+    previous_beat: Vec<f64>,
+    /// Made when recording starts, after any change of mesh (its probes are the mesh's).
+    snapshot: Option<Snapshot>,
+    ring: SnapshotRing,
+    next: usize,
+}
+
+impl Recording {
+    /// Takes the simulation's state at `now` into the ring; with four snapshots t0 < t1 < t2 <
+    /// t3, the samples before t2 are interpolated by their cubic (the first four also take those
+    /// before t1).
+    fn take(&mut self, simulation: &Simulation, now: f64) {
+        let snapshot = self.snapshot.get_or_insert_with(|| Snapshot::new(simulation));
+        self.ring.push(now, |values| snapshot.take(simulation, values));
+        if self.ring.is_full() {
+            self.emit(self.ring.times[2]);
+        }
+    }
+
+    /// Every sample due at or before `until`, interpolated from the ring.
+    fn emit(&mut self, until: f64) {
+        let (ring, record) = (&self.ring, &mut self.record);
+        while self.next < self.times.total && self.times.at(self.next) <= until {
+            let t = self.times.at(self.next);
+            let value = |k: usize| ring.at(k, t);
+            if self.next < self.times.samples_previous {
+                self.previous_beat.push(value(0));
             } else {
                 for (s, site) in record.sites.iter_mut().enumerate() {
                     site.pressure_pa.push(value(4 * s));
@@ -417,35 +426,74 @@ fn run_beats(
                 }
                 record.aortic_valve_flow_m3_s.push(value(offset + 2 * record.chambers.len()));
             }
-            *next += 1;
+            self.next += 1;
         }
+    }
+}
+
+/// Goes on at the next planned step, scheme or mesh.
+fn switch(simulation: Simulation, change: &Switch) -> Result<Simulation, SimulationError> {
+    match &change.network {
+        None => {
+            let mut simulation = simulation;
+            simulation.change_time_step(change.time_step_s, change.scheme, Some(change.local))?;
+            Ok(simulation)
+        }
+        Some(network) => {
+            let settings = SimulationSettings::new(change.time_step_s, None)
+                .with_time_scheme(change.scheme)
+                .with_local_time_stepping(change.local);
+            simulation.remeshed(network, settings)
+        }
+    }
+}
+
+/// Steps through every beat, recording the beat before the last (aortic pressure) and the last
+/// at exact sample times from their R-waves, each interpolated by the cubic through the four
+/// network steps around it.
+fn run_beats(
+    mut simulation: Simulation,
+    subject: &Subject,
+    settings: &RunSettings,
+    switches: Vec<Switch>,
+    progress: &mut dyn FnMut(f64),
+) -> Result<SubjectRun, SimulationError> {
+    let mut switches = switches.into_iter().peekable();
+    let onsets = subject.onsets();
+    let last = onsets.len() - 1;
+    let (previous_start, last_start) = (onsets[last - 1], onsets[last]);
+    let last_duration = subject.beats[last].duration_s;
+    let end = last_start + last_duration;
+    let initial_volume = simulation.segment_volume_m3() + simulation.lumped_volume_m3();
+    let mut recording = Recording {
+        times: SampleTimes::new(previous_start, last_start, last_duration, settings.sample_interval_s),
+        record: BeatRecord {
+            r_wave_s: last_start,
+            duration_s: last_duration,
+            sample_interval_s: settings.sample_interval_s,
+            sites: SITES.iter().map(|s| SiteRecord { name: s.name.to_string(), ..Default::default() }).collect(),
+            chambers: CHAMBERS.iter().map(|n| ChamberRecord { name: n.to_string(), ..Default::default() }).collect(),
+            aortic_valve_flow_m3_s: Vec::new(),
+        },
+        previous_beat: Vec::new(),
+        snapshot: None,
+        ring: SnapshotRing::default(),
+        next: 0,
     };
+    // The window recorded: from a few steps before the first sample to the end.
+    let recording_from = previous_start - 0.005;
+    let mut reported = 0.0;
     while simulation.time_s() < end - 1e-9 * end.max(1.0) {
         while switches.peek().is_some_and(|s| simulation.time_s() + simulation.time_step_s() > s.at_s) {
-            let change = switches.next().expect("peeked");
-            match &change.network {
-                None => simulation.change_time_step(change.time_step_s, change.scheme, Some(change.local))?,
-                Some(network) => {
-                    let settings = SimulationSettings::new(change.time_step_s, None)
-                        .with_time_scheme(change.scheme)
-                        .with_local_time_stepping(change.local);
-                    simulation = simulation.remeshed(network, settings)?;
-                }
-            }
+            simulation = switch(simulation, &switches.next().expect("peeked"))?;
             // The snapshots held stay samples of the same solution (the interpolation takes any
             // spacing); the probes must be the new mesh's.
-            snapshot = None;
+            recording.snapshot = None;
         }
         simulation.step()?;
         let now = simulation.time_s();
         if now >= recording_from {
-            let snapshot = snapshot.get_or_insert_with(|| Snapshot::new(&simulation));
-            ring.push(now, |values| snapshot.take(&simulation, values));
-            // With four snapshots t0 < t1 < t2 < t3, the samples before t2 are interpolated by
-            // their cubic (the first four also take those before t1).
-            if ring.is_full() {
-                emit(&ring, ring.times[2], &mut next);
-            }
+            recording.take(&simulation, now);
         }
         let fraction = now / end;
         if fraction >= reported + 0.005 {
@@ -453,12 +501,12 @@ fn run_beats(
             reported = fraction;
         }
     }
-    emit(&ring, f64::INFINITY, &mut next);
+    recording.emit(f64::INFINITY);
     progress(1.0);
     let final_volume = simulation.segment_volume_m3() + simulation.lumped_volume_m3();
     Ok(SubjectRun {
-        last_beat: record,
-        previous_beat_aortic_pressure_pa: previous_beat,
+        last_beat: recording.record,
+        previous_beat_aortic_pressure_pa: recording.previous_beat,
         blood_volume_drift_rel: (final_volume - initial_volume) / initial_volume,
         steps: simulation.steps(),
         elements: simulation.network().total_elements(),

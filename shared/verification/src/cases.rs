@@ -325,8 +325,7 @@ fn run_network_case(
         .ok_or_else(|| CaseError::Settings("the case file's [run] has no cardiac_period_s".into()))?;
     let dt = case_time_step(file, &options);
     let interval = options.sample_interval_s.unwrap_or(1.0e-3);
-    let settings = SimulationSettings::new(dt, run.initial_pressure_pa);
-    let mut simulation = Simulation::new(network, settings)?;
+    let mut simulation = Simulation::new(network, SimulationSettings::new(dt, run.initial_pressure_pa))?;
     let probes = file
         .probes
         .iter()
@@ -341,24 +340,73 @@ fn run_network_case(
         None if !case.runs_to_periodic_state() => (run.cycles.max(2), run.cycles.max(2)),
         None => (run.cycles.clamp(2, MAX_CYCLES), MAX_CYCLES),
     };
-    let steps_per_cycle = period / dt;
+    let cycling = Cycling { steps_per_cycle: period / dt, samples_per_cycle, min_cycles, max_cycles };
+    let (steps, cycles) = run_cycles(&mut simulation, &mut recorder, &cycling, progress)?;
+    let (sites, waveforms) = last_cycle(&recorder, samples_per_cycle, interval);
+    let mass_balance = mass_balance(&simulation, initial_volume);
+    let mut checks = conservation_checks(network, &mass_balance);
+    let benchmark = compare_with_references(case, &waveforms, period, &mut checks)?;
+    physiological_checks(case, &sites, &mut checks);
+    let metrics = CaseMetrics {
+        case: case.as_str().into(),
+        segments: network.segments.len(),
+        elements: network.total_elements(),
+        time_step_s: dt,
+        cycles,
+        cardiac_period_s: period,
+        steps,
+        element_steps: steps * network.total_elements() as u64,
+        mass_balance: Some(mass_balance),
+        sites,
+        benchmark,
+        convergence: Vec::new(),
+        checks,
+    };
+    Ok(CaseReport { metrics, waveforms })
+}
+
+/// How a case runs cycle after cycle.
+struct Cycling {
+    steps_per_cycle: f64,
+    samples_per_cycle: usize,
+    min_cycles: u32,
+    max_cycles: u32,
+}
+
+/// Steps whole cycles, recording every step, until the last two cycles agree to
+/// [`PERIODICITY_TOLERANCE`] (after at least `min_cycles`) or `max_cycles` have run; returns the
+/// steps and cycles taken.
+fn run_cycles(
+    simulation: &mut Simulation,
+    recorder: &mut Recorder,
+    cycling: &Cycling,
+    progress: &mut dyn FnMut(f64),
+) -> Result<(u64, u32), CaseError> {
     let mut steps = 0u64;
     let mut cycles = 0;
-    recorder.observe(&simulation);
-    while cycles < max_cycles {
+    recorder.observe(simulation);
+    while cycles < cycling.max_cycles {
         cycles += 1;
-        let cycle_end = (cycles as f64 * steps_per_cycle).round() as u64;
+        let cycle_end = (cycles as f64 * cycling.steps_per_cycle).round() as u64;
         while steps < cycle_end {
             simulation.step()?;
             steps += 1;
-            recorder.observe(&simulation);
+            recorder.observe(simulation);
         }
-        progress(cycles as f64 / max_cycles as f64);
-        if cycles >= min_cycles && worst_periodicity(&recorder, samples_per_cycle) <= PERIODICITY_TOLERANCE {
+        progress(cycles as f64 / cycling.max_cycles as f64);
+        if cycles >= cycling.min_cycles
+            && worst_periodicity(recorder, cycling.samples_per_cycle) <= PERIODICITY_TOLERANCE
+        {
             break;
         }
     }
     progress(1.0);
+    Ok((steps, cycles))
+}
+
+/// Every probe's last cycle: its pressure summary (with the drift from the cycle before) and its
+/// waveform, time from 0.
+fn last_cycle(recorder: &Recorder, samples_per_cycle: usize, interval: f64) -> (Vec<SiteSummary>, Vec<SiteWaveform>) {
     let mut waveforms = Vec::new();
     let mut sites = Vec::new();
     for record in recorder.records() {
@@ -384,6 +432,12 @@ fn run_network_case(
             area_m2: last.iter().map(|s| s.area_m2).collect(),
         });
     }
+    (sites, waveforms)
+}
+
+/// The segments' volume change against the boundaries' net inflow, and the junctions' worst
+/// mass imbalance.
+fn mass_balance(simulation: &Simulation, initial_volume: f64) -> MassBalance {
     let max_junction_relative_imbalance = simulation
         .coupling_diagnostics()
         .iter()
@@ -392,13 +446,17 @@ fn run_network_case(
         .fold(0.0, f64::max);
     let volume_change = simulation.segment_volume_m3() - initial_volume;
     let inflow = simulation.boundary_inflow_m3();
-    let mass_balance = MassBalance {
+    MassBalance {
         initial_volume_m3: initial_volume,
         volume_change_m3: volume_change,
         boundary_inflow_m3: inflow,
         relative_error: (volume_change - inflow).abs() / initial_volume,
         max_junction_relative_imbalance,
-    };
+    }
+}
+
+/// Mass conservation: over the network to 10⁻⁸ of its volume, at each junction to 10⁻¹⁰.
+fn conservation_checks(network: &circulation::Network, mass_balance: &MassBalance) -> Vec<Check> {
     let mut checks = Vec::new();
     check(
         &mut checks,
@@ -408,32 +466,16 @@ fn run_network_case(
         mass_balance.relative_error <= 1e-8,
     );
     if !network.junctions.is_empty() {
+        let imbalance = mass_balance.max_junction_relative_imbalance;
         check(
             &mut checks,
             "largest junction mass imbalance (relative)".into(),
-            max_junction_relative_imbalance,
+            imbalance,
             "<= 1e-10".into(),
-            max_junction_relative_imbalance <= 1e-10,
+            imbalance <= 1e-10,
         );
     }
-    let benchmark = compare_with_references(case, &waveforms, period, &mut checks)?;
-    physiological_checks(case, &sites, &mut checks);
-    let metrics = CaseMetrics {
-        case: case.as_str().into(),
-        segments: network.segments.len(),
-        elements: network.total_elements(),
-        time_step_s: dt,
-        cycles,
-        cardiac_period_s: period,
-        steps,
-        element_steps: steps * network.total_elements() as u64,
-        mass_balance: Some(mass_balance),
-        sites,
-        benchmark,
-        convergence: Vec::new(),
-        checks,
-    };
-    Ok(CaseReport { metrics, waveforms })
+    checks
 }
 
 fn compare_with_references(

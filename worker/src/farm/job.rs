@@ -14,7 +14,7 @@ use super::client::ApiError;
 use super::compute::{CancelFlag, TaskEnd};
 use super::fit::{self, DatasetUnavailable};
 use super::log::JobLog;
-use super::session::{reached, sleep_unless, ExitReason, Farm, Stop};
+use super::session::{reached, sleep_unless, ExitReason, JobContext, Stop};
 use super::spool::SpooledResult;
 use super::work::{noop_result, simulate_job, WorkOutcome};
 
@@ -29,8 +29,8 @@ pub struct Lease {
     pub spec: JobSpec,
 }
 
-pub async fn run_lease(farm: Arc<Farm>, lease: Lease, slot: OwnedSemaphorePermit) {
-    let log = JobLog::default();
+pub async fn run_lease(farm: Arc<JobContext>, lease: Lease, slot: OwnedSemaphorePermit) {
+    let log = JobLog::for_job(lease.job_id, &farm.identity.worker_id);
     let kind = match &lease.spec {
         JobSpec::Simulate(spec) => format!("simulate subject {} ({})", spec.subject_index, spec.split.as_str()),
         JobSpec::Fit(spec) => {
@@ -95,7 +95,7 @@ pub async fn run_lease(farm: Arc<Farm>, lease: Lease, slot: OwnedSemaphorePermit
 /// Runs the job's computation on the pool (a fit job first gets its dataset) and heartbeats
 /// until it ends. `None`: the job was stopped (lease lost, cancelled, drain) and there is nothing
 /// to report.
-async fn compute_with_heartbeats(farm: &Arc<Farm>, lease: &Lease, log: &JobLog) -> Option<WorkOutcome> {
+async fn compute_with_heartbeats(farm: &Arc<JobContext>, lease: &Lease, log: &JobLog) -> Option<WorkOutcome> {
     let cancel = CancelFlag::default();
     let interval = Duration::from_secs_f64(lease.heartbeat_interval_s.clamp(0.05, 3600.0));
     let mut heartbeat = tokio::time::interval_at(tokio::time::Instant::now() + interval, interval);
@@ -143,7 +143,7 @@ async fn compute_with_heartbeats(farm: &Arc<Farm>, lease: &Lease, log: &JobLog) 
 /// (`cancel` is then set, and a cancelled or drained job released). `work` is not awaited after
 /// a stop: the caller decides whether to wait for it.
 async fn keep_alive<W: Future + Unpin>(
-    farm: &Arc<Farm>,
+    farm: &Arc<JobContext>,
     lease: &Lease,
     log: &JobLog,
     cancel: &CancelFlag,
@@ -192,7 +192,7 @@ async fn keep_alive<W: Future + Unpin>(
 /// The dataset's CSV text, asking again while the coordinator is unreachable (as every call does).
 /// A 404 is retryable: that coordinator does not serve this dataset now, but the job's attempts
 /// decide, not this worker.
-async fn download_dataset(farm: &Farm, fingerprint: &str, log: &JobLog) -> Result<String, DatasetUnavailable> {
+async fn download_dataset(farm: &JobContext, fingerprint: &str, log: &JobLog) -> Result<String, DatasetUnavailable> {
     let mut backoff = Backoff::for_coordinator();
     loop {
         let started = std::time::Instant::now();
@@ -231,7 +231,7 @@ async fn download_dataset(farm: &Farm, fingerprint: &str, log: &JobLog) -> Resul
 /// its spool file. A 4xx other than 401 is a bug in this worker or the coordinator: reported as
 /// a permanent failure with the message, the spool file set aside, never resent.
 pub async fn upload_result(
-    farm: &Farm,
+    farm: &JobContext,
     job_id: i64,
     lease_token: &str,
     result: &Value,
@@ -296,13 +296,13 @@ fn fail_request(lease_token: &str, permanent: bool, error: &str, log: &JobLog) -
     FailRequest { lease_token: lease_token.to_string(), permanent, error, log_tail: log.tail() }
 }
 
-async fn report_failure(farm: &Farm, lease: &Lease, permanent: bool, error: &str, log: &JobLog) {
+async fn report_failure(farm: &JobContext, lease: &Lease, permanent: bool, error: &str, log: &JobLog) {
     let request = fail_request(&lease.lease_token, permanent, error, log);
     send_failure(farm, lease.job_id, &request, log).await;
 }
 
 /// Sends a failure report until the coordinator answers it.
-async fn send_failure(farm: &Farm, job_id: i64, request: &FailRequest, log: &JobLog) {
+async fn send_failure(farm: &JobContext, job_id: i64, request: &FailRequest, log: &JobLog) {
     let mut backoff = Backoff::for_coordinator();
     loop {
         match farm.coordinator.fail(job_id, request).await {
@@ -330,7 +330,7 @@ async fn send_failure(farm: &Farm, job_id: i64, request: &FailRequest, log: &Job
 }
 
 /// Hands the job back without using an attempt; a few quick tries, then the lease expires.
-async fn release(farm: &Farm, lease: &Lease, log: &JobLog) {
+async fn release(farm: &JobContext, lease: &Lease, log: &JobLog) {
     let id = lease.job_id;
     let mut backoff = Backoff::new(Duration::from_millis(100), Duration::from_secs(1));
     for _ in 0..3 {

@@ -1,28 +1,40 @@
-//! The worker's log: one timestamped line per event on standard error, and a per-job tail.
+//! The worker's log: one `tracing` event per happening (text or JSON lines on standard error,
+//! `farm-log`), and a per-job tail.
 //!
 //! Operators read these lines in `journalctl`, Slurm output files or `kubectl logs`: one line
-//! per lease, completion and failure, each naming the job. The tail of a job's own lines goes
-//! with its failure report, so the dashboard shows what happened on the worker.
+//! per lease, completion and failure, each with its job and worker as fields (`job`, `worker`).
+//! The tail of a job's own lines goes with its failure report, so the dashboard shows what
+//! happened on the worker.
 
 use std::sync::{Arc, Mutex};
 use std::time::SystemTime;
 
 use protocol::farm::MAX_LOG_TAIL_BYTES;
 
-/// Writes one line to standard error, prefixed with the UTC time.
+/// One event of the worker's own (not of a job).
 pub fn log_line(message: &str) {
-    eprintln!("{} worker: {message}", humantime::format_rfc3339_millis(SystemTime::now()));
+    tracing::info!("{message}");
 }
 
-/// A job's log: every line also goes to standard error.
+/// A job's log: every line is also an event with the job and the worker as fields.
 #[derive(Clone, Debug, Default)]
 pub struct JobLog {
     lines: Arc<Mutex<Vec<String>>>,
+    /// The job and the worker the events name (none in tests that need no names).
+    names: Option<(i64, Arc<str>)>,
 }
 
 impl JobLog {
+    /// The log of job `job` on worker `worker`.
+    pub fn for_job(job: i64, worker: &str) -> JobLog {
+        JobLog { lines: Arc::default(), names: Some((job, Arc::from(worker))) }
+    }
+
     pub fn line(&self, message: &str) {
-        log_line(message);
+        match &self.names {
+            Some((job, worker)) => tracing::info!(job = *job, worker = &**worker, "{message}"),
+            None => tracing::info!("{message}"),
+        }
         let stamped = format!("{} {message}", humantime::format_rfc3339_seconds(SystemTime::now()));
         self.lines.lock().unwrap_or_else(|poisoned| poisoned.into_inner()).push(stamped);
     }

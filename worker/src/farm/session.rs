@@ -52,7 +52,7 @@ pub enum Stop {
 }
 
 /// What every job task shares.
-pub struct Farm {
+pub struct JobContext {
     pub coordinator: Coordinator,
     pub spool: Spool,
     pub pool: ComputePool,
@@ -63,13 +63,13 @@ pub struct Farm {
     reason: std::sync::Mutex<Option<ExitReason>>,
 }
 
-impl Farm {
+impl JobContext {
     /// A session's shared state without a session (no signal handlers, no watchdog), for tests
     /// that drive job tasks against a fake coordinator.
     #[cfg(test)]
-    pub fn for_tests(coordinator: Coordinator, spool: Spool, slots: usize, identity: Identity) -> Arc<Farm> {
+    pub fn for_tests(coordinator: Coordinator, spool: Spool, slots: usize, identity: Identity) -> Arc<JobContext> {
         let (stop, _) = watch::channel(Stop::Running);
-        Arc::new(Farm {
+        Arc::new(JobContext {
             coordinator,
             spool,
             pool: ComputePool::new(slots),
@@ -113,7 +113,7 @@ pub async fn reached(stop: &mut watch::Receiver<Stop>, at_least: Stop) {
 }
 
 /// Sleeps, or returns early once the session reaches `at_least`.
-pub async fn sleep_unless(farm: &Farm, duration: Duration, at_least: Stop) {
+pub async fn sleep_unless(farm: &JobContext, duration: Duration, at_least: Stop) {
     let mut stop = farm.subscribe();
     let _ = tokio::time::timeout(duration, reached(&mut stop, at_least)).await;
 }
@@ -148,7 +148,7 @@ pub async fn run_session(config: FarmConfig) -> ExitReason {
         spool.dir().display()
     ));
     let (stop, _) = watch::channel(Stop::Running);
-    let farm = Arc::new(Farm {
+    let farm = Arc::new(JobContext {
         coordinator,
         spool,
         pool: ComputePool::new(allocation.slots),
@@ -168,7 +168,7 @@ pub async fn run_session(config: FarmConfig) -> ExitReason {
 }
 
 /// Results left by an earlier run go up first, with the tokens they were computed under.
-async fn resend_spool(farm: &Farm) {
+async fn resend_spool(farm: &JobContext) {
     let (pending, problems) = match farm.spool.pending() {
         Ok(found) => found,
         Err(e) => {
@@ -191,12 +191,12 @@ async fn resend_spool(farm: &Farm) {
         if farm.stopping() >= Stop::Exit {
             return;
         }
-        let log = super::log::JobLog::default();
+        let log = super::log::JobLog::for_job(entry.job_id as i64, &farm.identity.worker_id);
         upload_result(farm, entry.job_id as i64, &entry.lease_token, &entry.result, Some(&entry), &log).await;
     }
 }
 
-async fn lease_loop(farm: &Arc<Farm>, slots: usize, tasks: &mut JoinSet<()>) {
+async fn lease_loop(farm: &Arc<JobContext>, slots: usize, tasks: &mut JoinSet<()>) {
     let free_slots = Arc::new(Semaphore::new(slots));
     let mut backoff = Backoff::for_coordinator();
     let mut stop = farm.subscribe();
@@ -266,7 +266,7 @@ async fn lease_loop(farm: &Arc<Farm>, slots: usize, tasks: &mut JoinSet<()>) {
 
 /// Waits up to the grace for the job tasks (unfinished simulations stop within one progress
 /// report and are released; finished results are uploaded); not at all on `Exit`.
-async fn finish(farm: &Farm, mut tasks: JoinSet<()>, grace: Duration) -> ExitReason {
+async fn finish(farm: &JobContext, mut tasks: JoinSet<()>, grace: Duration) -> ExitReason {
     let all_done = async { while tasks.join_next().await.is_some() {} };
     let mut stop = farm.subscribe();
     tokio::select! {
@@ -284,7 +284,7 @@ async fn finish(farm: &Farm, mut tasks: JoinSet<()>, grace: Duration) -> ExitRea
 
 /// The first signal drains, and ends the session once the grace is over whatever is still
 /// being sent (a start-up resend included); a second signal ends it at once.
-async fn watch_signals(farm: Arc<Farm>, grace: Duration) {
+async fn watch_signals(farm: Arc<JobContext>, grace: Duration) {
     use tokio::signal::unix::{signal, SignalKind};
     let (Ok(mut terminate), Ok(mut interrupt)) = (signal(SignalKind::terminate()), signal(SignalKind::interrupt()))
     else {
@@ -311,7 +311,7 @@ async fn watch_signals(farm: Arc<Farm>, grace: Duration) {
     }
 }
 
-async fn watch_reachability(farm: Arc<Farm>, budget: Duration) {
+async fn watch_reachability(farm: Arc<JobContext>, budget: Duration) {
     loop {
         tokio::time::sleep(Duration::from_millis(200)).await;
         let silent = farm.coordinator.reachability.unreachable_for();

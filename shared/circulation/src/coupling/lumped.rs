@@ -1,9 +1,12 @@
-//! Pieces shared by the vascular-bed couplings: the impedance end condition and the
-//! Adams–Bashforth step of a vector of lumped states.
+//! What the vascular-bed couplings share: the impedance end condition, the Adams–Bashforth step
+//! of a vector of lumped states, and [`LumpedBed`], the one coupling behind the generic and
+//! hepatic beds, each of which only says what its compartments are ([`Compartments`]).
 
 use crate::multistep::StepWeights;
 
-use super::{newton_on_wave_speed, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, WarmStart};
+use super::{
+    newton_on_wave_speed, Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals, WarmStart,
+};
 
 /// The state at a segment end joined through an impedance Z to a compartment at pressure
 /// p_c: Z·(A v) = p(c) − p_c, A v the flow out of the segment (negative into a vein). Newton in
@@ -64,5 +67,84 @@ impl LumpedIntegrator {
         }
         std::mem::swap(&mut self.previous, &mut self.earlier);
         self.previous.copy_from_slice(derivatives);
+    }
+}
+
+/// What one vascular bed is: its compartments and how they feed each other. [`LumpedBed`] does
+/// the rest for every bed alike: the impedance end conditions, the Adams–Bashforth step, the
+/// stored volume and the diagnostics.
+pub(crate) trait Compartments: Send {
+    /// The compartments' initial pressures, in the order `derivatives` fills.
+    fn initial_pressures(&self) -> Vec<f64>;
+    /// How many segment ends the bed joins.
+    fn end_count(&self) -> usize;
+    /// End `end`'s impedance and the index of the compartment behind it.
+    fn end_condition(&self, end: usize) -> (f64, usize);
+    /// dp/dt of every compartment, given their pressures and the flows out of the ends' segments.
+    fn derivatives(&self, pressures: &[f64], states: &[EndState], derivatives: &mut [f64]);
+    /// The volume held above zero pressure: Σ C p.
+    fn stored_volume(&self, pressures: &[f64]) -> f64;
+    /// The named lumped values a probe may read.
+    fn lumped_values(&self, pressures: &[f64], out: &mut Vec<(&'static str, f64)>);
+}
+
+/// A vascular bed of compartments `S` between arterial terminals and a vein.
+pub(crate) struct LumpedBed<S: Compartments> {
+    spec: S,
+    pressures: Vec<f64>,
+    derivatives: Vec<f64>,
+    integrator: LumpedIntegrator,
+    warm_starts: Vec<WarmStart>,
+    diagnostics: CouplingDiagnostics,
+}
+
+impl<S: Compartments> LumpedBed<S> {
+    pub fn new(spec: S) -> Self {
+        let pressures = spec.initial_pressures();
+        LumpedBed {
+            derivatives: vec![0.0; pressures.len()],
+            pressures,
+            integrator: LumpedIntegrator::default(),
+            warm_starts: vec![WarmStart::default(); spec.end_count()],
+            diagnostics: CouplingDiagnostics::default(),
+            spec,
+        }
+    }
+}
+
+impl<S: Compartments> Coupling for LumpedBed<S> {
+    fn solve(
+        &mut self,
+        _time: f64,
+        ends: &[EndTrace],
+        states: &mut [EndState],
+        _signals: &mut Signals,
+    ) -> Result<(), CouplingFailure> {
+        let conditions = (0..self.spec.end_count()).map(|k| {
+            let (impedance, compartment) = self.spec.end_condition(k);
+            (impedance, self.pressures[compartment])
+        });
+        solve_impedance_ends(ends, states, conditions, &mut self.warm_starts, &mut self.diagnostics)
+    }
+
+    fn advance(&mut self, weights: &StepWeights, states: &[EndState]) {
+        self.spec.derivatives(&self.pressures, states, &mut self.derivatives);
+        self.integrator.step(&mut self.pressures, &self.derivatives, weights);
+    }
+
+    fn is_boundary(&self) -> bool {
+        false
+    }
+
+    fn stored_volume(&self) -> f64 {
+        self.spec.stored_volume(&self.pressures)
+    }
+
+    fn diagnostics(&self) -> CouplingDiagnostics {
+        self.diagnostics.clone()
+    }
+
+    fn lumped_values(&self, out: &mut Vec<(&'static str, f64)>) {
+        self.spec.lumped_values(&self.pressures, out);
     }
 }

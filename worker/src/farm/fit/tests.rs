@@ -17,7 +17,7 @@ use crate::farm::client::Coordinator;
 use crate::farm::compute::{ComputePool, TaskEnd};
 use crate::farm::fake_coordinator::{Answer, FakeCoordinator, Request};
 use crate::farm::job::{run_lease, Lease};
-use crate::farm::session::Farm;
+use crate::farm::session::JobContext;
 use crate::farm::spool::Spool;
 
 /// A SplitMix64 stream on [0, 1), for test data.
@@ -221,7 +221,7 @@ fn coordinator_answer(request: &Request, datasets: &BTreeMap<String, String>) ->
 }
 
 /// Runs the leases as the lease loop would, each on a slot of its own.
-async fn run_leases(farm: &Arc<Farm>, leases: Vec<Lease>) {
+async fn run_leases(farm: &Arc<JobContext>, leases: Vec<Lease>) {
     let slots = Arc::new(Semaphore::new(leases.len()));
     let mut tasks = tokio::task::JoinSet::new();
     for lease in leases {
@@ -232,9 +232,9 @@ async fn run_leases(farm: &Arc<Farm>, leases: Vec<Lease>) {
     tokio::time::timeout(Duration::from_secs(60), all).await.expect("the jobs end");
 }
 
-fn farm(fake: &FakeCoordinator, test: &str) -> Arc<Farm> {
+fn farm(fake: &FakeCoordinator, test: &str) -> Arc<JobContext> {
     let spool = Spool::open(&spool_dir(test)).unwrap();
-    Farm::for_tests(Coordinator::new(&fake.url, "secret").unwrap(), spool, 2, identity())
+    JobContext::for_tests(Coordinator::new(&fake.url, "secret").unwrap(), spool, 2, identity())
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
