@@ -10,8 +10,12 @@
 //! or the farm database; `predict` applies a saved model to measured timings.
 
 mod analyze_command;
+mod bench_command;
 mod calibrate_command;
-mod database_command;
+mod check_command;
+mod export_command;
+mod manifest_command;
+mod migrate_command;
 mod predict_command;
 mod run_command;
 mod serve_command;
@@ -51,14 +55,14 @@ enum Command {
     /// Serve a study's job queue to workers over HTTP (docs/farm-api.md).
     Serve(serve_command::ServeArgs),
     /// Check the lifecycle's invariants on a database; exits 1 if any is broken.
-    Check(serve_command::CheckArgs),
+    Check(check_command::CheckArgs),
     /// Write one row per subject (CSV or Parquet) and the waveforms.
-    Export(serve_command::ExportArgs),
+    Export(export_command::ExportArgs),
     /// Write (or --check) the manifest of a published database: chunk folders of `export --gzip
     /// --no-waveforms`, merged and counted, every file with its SHA-256
-    Manifest(database_command::ManifestArgs),
+    Manifest(manifest_command::ManifestArgs),
     /// Bring a database written by an older coordinator up to this one's schema.
-    Migrate(serve_command::MigrateArgs),
+    Migrate(migrate_command::MigrateArgs),
     /// One evaluation of the population's calibration: run a study with knobs set, count its
     /// acceptance statistics against the paper's, log them (or report on a database with --db)
     Calibrate(calibrate_command::CalibrateArgs),
@@ -68,7 +72,7 @@ enum Command {
     Predict(predict_command::PredictArgs),
     /// Load benchmark: concurrent HTTP clients leasing and completing noop jobs (BENCHMARKS.md).
     #[command(hide = true)]
-    BenchQueue(serve_command::BenchArgs),
+    BenchQueue(bench_command::BenchArgs),
 }
 
 fn sample(seed: u64, index: u64, variables: bool) -> ExitCode {
@@ -109,13 +113,13 @@ fn main() -> ExitCode {
         Command::Sample { seed, index, variables } => sample(seed, index, variables),
         Command::Run(args) => run_command::run(args),
         Command::Serve(args) => serve_command::serve(args),
-        Command::Check(args) => serve_command::check(args),
-        Command::Export(args) => serve_command::export(args),
-        Command::Manifest(args) => database_command::manifest(args),
-        Command::Migrate(args) => serve_command::migrate(args),
+        Command::Check(args) => check_command::check(args),
+        Command::Export(args) => export_command::export(args),
+        Command::Manifest(args) => manifest_command::manifest(args),
+        Command::Migrate(args) => migrate_command::migrate(args),
         Command::Analyze(args) => analyze_command::analyze(args),
         Command::Calibrate(args) => calibrate_command::calibrate(args),
         Command::Predict(args) => predict_command::predict(args),
-        Command::BenchQueue(args) => serve_command::bench(args),
+        Command::BenchQueue(args) => bench_command::bench(args),
     }
 }

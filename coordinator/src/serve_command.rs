@@ -1,5 +1,5 @@
-//! The command lines of `serve`, `check`, `export` and the hidden `bench-queue`, lowered into
-//! the library's options (every flag also readable from a `PULSEFARM_*` environment variable).
+//! `coordinator serve`: its command line lowered into the library's options (every flag also
+//! readable from a `PULSEFARM_*` environment variable), and the exit codes of a refused start.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Args, ValueEnum};
-use coordinator::queue::{Fault, QueueSettings, Store, TestStudy};
+use coordinator::queue::{Fault, QueueSettings, TestStudy};
 use coordinator::serve::{ServeError, ServeOptions};
 use protocol::farm::NoopFailure;
 
@@ -163,7 +163,8 @@ fn serve_options(args: ServeArgs) -> Result<ServeOptions, String> {
     })
 }
 
-fn runtime() -> tokio::runtime::Runtime {
+/// The async runtime of the commands that talk to a database.
+pub fn runtime() -> tokio::runtime::Runtime {
     tokio::runtime::Builder::new_multi_thread().enable_all().build().expect("the tokio runtime starts")
 }
 
@@ -187,184 +188,6 @@ pub fn serve(args: ServeArgs) -> ExitCode {
         Err(e @ ServeError::Study(_)) => {
             eprintln!("coordinator: error: {e}");
             ExitCode::from(EXIT_STUDY_CONFIGURATION)
-        }
-        Err(e) => {
-            eprintln!("coordinator: error: {e}");
-            ExitCode::from(1)
-        }
-    }
-}
-
-#[derive(Args)]
-pub struct CheckArgs {
-    /// The SQLite database
-    #[arg(long, env = "PULSEFARM_DB")]
-    db: PathBuf,
-    /// Also require that the study is finished (nothing queued or leased)
-    #[arg(long)]
-    finished: bool,
-}
-
-pub fn check(args: CheckArgs) -> ExitCode {
-    let checked = runtime().block_on(async {
-        let store = Store::open_for_reading(&args.db).await?;
-        coordinator::queue::check_invariants(&store, args.finished).await
-    });
-    match checked {
-        Ok(violations) if violations.is_empty() => {
-            println!("{}: every invariant holds", args.db.display());
-            ExitCode::SUCCESS
-        }
-        Ok(violations) => {
-            for violation in &violations {
-                println!("{violation}");
-            }
-            eprintln!("coordinator: {} invariant violations in {}", violations.len(), args.db.display());
-            ExitCode::from(1)
-        }
-        Err(e) => {
-            eprintln!("coordinator: error: {e}");
-            ExitCode::from(2)
-        }
-    }
-}
-
-#[derive(Args)]
-pub struct MigrateArgs {
-    /// The SQLite database
-    #[arg(long, env = "PULSEFARM_DB")]
-    db: PathBuf,
-}
-
-/// Brings a database written by an older coordinator up to this one's schema (under the
-/// database's lock, so never beside a running coordinator).
-pub fn migrate(args: MigrateArgs) -> ExitCode {
-    if !args.db.is_file() {
-        eprintln!("coordinator: error: there is no database at {}", args.db.display());
-        return ExitCode::from(1);
-    }
-    let migrated = runtime().block_on(async {
-        let _lock = coordinator::serve::lock_database(&args.db).map_err(|e| e.to_string())?;
-        let before = Store::applied_migrations(&args.db).await.map_err(|e| e.to_string())?;
-        let store = Store::open(&args.db, QueueSettings::default()).await.map_err(|e| e.to_string())?;
-        store.close().await;
-        Ok::<_, String>(before)
-    });
-    match migrated {
-        Ok(before) => {
-            let expected = coordinator::queue::MIGRATOR.iter().count();
-            match expected - before {
-                0 => println!("{}: already at schema version {expected}", args.db.display()),
-                n => println!("{}: {n} migration(s) applied, now at schema version {expected}", args.db.display()),
-            }
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("coordinator: error: {e}");
-            ExitCode::from(1)
-        }
-    }
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum ExportFormat {
-    Csv,
-    Parquet,
-}
-
-#[derive(Args)]
-pub struct ExportArgs {
-    /// The SQLite database
-    #[arg(long, env = "PULSEFARM_DB")]
-    db: PathBuf,
-    /// The directory to write subjects.<ext> and waveforms.<ext> into
-    #[arg(long)]
-    out: PathBuf,
-    /// The files' format: csv (subjects.csv, waveforms.csv) or parquet
-    #[arg(long, value_enum, default_value = "csv")]
-    format: ExportFormat,
-    /// Compress the CSV files with gzip (subjects.csv.gz, waveforms.csv.gz; reproducible bytes)
-    #[arg(long)]
-    gzip: bool,
-    /// Write the subjects' dataset only, no waveforms (what a published database holds)
-    #[arg(long)]
-    no_waveforms: bool,
-}
-
-pub fn export(args: ExportArgs) -> ExitCode {
-    let format = match (args.format, args.gzip) {
-        (ExportFormat::Csv, false) => coordinator::export::Format::Csv,
-        (ExportFormat::Csv, true) => coordinator::export::Format::CsvGzip,
-        (ExportFormat::Parquet, false) => coordinator::export::Format::Parquet,
-        (ExportFormat::Parquet, true) => {
-            eprintln!("coordinator: error: --gzip compresses CSV; Parquet files are compressed already");
-            return ExitCode::from(2);
-        }
-    };
-    let exported = runtime().block_on(async {
-        let store = Store::open_for_reading(&args.db).await.map_err(|e| e.to_string())?;
-        coordinator::export::export(&store, &args.out, format, !args.no_waveforms).await.map_err(|e| e.to_string())
-    });
-    match exported {
-        Ok(done) => {
-            println!("{}: {} subjects", done.subjects_file.display(), done.subjects);
-            if let Some((file, rows)) = done.waveforms {
-                println!("{}: {} rows", file.display(), rows);
-            }
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("coordinator: error: {e}");
-            ExitCode::from(1)
-        }
-    }
-}
-
-#[derive(Args)]
-pub struct BenchArgs {
-    /// Noop jobs in the study
-    #[arg(long, default_value_t = 20_000)]
-    jobs: u64,
-    /// Concurrent HTTP clients
-    #[arg(long, default_value_t = 256)]
-    clients: u32,
-    /// Bytes of each result's payload
-    #[arg(long, default_value_t = 0)]
-    payload_bytes: u64,
-    /// The database file (replaced)
-    #[arg(long, default_value = "bench-queue.sqlite")]
-    db: PathBuf,
-}
-
-pub fn bench(args: BenchArgs) -> ExitCode {
-    let options = coordinator::bench::BenchOptions {
-        jobs: args.jobs,
-        clients: args.clients,
-        payload_bytes: args.payload_bytes,
-        db: args.db,
-    };
-    match runtime().block_on(coordinator::bench::bench_queue(&options)) {
-        Ok(report) => {
-            println!(
-                "{} noop jobs, {} clients, {} B payloads: {:.2} s, {:.0} jobs/s; {} leases, {} results, {} invariant violations",
-                report.jobs,
-                report.clients,
-                report.payload_bytes,
-                report.seconds,
-                report.jobs_per_second,
-                report.leases,
-                report.results,
-                report.violations.len()
-            );
-            for violation in &report.violations {
-                println!("  {violation}");
-            }
-            let intact = report.violations.is_empty() && report.results == report.jobs && report.leases == report.jobs;
-            if intact {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            }
         }
         Err(e) => {
             eprintln!("coordinator: error: {e}");

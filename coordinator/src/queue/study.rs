@@ -58,8 +58,8 @@ pub fn study_sampler(study: &StudyFile) -> Result<Sampler, QueueError> {
     let baseline = study
         .baseline()
         .map_err(|problems| QueueError::Study(format!("the study's model is invalid: {}", problems.join("; "))))?;
-    let tables = anatomy::Tables::load().map_err(|e| QueueError::Study(format!("the network tables: {e}")))?;
-    Sampler::with_baseline(spec, &tables, baseline).map_err(|e| QueueError::Study(format!("the population: {e}")))
+    let tables = anatomy::Tables::shared().map_err(|e| QueueError::Study(format!("the network tables: {e}")))?;
+    Sampler::with_baseline(spec, tables, baseline).map_err(|e| QueueError::Study(format!("the population: {e}")))
 }
 
 /// The population spec with the study's overrides and beat count applied.

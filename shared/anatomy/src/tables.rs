@@ -164,7 +164,14 @@ fn segments(table: &'static str, name: &str) -> Result<Vec<SegmentRow>, String> 
 }
 
 impl Tables {
-    /// The compiled-in tables.
+    /// The compiled-in tables, parsed once per process and shared: every job, study check and
+    /// subject file of a process reads the same `Tables` (they are immutable).
+    pub fn shared() -> Result<&'static Tables, String> {
+        static TABLES: std::sync::OnceLock<Result<Tables, String>> = std::sync::OnceLock::new();
+        TABLES.get_or_init(Tables::load).as_ref().map_err(Clone::clone)
+    }
+
+    /// The compiled-in tables, parsed afresh (`shared` is the one to use; this is what it runs).
     pub fn load() -> Result<Tables, String> {
         let mut all = segments(ARTERIES, "arteries.csv")?;
         all.extend(segments(CORONARY, "coronary_arteries.csv")?);
@@ -234,6 +241,14 @@ mod tests {
         assert!(tables.segment("aortic_root").is_some());
         let names: std::collections::HashSet<_> = tables.segments.iter().map(|s| &s.name).collect();
         assert_eq!(names.len(), tables.segments.len());
+    }
+
+    #[test]
+    fn the_shared_tables_are_parsed_once_and_are_the_loaded_ones() {
+        let (first, second) = (Tables::shared().unwrap(), Tables::shared().unwrap());
+        assert!(std::ptr::eq(first, second), "one parse per process");
+        assert_eq!(first.segments.len(), Tables::load().unwrap().segments.len());
+        assert_eq!(format!("{:?}", first.beds), format!("{:?}", Tables::load().unwrap().beds));
     }
 
     #[test]

@@ -160,8 +160,8 @@ fn positive(stream: &mut Stream, d: &RelativeNormal, parameter: impl FnOnce() ->
 impl Sampler {
     /// Checks the spec and loads the compiled-in tables.
     pub fn new(spec: PopulationSpec) -> Result<Sampler, SamplingError> {
-        let tables = Tables::load().map_err(SamplingError::Tables)?;
-        Sampler::with_tables(spec, &tables)
+        let tables = Tables::shared().map_err(SamplingError::Tables)?;
+        Sampler::with_tables(spec, tables)
     }
 
     pub fn with_tables(spec: PopulationSpec, tables: &Tables) -> Result<Sampler, SamplingError> {

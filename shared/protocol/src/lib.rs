@@ -11,4 +11,4 @@
 pub mod farm;
 mod subject_file;
 
-pub use subject_file::{subject_from_json, subject_to_json, SubjectFileError, SUBJECT_FORMAT};
+pub use subject_file::{subject_from_json, subject_from_value, subject_to_json, SubjectFileError, SUBJECT_FORMAT};

@@ -79,8 +79,8 @@ pub fn run_subject(
             subject.beats.len()
         )));
     }
-    let tables = Tables::load().map_err(RunError::Tables)?;
-    let network = adult_circulation(&tables, subject, &settings.mesh).map_err(RunError::Network)?;
+    let tables = Tables::shared().map_err(RunError::Tables)?;
+    let network = adult_circulation(tables, subject, &settings.mesh).map_err(RunError::Network)?;
     match settings.time_stepping {
         TimeStepping::Fixed { time_step_s } => {
             if !(time_step_s > 0.0 && time_step_s <= settings.sample_interval_s) {
@@ -101,7 +101,7 @@ pub fn run_subject(
                 // substep) and every phase's largest step are scaled by `scale`.
                 let bounds = StabilityBounds { safety_factor: bounds.safety_factor * scale, ..bounds };
                 let local = LocalTimeStepping { bounds, max_substeps: (max_substeps as f64 / scale).min(64.0) as u32 };
-                let settle_network = phase_network(&tables, subject, settings, &settle, &network)?;
+                let settle_network = phase_network(tables, subject, settings, &settle, &network)?;
                 let plans = [
                     plan(&settle_network, &local, &settle, scale)?,
                     plan(&network, &local, &previous, scale)?,

@@ -31,8 +31,8 @@ pub(crate) mod preset_name {
 /// A fixed time step against the stability limit of the baseline subject's network (sampled
 /// subjects are mostly stiffer, so a step above it fails many of them).
 fn baseline_stability(settings: &simulate::RunSettings, baseline: &anatomy::Subject) -> Result<(), String> {
-    let tables = anatomy::Tables::load()?;
-    let network = anatomy::adult_circulation(&tables, baseline, &settings.mesh)
+    let tables = anatomy::Tables::shared()?;
+    let network = anatomy::adult_circulation(tables, baseline, &settings.mesh)
         .map_err(|e| format!("the baseline subject's network: {e}"))?;
     settings.check_stability(&network).map_err(|e| e.replace("for this subject", "for the baseline subject"))
 }
@@ -244,8 +244,8 @@ impl StudyFile {
         if self.model.is_empty() {
             return Ok(anatomy::Subject::baseline());
         }
-        let tables = anatomy::Tables::load().map_err(|e| vec![format!("model: the network tables: {e}")])?;
-        anatomy::Subject::baseline_with(&tables, &self.model)
+        let tables = anatomy::Tables::shared().map_err(|e| vec![format!("model: the network tables: {e}")])?;
+        anatomy::Subject::baseline_with(tables, &self.model)
     }
 
     /// The run settings of a split's preset, with the study's time step if it has one: the

@@ -137,8 +137,14 @@ pub fn subject_to_json(subject: &Subject) -> Value {
 pub fn subject_from_json(text: &str) -> Result<Subject, SubjectFileError> {
     let root: Value =
         serde_json::from_str(text).map_err(|e| SubjectFileError { problems: vec![format!("not valid JSON: {e}")] })?;
+    subject_from_value(&root)
+}
+
+/// [`subject_from_json`] on a tree already parsed (a farm job's `subject`, which arrives inside
+/// the lease's JSON): the same checks, without turning it back into text.
+pub fn subject_from_value(root: &Value) -> Result<Subject, SubjectFileError> {
     let mut r = Reader { problems: Vec::new() };
-    let top = r.object(Some(&root), "subject");
+    let top = r.object(Some(root), "subject");
     r.known_keys(
         top,
         "",
@@ -174,8 +180,8 @@ pub fn subject_from_json(text: &str) -> Result<Subject, SubjectFileError> {
 /// coronary beds.
 fn problems_against_the_network(subject: &Subject) -> Result<Vec<String>, SubjectFileError> {
     let mut problems = Vec::new();
-    let tables = anatomy::Tables::load().map_err(|e| SubjectFileError { problems: vec![e] })?;
-    let segments = anatomy::network_segments(&tables).map_err(|e| SubjectFileError { problems: vec![e] })?;
+    let tables = anatomy::Tables::shared().map_err(|e| SubjectFileError { problems: vec![e] })?;
+    let segments = anatomy::network_segments(tables).map_err(|e| SubjectFileError { problems: vec![e] })?;
     for name in subject.segments.keys() {
         if !segments.iter().any(|s| &s.name == name) {
             problems.push(format!("segments.{name}: no such segment in the network"));
@@ -217,6 +223,7 @@ mod tests {
         subject.beds.insert("right_coronary".into(), coronary);
         let text = serde_json::to_string_pretty(&subject_to_json(&subject)).unwrap();
         assert_eq!(subject_from_json(&text).unwrap(), subject);
+        assert_eq!(subject_from_value(&subject_to_json(&subject)).unwrap(), subject, "the tree reads as its text does");
     }
 
     #[test]

@@ -1,0 +1,43 @@
+//! `coordinator check`: the lifecycle's invariants on a database (exit 1 if one is broken).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Args;
+use coordinator::queue::Store;
+
+use crate::serve_command::runtime;
+
+#[derive(Args)]
+pub struct CheckArgs {
+    /// The SQLite database
+    #[arg(long, env = "PULSEFARM_DB")]
+    db: PathBuf,
+    /// Also require that the study is finished (nothing queued or leased)
+    #[arg(long)]
+    finished: bool,
+}
+
+pub fn check(args: CheckArgs) -> ExitCode {
+    let checked = runtime().block_on(async {
+        let store = Store::open_for_reading(&args.db).await?;
+        coordinator::queue::check_invariants(&store, args.finished).await
+    });
+    match checked {
+        Ok(violations) if violations.is_empty() => {
+            println!("{}: every invariant holds", args.db.display());
+            ExitCode::SUCCESS
+        }
+        Ok(violations) => {
+            for violation in &violations {
+                println!("{violation}");
+            }
+            eprintln!("coordinator: {} invariant violations in {}", violations.len(), args.db.display());
+            ExitCode::from(1)
+        }
+        Err(e) => {
+            eprintln!("coordinator: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
