@@ -12,7 +12,7 @@ use crate::work::{execute, CompletedWork, ResultRecord, WorkItem, WorkKind};
 use learn::bootstrap::QuantileRule;
 use learn::FitOptions;
 use std::collections::{HashMap, HashSet};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 
 /// Where the acceleration's jackknife values come from.
@@ -160,12 +160,15 @@ pub fn total_items(models: &[PlannedModel], options: &EvaluationOptions) -> usiz
 pub enum RunError {
     /// The caller's handler refused a finished item (e.g. its log could not be written).
     Handler(String),
+    /// The thread pool could not be started.
+    Pool(String),
 }
 
 impl std::fmt::Display for RunError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             RunError::Handler(message) => write!(f, "stopped: {message}"),
+            RunError::Pool(message) => write!(f, "the fits' thread pool did not start: {message}"),
         }
     }
 }
@@ -246,7 +249,8 @@ pub fn replicate_items(
         .collect()
 }
 
-/// One phase: workers take items in order from a shared counter and send results back here.
+/// One phase: a rayon pool of `threads` fits the items (taken in order) and sends each result
+/// back to this thread, which hands it on; a handler's error stops the items not yet started.
 #[allow(clippy::too_many_arguments)]
 fn run_phase(
     dataset: &Dataset,
@@ -259,19 +263,20 @@ fn run_phase(
     progress: &mut dyn FnMut(usize, usize),
     handle: &mut dyn FnMut(&CompletedWork) -> Result<(), String>,
 ) -> Result<(), RunError> {
-    let next = AtomicUsize::new(0);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1).min(items.len().max(1)))
+        .thread_name(|i| format!("fit-{i}"))
+        .build()
+        .map_err(|e| RunError::Pool(e.to_string()))?;
     let stop = AtomicBool::new(false);
     let (sender, receiver) = mpsc::channel::<CompletedWork>();
-    std::thread::scope(|scope| {
-        for _ in 0..threads.max(1).min(items.len().max(1)) {
-            let sender = sender.clone();
-            let (next, stop) = (&next, &stop);
-            scope.spawn(move || {
-                while !stop.load(Ordering::Relaxed) {
-                    let Some(item) = items.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
-                    if sender.send(execute(dataset, item, &options.fit)).is_err() {
-                        break;
-                    }
+    pool.in_place_scope(|scope| {
+        for item in items {
+            let (sender, stop) = (sender.clone(), &stop);
+            scope.spawn(move |_| {
+                if !stop.load(Ordering::Relaxed) {
+                    // The receiver is gone only once this phase has stopped.
+                    let _ = sender.send(execute(dataset, item, &options.fit));
                 }
             });
         }
