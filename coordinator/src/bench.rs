@@ -75,7 +75,7 @@ async fn client(shared: Arc<Shared>, index: u32) -> Result<(), String> {
         let lease: LeaseResponse =
             response.send().await.map_err(|e| e.to_string())?.json().await.map_err(|e| e.to_string())?;
         match lease {
-            LeaseResponse::Leased { job_id, lease_token, .. } => {
+            LeaseResponse::Leased(protocol::farm::Lease { job_id, lease_token, .. }) => {
                 shared.leases.fetch_add(1, Ordering::Relaxed);
                 let body = protocol::farm::CompleteRequest { lease_token, result: result.clone() };
                 let url = format!("{}/api/v1/jobs/{job_id}/complete", shared.url);

@@ -22,7 +22,9 @@ async fn database_with_one_result(dir: &std::path::Path) -> Store {
     let store = Store::open(&dir.join("farm.sqlite"), QueueSettings::default()).await.unwrap();
     create_study(&store, &StudyFile::from_toml(STUDY).unwrap(), &Millis(0)).await.unwrap();
     let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1 };
-    let LeaseResponse::Leased { job_id, lease_token, .. } = lease(&store, &request, &Millis(1)).await.unwrap() else {
+    let LeaseResponse::Leased(protocol::farm::Lease { job_id, lease_token, .. }) =
+        lease(&store, &request, &Millis(1)).await.unwrap()
+    else {
         panic!("no lease")
     };
     let mut result = common::simulate_result(50, [50, 50]);

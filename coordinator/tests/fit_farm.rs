@@ -54,8 +54,10 @@ fn stand_in_worker(worker: StandIn, name: String) {
         let Ok(response) = response else { return };
         let lease: LeaseResponse = response.json().expect("a lease answer");
         let (job_id, token, spec) = match lease {
-            LeaseResponse::Leased { job_id, lease_token, spec: JobSpec::Fit(spec), .. } => (job_id, lease_token, spec),
-            LeaseResponse::Leased { spec, .. } => panic!("a fit study leased {spec:?}"),
+            LeaseResponse::Leased(protocol::farm::Lease { job_id, lease_token, spec: JobSpec::Fit(spec), .. }) => {
+                (job_id, lease_token, spec)
+            }
+            LeaseResponse::Leased(protocol::farm::Lease { spec, .. }) => panic!("a fit study leased {spec:?}"),
             LeaseResponse::Wait { retry_after_s } => {
                 std::thread::sleep(Duration::from_secs_f64(retry_after_s.min(0.2)));
                 continue;

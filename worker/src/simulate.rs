@@ -104,8 +104,8 @@ pub fn simulate_into(
         json.insert("first_failure".into(), serde_json::json!(failure));
     }
     json.insert("beats".into(), serde_json::json!(subject.beats.len()));
-    let tables = anatomy::Tables::load().map_err(|e| format!("the network tables: {e}"))?;
-    json.extend(crate::database_row::database_row(&run, subject, &tables)?.to_json());
+    let tables = anatomy::Tables::shared().map_err(|e| format!("the network tables: {e}"))?;
+    json.extend(crate::database_row::database_row(&run, subject, tables)?.to_json());
     let text = serde_json::to_string_pretty(&serde_json::Value::Object(json)).map_err(|e| e.to_string())?;
     let path = out.join("summary.json");
     fs::write(&path, text + "\n").map_err(|e| format!("cannot write {}: {e}", path.display()))?;
@@ -139,8 +139,8 @@ pub fn run_settings(preset: Preset, time_step_s: Option<f64>) -> Result<RunSetti
 
 /// A fixed time step against the subject's stability limit ([`RunSettings::check_stability`]).
 pub fn check_stability(subject: &Subject, settings: &RunSettings) -> Result<(), String> {
-    let tables = anatomy::Tables::load().map_err(|e| format!("the network tables: {e}"))?;
-    let network = anatomy::adult_circulation(&tables, subject, &settings.mesh).map_err(|e| e.to_string())?;
+    let tables = anatomy::Tables::shared().map_err(|e| format!("the network tables: {e}"))?;
+    let network = anatomy::adult_circulation(tables, subject, &settings.mesh).map_err(|e| e.to_string())?;
     settings.check_stability(&network)
 }
 

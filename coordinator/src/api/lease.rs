@@ -41,7 +41,7 @@ async fn lease(
     let response =
         state.write(move |store, clock| async move { queue::lease(&store, &request, clock.as_ref()).await }).await;
     let label = match &response {
-        Ok(LeaseResponse::Leased { .. }) => "leased",
+        Ok(LeaseResponse::Leased(protocol::farm::Lease { .. })) => "leased",
         Ok(LeaseResponse::Wait { .. }) => "wait",
         Ok(LeaseResponse::Done) => "done",
         Err(queue::QueueError::WorkerQuarantined { .. }) => "quarantined",
@@ -49,7 +49,7 @@ async fn lease(
     };
     state.metrics.count("pulsefarm_leases_total", label);
     match &response {
-        Ok(LeaseResponse::Leased { job_id, attempt, .. }) => {
+        Ok(LeaseResponse::Leased(protocol::farm::Lease { job_id, attempt, .. })) => {
             tracing::info!(job = *job_id, worker = %worker, attempt = *attempt, "leased")
         }
         Err(queue::QueueError::WorkerQuarantined { .. }) => {

@@ -63,7 +63,9 @@ fn answer(spec: &FitSpec) -> JobResult {
 
 async fn lease_fit(store: &Store, now: i64) -> (i64, String, FitSpec) {
     match lease(store, &request(), &Millis(now)).await.unwrap() {
-        LeaseResponse::Leased { job_id, lease_token, spec: JobSpec::Fit(spec), .. } => (job_id, lease_token, spec),
+        LeaseResponse::Leased(protocol::farm::Lease { job_id, lease_token, spec: JobSpec::Fit(spec), .. }) => {
+            (job_id, lease_token, spec)
+        }
         other => panic!("expected a fit lease, got {other:?}"),
     }
 }
@@ -193,7 +195,8 @@ async fn migration_0005_keeps_a_database_made_before_it() {
     .await;
     assert!(orphan.is_err(), "an attempt of a job that does not exist was accepted");
     // The queue works on the migrated database: the queued job leases, completes, and the study is done.
-    let LeaseResponse::Leased { job_id, lease_token, .. } = lease(&store, &request(), &Millis(10)).await.unwrap()
+    let LeaseResponse::Leased(protocol::farm::Lease { job_id, lease_token, .. }) =
+        lease(&store, &request(), &Millis(10)).await.unwrap()
     else {
         panic!("the migrated queued job did not lease")
     };

@@ -52,14 +52,14 @@ pub async fn lease(store: &Store, request: &LeaseRequest, clock: &dyn Clock) -> 
 fn leased(store: &Store, job_id: i64, attempt: i64, token: String, spec: &str) -> Result<LeaseResponse, QueueError> {
     let spec: JobSpec =
         serde_json::from_str(spec).map_err(|e| QueueError::Corrupt(format!("the spec of job {job_id}: {e}")))?;
-    Ok(LeaseResponse::Leased {
+    Ok(LeaseResponse::Leased(protocol::farm::Lease {
         job_id,
         lease_token: token,
         lease_expires_in_s: store.settings.lease_ttl_s,
         heartbeat_interval_s: store.settings.heartbeat_interval_s,
         attempt: attempt as u32,
         spec,
-    })
+    }))
 }
 
 /// Registers or refreshes the worker; true when it is quarantined.

@@ -43,7 +43,7 @@ pub(crate) fn noop_result(worker: &str) -> JobResult {
 
 async fn lease_one(store: &Store, worker: &str, now: i64) -> (i64, String, u32) {
     match lease(store, &request(worker), &Millis(now)).await.unwrap() {
-        LeaseResponse::Leased { job_id, lease_token, attempt, spec, .. } => {
+        LeaseResponse::Leased(protocol::farm::Lease { job_id, lease_token, attempt, spec, .. }) => {
             assert!(matches!(spec, JobSpec::Noop(_)));
             assert_eq!(lease_token.len(), 32);
             (job_id, lease_token, attempt)
@@ -212,7 +212,10 @@ async fn the_checker_catches_the_racy_claim() {
     let q = noop_queue(1, settings, vec![]).await;
     let (first, second) = (request("a"), request("b"));
     let (a, b) = tokio::join!(lease(&q.store, &first, &Millis(0)), lease(&q.store, &second, &Millis(0)));
-    assert!(matches!((a.unwrap(), b.unwrap()), (LeaseResponse::Leased { .. }, LeaseResponse::Leased { .. })));
+    assert!(matches!(
+        (a.unwrap(), b.unwrap()),
+        (LeaseResponse::Leased(protocol::farm::Lease { .. }), LeaseResponse::Leased(protocol::farm::Lease { .. }))
+    ));
     let found = violations(&q.store, false).await;
     assert!(found.iter().any(|v| v.contains("while the previous one")), "{found:?}");
 }
@@ -283,7 +286,7 @@ async fn a_study_is_sampled_once_stored_and_a_conflicting_file_is_refused_by_fie
     other.beats = 4;
     let Err(QueueError::Study(message)) = create_study(&store, &other, &Millis(2)).await else { panic!() };
     assert!(message.ends_with("differs from the study file in: seed, beats"), "{message}");
-    let LeaseResponse::Leased { spec: JobSpec::Simulate(spec), .. } =
+    let LeaseResponse::Leased(protocol::farm::Lease { spec: JobSpec::Simulate(spec), .. }) =
         lease(&store, &request("w"), &Millis(3)).await.unwrap()
     else {
         panic!()
@@ -309,7 +312,7 @@ async fn a_study_s_model_knobs_are_the_baseline_its_subjects_are_drawn_around() 
     let text = format!("{STUDY}[model]\nresistance_scale = 0.6\nbed_arterial_compliance_scale = 2.0\n");
     let study = protocol::farm::StudyFile::from_toml(&text).unwrap();
     create_study(&store, &study, &Millis(0)).await.unwrap();
-    let LeaseResponse::Leased { spec: JobSpec::Simulate(spec), .. } =
+    let LeaseResponse::Leased(protocol::farm::Lease { spec: JobSpec::Simulate(spec), .. }) =
         lease(&store, &request("w"), &Millis(1)).await.unwrap()
     else {
         panic!()

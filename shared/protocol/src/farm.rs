@@ -65,20 +65,27 @@ pub struct LeaseRequest {
     pub slots: u32,
 }
 
-/// The answer to a lease request.
+/// A granted lease: the job, the token its later requests carry, the lease's terms and what to do.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Lease {
+    pub job_id: i64,
+    pub lease_token: String,
+    pub lease_expires_in_s: f64,
+    pub heartbeat_interval_s: f64,
+    pub attempt: u32,
+    pub spec: JobSpec,
+}
+
+/// The answer to a lease request (`{"status": "leased", "job_id": …}`: a lease's fields beside
+/// the status).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum LeaseResponse {
-    Leased {
-        job_id: i64,
-        lease_token: String,
-        lease_expires_in_s: f64,
-        heartbeat_interval_s: f64,
-        attempt: u32,
-        spec: JobSpec,
-    },
+    Leased(Lease),
     /// Nothing runnable now (queue empty or every queued job backing off).
-    Wait { retry_after_s: f64 },
+    Wait {
+        retry_after_s: f64,
+    },
     /// No job is queued or leased: the study is finished.
     Done,
 }

@@ -18,16 +18,7 @@ use super::session::{reached, sleep_unless, ExitReason, JobContext, Stop};
 use super::spool::SpooledResult;
 use super::work::{noop_result, simulate_job, WorkOutcome};
 
-/// A granted lease.
-#[derive(Clone, Debug)]
-pub struct Lease {
-    pub job_id: i64,
-    pub lease_token: String,
-    pub lease_expires_in_s: f64,
-    pub heartbeat_interval_s: f64,
-    pub attempt: u32,
-    pub spec: JobSpec,
-}
+pub use protocol::farm::Lease;
 
 pub async fn run_lease(farm: Arc<JobContext>, lease: Lease, slot: OwnedSemaphorePermit) {
     let log = JobLog::for_job(lease.job_id, &farm.identity.worker_id);

@@ -13,7 +13,7 @@ use super::backoff::Backoff;
 use super::client::{ApiError, Coordinator};
 use super::compute::ComputePool;
 use super::fit::DatasetCache;
-use super::job::{run_lease, upload_result, Lease};
+use super::job::{run_lease, upload_result};
 use super::log::log_line;
 use super::spool::Spool;
 use super::work::Identity;
@@ -219,16 +219,8 @@ async fn lease_loop(farm: &Arc<JobContext>, slots: usize, tasks: &mut JoinSet<()
             _ = reached(&mut stop, Stop::Exit) => break,
         };
         match answer {
-            Ok(LeaseResponse::Leased {
-                job_id,
-                lease_token,
-                lease_expires_in_s,
-                heartbeat_interval_s,
-                attempt,
-                spec,
-            }) => {
+            Ok(LeaseResponse::Leased(lease)) => {
                 backoff.reset();
-                let lease = Lease { job_id, lease_token, lease_expires_in_s, heartbeat_interval_s, attempt, spec };
                 tasks.spawn(run_lease(Arc::clone(farm), lease, permit));
             }
             Ok(LeaseResponse::Wait { retry_after_s }) => {

@@ -45,7 +45,7 @@ impl WorkOutcome {
 
 /// Runs one subject; `cancel` is polled at every progress report of the run.
 pub fn simulate_job(spec: &SimulateSpec, identity: &Identity, log: &JobLog, cancel: &CancelFlag) -> WorkOutcome {
-    let prepared = protocol::subject_from_json(&spec.subject.to_string())
+    let prepared = protocol::subject_from_value(&spec.subject)
         .map_err(|e| format!("the job's subject file is invalid: {e}"))
         .and_then(|subject| crate::simulate::with_beats(subject, spec.beats as usize))
         .and_then(|subject| {
@@ -105,8 +105,8 @@ pub fn simulate_result(
     provenance: Provenance,
 ) -> Result<SimulateResult, String> {
     let summary = pulse::haemodynamics::summarise(run).map_err(|e| format!("cannot summarise the run: {e}"))?;
-    let tables = anatomy::Tables::load().map_err(|e| format!("the network tables: {e}"))?;
-    let row = crate::database_row::database_row(run, subject, &tables)?;
+    let tables = anatomy::Tables::shared().map_err(|e| format!("the network tables: {e}"))?;
+    let row = crate::database_row::database_row(run, subject, tables)?;
     let result = SimulateResult {
         provenance,
         hr_bpm: summary.hr_bpm,

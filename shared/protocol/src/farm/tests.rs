@@ -87,14 +87,14 @@ fn round_trip<T: serde::Serialize + serde::de::DeserializeOwned + PartialEq + st
 #[test]
 fn lifecycle_messages_round_trip_in_the_documented_shapes() {
     let spec = JobSpec::Noop(NoopSpec { payload_bytes: 10, fail: Some(NoopFailure::Crash) });
-    let leased = LeaseResponse::Leased {
+    let leased = LeaseResponse::Leased(Lease {
         job_id: 17,
         lease_token: "0123456789abcdef0123456789abcdef".into(),
         lease_expires_in_s: 60.0,
         heartbeat_interval_s: 15.0,
         attempt: 1,
         spec,
-    };
+    });
     round_trip(&leased);
     let json = serde_json::to_value(&leased).unwrap();
     assert_eq!(json["status"], "leased");
