@@ -144,7 +144,7 @@ fn json_logs_name_the_job_and_the_worker_of_every_lease_and_result() {
 }
 
 #[test]
-fn a_rust_log_that_does_not_parse_is_refused_at_start() {
+fn a_rust_log_that_does_not_parse_is_refused_at_start_by_both_binaries() {
     let output = std::process::Command::new(crate::coordinator_binary())
         .args(["sample", "--seed", "1", "--index", "0"])
         .env("RUST_LOG", "info,[oops")
@@ -153,4 +153,12 @@ fn a_rust_log_that_does_not_parse_is_refused_at_start() {
     assert_eq!(output.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("RUST_LOG=\"info,[oops\""), "{stderr}");
+    // The worker's bad configuration is 78: a supervisor does not restart it.
+    let output = std::process::Command::new(crate::worker_binary())
+        .args(["subject", "baseline"])
+        .env("RUST_LOG", "info,[oops")
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(78));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("RUST_LOG=\"info,[oops\""));
 }

@@ -54,8 +54,9 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     if let Err(message) = farm_log::init(cli.log_format, farm_log::to_stderr) {
+        // Bad configuration: 78, which a supervisor does not restart (it would fail the same way).
         eprintln!("worker: error: {message}");
-        return ExitCode::from(2);
+        return ExitCode::from(78);
     }
     let result = match cli.command {
         None => return farm::run(cli.farm),
