@@ -12,6 +12,7 @@
 //! No I/O and no clock: the caller times the run and writes the records.
 
 mod record;
+mod recording;
 mod run;
 mod settings;
 mod sites;
