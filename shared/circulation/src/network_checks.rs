@@ -25,7 +25,7 @@ impl<'a> EndClaims<'a> {
     pub fn of_segments(segments: &'a [SegmentSpec], fluid: &Fluid, report: &mut Report) -> EndClaims<'a> {
         let mut index: HashMap<&str, SegmentId> = HashMap::new();
         for (i, segment) in segments.iter().enumerate() {
-            check_segment(segment, fluid, &mut &mut *report);
+            check_segment(segment, fluid, report);
             if index.insert(segment.name.as_str(), SegmentId(i)).is_some() {
                 report(format!("segment {}", segment.name), "the name is used by more than one segment".into());
             }
@@ -185,7 +185,7 @@ fn positive_finite(value: f64) -> bool {
     value.is_finite() && value > 0.0
 }
 
-pub(crate) fn check_fluid(fluid: &Fluid, report: &mut impl FnMut(String, String)) {
+pub(crate) fn check_fluid(fluid: &Fluid, report: &mut Report) {
     if !positive_finite(fluid.density_kg_m3) {
         report("fluid".into(), format!("density must be positive and finite, got {}", fluid.density_kg_m3));
     }
@@ -200,7 +200,7 @@ pub(crate) fn check_fluid(fluid: &Fluid, report: &mut impl FnMut(String, String)
     }
 }
 
-fn check_segment(segment: &SegmentSpec, fluid: &Fluid, report: &mut impl FnMut(String, String)) {
+fn check_segment(segment: &SegmentSpec, fluid: &Fluid, report: &mut Report) {
     let location = format!("segment {}", segment.name);
     let mut check = |ok: bool, message: String| {
         if !ok {

@@ -10,27 +10,22 @@
 
 use super::lumped::{Compartments, LumpedBed};
 use super::EndState;
-use crate::heart::GenericBedSpec;
+use crate::heart::{BedInletSpec, GenericBedSpec};
 
 pub(crate) type GenericBed = LumpedBed<GenericBedSpec>;
 
 /// Compartments: the arterial ones (one per inlet), then the venous one.
 impl Compartments for GenericBedSpec {
-    fn initial_pressures(&self) -> Vec<f64> {
-        let mut pressures: Vec<f64> = self.inlets.iter().map(|i| i.initial_pressure_pa).collect();
-        pressures.push(self.venous_initial_pressure_pa);
-        pressures
+    fn inlets(&self) -> &[BedInletSpec] {
+        &self.inlets
     }
 
-    fn end_count(&self) -> usize {
-        self.inlets.len() + 1
+    fn venous_impedance(&self) -> f64 {
+        self.venous_impedance_pa_s_m3
     }
 
-    fn end_condition(&self, end: usize) -> (f64, usize) {
-        match self.inlets.get(end) {
-            Some(inlet) => (inlet.impedance_pa_s_m3, end),
-            None => (self.venous_impedance_pa_s_m3, end),
-        }
+    fn downstream_initial_pressures(&self) -> Vec<f64> {
+        vec![self.venous_initial_pressure_pa]
     }
 
     fn derivatives(&self, pressures: &[f64], states: &[EndState], derivatives: &mut [f64]) {

@@ -2,6 +2,7 @@
 //! of a vector of lumped states, and [`LumpedBed`], the one coupling behind the generic and
 //! hepatic beds, each of which only says what its compartments are ([`Compartments`]).
 
+use crate::heart::BedInletSpec;
 use crate::multistep::StepWeights;
 
 use super::{
@@ -70,16 +71,18 @@ impl LumpedIntegrator {
     }
 }
 
-/// What one vascular bed is: its compartments and how they feed each other. [`LumpedBed`] does
-/// the rest for every bed alike: the impedance end conditions, the Adams–Bashforth step, the
-/// stored volume and the diagnostics.
+/// What one vascular bed is: its compartments and how they feed each other. Every bed has one
+/// arterial compartment per inlet (in the inlets' order, each behind its end's impedance), then
+/// compartments of its own, the venous one last (behind the vein's end). [`LumpedBed`] does the
+/// rest for every bed alike: the impedance end conditions, the Adams–Bashforth step, the stored
+/// volume and the diagnostics.
 pub(crate) trait Compartments: Send {
-    /// The compartments' initial pressures, in the order `derivatives` fills.
-    fn initial_pressures(&self) -> Vec<f64>;
-    /// How many segment ends the bed joins.
-    fn end_count(&self) -> usize;
-    /// End `end`'s impedance and the index of the compartment behind it.
-    fn end_condition(&self, end: usize) -> (f64, usize);
+    /// The arterial inlets, one end and one compartment each.
+    fn inlets(&self) -> &[BedInletSpec];
+    /// Z_ven, between the venous compartment and the vein's end (the last end).
+    fn venous_impedance(&self) -> f64;
+    /// The initial pressures of the compartments after the arterial ones, the venous one last.
+    fn downstream_initial_pressures(&self) -> Vec<f64>;
     /// dp/dt of every compartment, given their pressures and the flows out of the ends' segments.
     fn derivatives(&self, pressures: &[f64], states: &[EndState], derivatives: &mut [f64]);
     /// The volume held above zero pressure: Σ C p.
@@ -100,12 +103,13 @@ pub(crate) struct LumpedBed<S: Compartments> {
 
 impl<S: Compartments> LumpedBed<S> {
     pub fn new(spec: S) -> Self {
-        let pressures = spec.initial_pressures();
+        let mut pressures: Vec<f64> = spec.inlets().iter().map(|i| i.initial_pressure_pa).collect();
+        pressures.extend(spec.downstream_initial_pressures());
         LumpedBed {
             derivatives: vec![0.0; pressures.len()],
             pressures,
             integrator: LumpedIntegrator::default(),
-            warm_starts: vec![WarmStart::default(); spec.end_count()],
+            warm_starts: vec![WarmStart::default(); spec.inlets().len() + 1],
             diagnostics: CouplingDiagnostics::default(),
             spec,
         }
@@ -120,10 +124,14 @@ impl<S: Compartments> Coupling for LumpedBed<S> {
         states: &mut [EndState],
         _signals: &mut Signals,
     ) -> Result<(), CouplingFailure> {
-        let conditions = (0..self.spec.end_count()).map(|k| {
-            let (impedance, compartment) = self.spec.end_condition(k);
-            (impedance, self.pressures[compartment])
-        });
+        let venous = *self.pressures.last().expect("a bed has a venous compartment");
+        let conditions = self
+            .spec
+            .inlets()
+            .iter()
+            .zip(&self.pressures)
+            .map(|(inlet, &pressure)| (inlet.impedance_pa_s_m3, pressure))
+            .chain([(self.spec.venous_impedance(), venous)]);
         solve_impedance_ends(ends, states, conditions, &mut self.warm_starts, &mut self.diagnostics)
     }
 
