@@ -87,6 +87,7 @@ fn library_crates_do_no_io_and_read_no_clock_environment_or_randomness() {
         "shared/analysis",
         "shared/random-streams",
         "shared/normal-distribution",
+        "shared/ppg-sensors",
     ] {
         for (path, text) in sources_of(krate) {
             for word in forbidden {

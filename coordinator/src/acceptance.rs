@@ -102,7 +102,7 @@ fn add_verdict(counts: &mut AcceptanceCounts, acceptance: &Acceptance) {
     add("dbp", has(&|c| c == "brachial_dbp_below_40"));
     let reflection_fails = has(&|c| c == "reflection_coefficient_above_0_3");
     for probe in &acceptance.brachial_probes {
-        let reasons = pulse::acceptance::brachial_rejections(&probe.into());
+        let reasons = pulse::acceptance::brachial_rejections(probe);
         let criteria: Vec<&str> = reasons.iter().map(|r| r.criterion()).collect();
         let index = match counts.probes.iter().position(|p| p.position == probe.position) {
             Some(i) => i,

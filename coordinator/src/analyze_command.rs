@@ -211,8 +211,9 @@ fn load_dataset(args: &AnalyzeArgs) -> Result<(Dataset, String), String> {
         let store = coordinator::queue::Store::open_for_reading(db).await.map_err(|e| e.to_string())?;
         coordinator::export::subjects_table(&store).await.map_err(|e| e.to_string())
     });
-    let text = coordinator::export::csv::to_string(&table.map_err(|e| format!("{}: {e}", db.display()))?);
-    let dataset = Dataset::from_csv(&text).map_err(|e| format!("{} (as exported): {e}", db.display()))?;
+    let table = table.map_err(|e| format!("{}: {e}", db.display()))?;
+    let dataset = Dataset::from_cells(table.names.clone(), coordinator::export::csv::cells(&table))
+        .map_err(|e| format!("{} (as exported): {e}", db.display()))?;
     Ok((dataset, format!("{} (farm database)", db.display())))
 }
 

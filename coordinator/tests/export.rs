@@ -110,6 +110,65 @@ async fn the_dataset_has_the_final_stages_layout_and_missing_cells_stay_empty() 
     assert_eq!(sidecar["columns"].as_str().unwrap(), lines[0]);
 }
 
+/// A result a worker really posted: subject 0 of the published database vdb-4242's chunk
+/// train-10a (fast-train, code 672f668), as the database stored it (waveforms apart).
+const STORED_RESULT: &str = include_str!("fixtures/stored_result.json");
+
+#[tokio::test]
+async fn every_column_of_the_layout_is_filled_from_a_real_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("farm.sqlite"), QueueSettings::default()).await.unwrap();
+    create_study(&store, &StudyFile::from_toml(STUDY).unwrap(), &Millis(0)).await.unwrap();
+    let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1 };
+    let LeaseResponse::Leased(protocol::farm::Lease { job_id, lease_token, .. }) =
+        lease(&store, &request, &Millis(1)).await.unwrap()
+    else {
+        panic!("no lease")
+    };
+    // Posted, a result carries its waveforms; the stored one has them apart.
+    let mut posted: serde_json::Value = serde_json::from_str(STORED_RESULT).unwrap();
+    posted["waveforms"] = common::simulate_result(50, [50, 50])["waveforms"].clone();
+    let posted: JobResult = serde_json::from_value(posted).unwrap();
+    assert!(posted.validate().is_empty(), "{:?}", posted.validate());
+    complete(&store, job_id, &lease_token, &PreparedResult::new(&posted), &Millis(2)).await.unwrap();
+    let table = coordinator::export::subjects_table(&store).await.unwrap();
+    let row = 0;
+    assert!(table.rows() >= 1);
+    let mut empty = Vec::new();
+    for (name, column) in table.names.iter().zip(&table.columns) {
+        let filled = match column {
+            Column::Number(values) => values[row].is_some_and(f64::is_finite),
+            Column::Text(values) => !values[row].is_empty(),
+            Column::Integer(_) | Column::Boolean(_) => true,
+        };
+        if !filled {
+            empty.push(name.as_str());
+        }
+    }
+    assert!(empty.is_empty(), "columns left empty by a real result: {empty:?}");
+    // Every timing column of the layout is there, each filled from the result's own value.
+    let stored: serde_json::Value = serde_json::from_str(STORED_RESULT).unwrap();
+    let number = |name: &str| match table.column(name) {
+        Some(Column::Number(values)) => values[row],
+        other => panic!("{name}: {other:?}"),
+    };
+    for name in ppg_sensors::timing_columns() {
+        assert!(number(&name).is_some(), "{name}");
+    }
+    assert_eq!(number("LCA_ptt_dat_ms"), stored["timings"]["LCA"]["dat_ms"].as_f64());
+    assert_eq!(number("RFem_pat_p_ms"), stored["timings"]["RFem"]["pat_p_ms"].as_f64());
+    assert_eq!(number("LRad_RRad_ptt_d_ms"), stored["differences"]["LRad-RRad"]["d_ms"].as_f64());
+    assert_eq!(number("mbp_mmhg"), stored["summary"]["aortic_mbp_mmhg"].as_f64());
+    assert_eq!(number("brachial_right_dbp_mmhg"), stored["summary"]["brachial_right_dbp_mmhg"].as_f64());
+    assert_eq!(number("time_step_s"), stored["provenance"]["time_step_s"].as_f64());
+    assert_eq!(number("LFem_path_length_cm"), stored["path_length_cm"]["LFem"].as_f64());
+    assert_eq!(number("sv_ml"), stored["targets"]["sv_ml"].as_f64());
+    match table.column("accepted") {
+        Some(Column::Boolean(values)) => assert_eq!(Some(values[row]), stored["acceptance"]["accepted"].as_bool()),
+        other => panic!("accepted: {other:?}"),
+    }
+}
+
 #[tokio::test]
 async fn parquet_holds_the_same_table() {
     let dir = tempfile::tempdir().unwrap();

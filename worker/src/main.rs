@@ -8,7 +8,6 @@
 //! jobs from a coordinator until the study is done (see `farm`).
 
 mod compare;
-mod database_row;
 mod farm;
 mod progress;
 mod simulate;

@@ -105,7 +105,12 @@ pub fn simulate_into(
     }
     json.insert("beats".into(), serde_json::json!(subject.beats.len()));
     let tables = anatomy::Tables::shared().map_err(|e| format!("the network tables: {e}"))?;
-    json.extend(crate::database_row::database_row(&run, subject, tables)?.to_json());
+    let row = pulse::row::database_row(&run, subject, tables)?;
+    let serde_json::Value::Object(row) = serde_json::to_value(&row).map_err(|e| format!("the database row: {e}"))?
+    else {
+        return Err("the database row did not serialise as an object".into());
+    };
+    json.extend(row);
     let text = serde_json::to_string_pretty(&serde_json::Value::Object(json)).map_err(|e| e.to_string())?;
     let path = out.join("summary.json");
     fs::write(&path, text + "\n").map_err(|e| format!("cannot write {}: {e}", path.display()))?;

@@ -1,44 +1,29 @@
-//! A [`Table`] as CSV: a header line, numbers in Rust's shortest round-trip form, `true`/`false`,
-//! an empty cell for a missing value. Text cells are quoted when they hold a comma, quote or
-//! line break.
+//! A [`Table`] as CSV, through the one CSV writer (`analysis::csv_text`): a header line,
+//! numbers in Rust's shortest round-trip form, `true`/`false`, an empty cell for a missing value,
+//! a cell quoted when it holds a comma, quote or line break.
 
 use std::io::Write;
 use std::path::Path;
 
 use super::{Column, ExportError, Table};
 
-/// One cell of text, quoted if it must be.
-pub fn quote(text: &str) -> String {
-    if text.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", text.replace('"', "\"\""))
-    } else {
-        text.to_string()
-    }
-}
-
-pub fn number(value: Option<f64>) -> String {
-    value.map_or(String::new(), |v| v.to_string())
-}
-
 fn cell(column: &Column, row: usize) -> String {
     match column {
-        Column::Text(v) => quote(&v[row]),
+        Column::Text(v) => v[row].clone(),
         Column::Integer(v) => v[row].to_string(),
         Column::Boolean(v) => v[row].to_string(),
-        Column::Number(v) => number(v[row]),
+        Column::Number(v) => analysis::csv_text::number(v[row]),
     }
+}
+
+/// The table's rows as text cells, as the CSV writes them.
+pub fn cells(table: &Table) -> impl Iterator<Item = Vec<String>> + '_ {
+    (0..table.rows()).map(|row| table.columns.iter().map(|c| cell(c, row)).collect())
 }
 
 /// The table as CSV text.
 pub fn to_string(table: &Table) -> String {
-    let mut out = table.names.iter().map(|n| quote(n)).collect::<Vec<_>>().join(",");
-    out.push('\n');
-    for row in 0..table.rows() {
-        let cells: Vec<String> = table.columns.iter().map(|c| cell(c, row)).collect();
-        out.push_str(&cells.join(","));
-        out.push('\n');
-    }
-    out
+    analysis::csv_text::to_string(&table.names, cells(table))
 }
 
 /// Writes the table to `path`, gzip-compressed when `gzip` (with a zero timestamp, so the same

@@ -1,65 +1,78 @@
 //! The dataset table: one row per subject, from the jobs and their results.
 
-use protocol::farm::{DIFFERENCE_NAMES, SENSOR_SITES};
+use analysis::grid::Target;
+use ppg_sensors::{Feature, Origin, PAIRS, SENSORS};
+use protocol::farm::{JobResult, SimulateResult};
+use pulse::haemodynamics::keys;
 use serde_json::Value;
 
 use super::{Column, Table};
 use crate::queue::{load_study, population_id, QueueError, Store, StudyKind};
 
-/// Fiducial suffixes of the column names (foot, peak, steepest rise, dicrotic notch).
-const FIDUCIALS: [&str; 4] = ["ff", "p", "d", "dat"];
+/// How a numeric column reads its value from a stored result (none: missing).
+type Reader = Box<dyn Fn(&SimulateResult) -> Option<f64>>;
 
-/// (column, path into the result JSON) of every numeric column, in the layout's order.
-fn numeric_columns() -> Vec<(String, Vec<String>)> {
-    let path = |parts: &[&str]| parts.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    let mut columns = vec![
-        ("hr_bpm".to_string(), path(&["hr_bpm"])),
-        ("apwv_m_s".to_string(), path(&["targets", "apwv_m_s"])),
-        ("dbp_mmhg".to_string(), path(&["targets", "dbp_mmhg"])),
-        ("sbp_mmhg".to_string(), path(&["targets", "sbp_mmhg"])),
-        ("sv_ml".to_string(), path(&["targets", "sv_ml"])),
-    ];
-    for site in SENSOR_SITES {
-        for kind in ["ptt", "pat"] {
-            for fiducial in FIDUCIALS {
-                // summary.json calls the PTT of the dicrotic notch `dat_ms`.
-                let field = match (kind, fiducial) {
-                    ("ptt", "dat") => "dat_ms".to_string(),
-                    _ => format!("{kind}_{fiducial}_ms"),
-                };
-                columns.push((format!("{site}_{kind}_{fiducial}_ms"), path(&["timings", site, &field])));
+/// (column, reader) of every numeric column, in the layout's order: HR, the targets, each
+/// sensor's PTTs and PATs, each pair's differences, MBP, what the filters read, the cost and the
+/// path lengths.
+fn numeric_columns() -> Vec<(String, Reader)> {
+    let mut columns: Vec<(String, Reader)> = vec![("hr_bpm".to_string(), Box::new(|r| Some(r.hr_bpm)))];
+    for target in Target::ALL {
+        let value = move |r: &SimulateResult| match target {
+            Target::AorticPulseWaveVelocity => r.targets.apwv_m_s,
+            Target::DiastolicPressure => r.targets.dbp_mmhg,
+            Target::SystolicPressure => r.targets.sbp_mmhg,
+            Target::StrokeVolume => r.targets.sv_ml,
+        };
+        columns.push((target.column().to_string(), Box::new(move |r| Some(value(r)))));
+    }
+    for sensor in SENSORS {
+        for origin in Origin::ALL {
+            for feature in Feature::ALL {
+                let reader = move |r: &SimulateResult| r.timings.get(sensor.key)?.get(origin, feature).value();
+                columns.push((ppg_sensors::site_column(sensor.key, origin, feature), Box::new(reader)));
             }
         }
     }
-    for pair in DIFFERENCE_NAMES {
-        // The wire names the pair `LCA-Fem`; the column `LCA_Fem_…` (analysis::grid owns it).
-        let stem = analysis::grid::pair_column_stem(pair);
-        for fiducial in FIDUCIALS {
-            let field = format!("{fiducial}_ms");
-            columns.push((format!("{stem}_ptt_{fiducial}_ms"), path(&["differences", pair, &field])));
+    for pair in PAIRS {
+        for feature in Feature::ALL {
+            let reader = move |r: &SimulateResult| r.differences.get(pair.name)?.get(feature).value();
+            columns.push((ppg_sensors::pair_column(&pair, feature), Box::new(reader)));
         }
     }
-    columns.push(("mbp_mmhg".to_string(), path(&["summary", "aortic_mbp_mmhg"])));
+    let summary = |key: &'static str| -> Reader { Box::new(move |r| r.summary.get(key).copied()) };
+    columns.push(("mbp_mmhg".to_string(), summary(keys::AORTIC_MBP_MMHG)));
     // What the acceptance filters read (so the published data can be filtered again), and what
     // the subject cost.
-    for arm in ["left", "right"] {
-        for bound in ["sbp", "dbp"] {
-            let field = format!("brachial_{arm}_{bound}_mmhg");
-            columns.push((field.clone(), path(&["summary", &field])));
-        }
+    for key in [
+        keys::BRACHIAL_LEFT_SBP_MMHG,
+        keys::BRACHIAL_LEFT_DBP_MMHG,
+        keys::BRACHIAL_RIGHT_SBP_MMHG,
+        keys::BRACHIAL_RIGHT_DBP_MMHG,
+    ] {
+        columns.push((key.to_string(), summary(key)));
     }
-    columns.push(("reflection_coefficient".to_string(), path(&["acceptance", "reflection_coefficient"])));
-    columns.push(("wall_time_s".to_string(), path(&["provenance", "wall_time_s"])));
-    columns.push(("time_step_s".to_string(), path(&["provenance", "time_step_s"])));
-    for site in SENSOR_SITES {
-        columns.push((format!("{site}_path_length_cm"), path(&["path_length_cm", site])));
+    columns.push(("reflection_coefficient".to_string(), Box::new(|r| r.acceptance.reflection_coefficient)));
+    columns.push(("wall_time_s".to_string(), Box::new(|r| Some(r.provenance.wall_time_s))));
+    columns.push(("time_step_s".to_string(), Box::new(|r| Some(r.provenance.time_step_s))));
+    for sensor in SENSORS {
+        let reader = move |r: &SimulateResult| r.path_length_cm.get(sensor.key).copied();
+        columns.push((format!("{}_path_length_cm", sensor.key), Box::new(reader)));
     }
     columns
 }
 
-/// A number at `path`, or missing (absent, or a `{"missing": code}` timing).
-fn number_at(result: &Value, path: &[String]) -> Option<f64> {
-    path.iter().try_fold(result, |value, key| value.get(key))?.as_f64()
+/// A stored result, read as the typed result it was validated as; a noop job's (the farm's own
+/// tests) simulated nothing.
+fn stored_result(index: i64, text: &str) -> Result<Option<SimulateResult>, QueueError> {
+    match serde_json::from_str::<JobResult>(text) {
+        Ok(JobResult::Simulate(result)) => Ok(Some(result)),
+        Ok(JobResult::Noop(_)) => Ok(None),
+        Ok(other) => {
+            Err(QueueError::Corrupt(format!("subject {index}: a {} result, not a simulation's", other.kind())))
+        }
+        Err(e) => Err(QueueError::Corrupt(format!("subject {index}: the stored result does not read as one: {e}"))),
+    }
 }
 
 /// The sampled parameters' names, in the order the study stored them.
@@ -87,27 +100,22 @@ pub async fn subjects_table(store: &Store) -> Result<Table, QueueError> {
     let mut variables = Vec::with_capacity(rows.len());
     for (index, _, vars, result, _) in &rows {
         variables.push(serde_json::from_str::<Value>(vars).map_err(|e| corrupt(*index, e))?);
-        results.push(result.as_deref().map(serde_json::from_str::<Value>).transpose().map_err(|e| corrupt(*index, e))?);
+        results.push(result.as_deref().map(|text| stored_result(*index, text)).transpose()?.flatten());
     }
     let mut table = Table::default();
     table.push("subject", Column::Integer(rows.iter().map(|r| r.0).collect()));
     table.push("split", Column::Text(rows.iter().map(|r| r.1.clone()).collect()));
-    let accepted =
-        results.iter().map(|r| r.as_ref().and_then(|r| r["acceptance"]["accepted"].as_bool()).unwrap_or(false));
+    let accepted = results.iter().map(|r| r.as_ref().is_some_and(|r| r.acceptance.accepted));
     table.push("accepted", Column::Boolean(accepted.collect()));
     // Whether the subject has a result (a permanent failure or a job not yet run has none), and
     // which criteria rejected it: one flag each, false without a result.
     table.push("simulated", Column::Boolean(results.iter().map(Option::is_some).collect()));
     for criterion in pulse::acceptance::CRITERIA {
-        let rejected = results.iter().map(|r| {
-            r.as_ref()
-                .and_then(|r| r["acceptance"]["reasons"].as_array())
-                .is_some_and(|reasons| reasons.iter().any(|reason| reason["criterion"] == criterion))
-        });
+        let rejected = results.iter().map(|r| r.as_ref().is_some_and(|r| r.acceptance.rejected_by(criterion)));
         table.push(format!("rejected_{criterion}"), Column::Boolean(rejected.collect()));
     }
-    for (name, path) in numeric_columns() {
-        let values = results.iter().map(|r| r.as_ref().and_then(|r| number_at(r, &path))).collect();
+    for (name, read) in numeric_columns() {
+        let values = results.iter().map(|r| r.as_ref().and_then(|r| read(r))).collect();
         table.push(name, Column::Number(values));
     }
     for name in parameter_names(&rows) {

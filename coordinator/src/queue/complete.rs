@@ -18,18 +18,42 @@ pub struct PreparedResult {
     waveforms: Option<EncodedWaveforms>,
     provenance: protocol::farm::Provenance,
     kind: &'static str,
-    /// HR, SV, aPWV, DBP, SBP, MBP of a simulate result (the histograms' columns).
-    measures: Option<[f64; 6]>,
+    /// The histograms' columns of a simulate result.
+    measures: Option<Fig5Measures>,
     /// A fit result's records (model files left out), to check them against the job's items.
     fit: Option<FitResult>,
 }
 
-/// The Fig. 5 measures of a result; MBP is the summary's aortic mean pressure, or the one-third
-/// rule if a worker did not send it.
-fn measures(result: &protocol::farm::SimulateResult) -> [f64; 6] {
-    let t = &result.targets;
-    let mbp = result.summary.get("aortic_mbp_mmhg").copied().unwrap_or(t.dbp_mmhg + (t.sbp_mmhg - t.dbp_mmhg) / 3.0);
-    [result.hr_bpm, t.sv_ml, t.apwv_m_s, t.dbp_mmhg, t.sbp_mmhg, mbp]
+/// What the paper's Fig. 5 histograms show of a subject, kept in the results table's columns
+/// of the same names.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Fig5Measures {
+    hr_bpm: f64,
+    sv_ml: f64,
+    apwv_m_s: f64,
+    dbp_mmhg: f64,
+    sbp_mmhg: f64,
+    /// The summary's aortic mean pressure, or the one-third rule if a worker did not send it.
+    mbp_mmhg: f64,
+}
+
+impl Fig5Measures {
+    fn of(result: &protocol::farm::SimulateResult) -> Fig5Measures {
+        let t = &result.targets;
+        let mbp_mmhg = result
+            .summary
+            .get(pulse::haemodynamics::keys::AORTIC_MBP_MMHG)
+            .copied()
+            .unwrap_or(t.dbp_mmhg + (t.sbp_mmhg - t.dbp_mmhg) / 3.0);
+        Fig5Measures {
+            hr_bpm: result.hr_bpm,
+            sv_ml: t.sv_ml,
+            apwv_m_s: t.apwv_m_s,
+            dbp_mmhg: t.dbp_mmhg,
+            sbp_mmhg: t.sbp_mmhg,
+            mbp_mmhg,
+        }
+    }
 }
 
 struct EncodedWaveforms {
@@ -60,19 +84,20 @@ impl PreparedResult {
         let (accepted, rejections, waveforms) = match result {
             JobResult::Noop(_) | JobResult::Fit(_) => (None, Vec::new(), None),
             JobResult::Simulate(simulate) => {
-                let waveforms = &simulate.waveforms;
-                let names: Vec<&str> = waveforms.sites.iter().map(|s| s.name.as_str()).collect();
-                let encoded = EncodedWaveforms {
-                    sample_interval_s: waveforms.sample_interval_s,
-                    samples: waveforms.samples,
-                    site_names: serde_json::to_string(&names).expect("names serialise"),
-                    data: waveform_codec::encode(waveforms),
-                };
+                let encoded = simulate.waveforms.as_ref().map(|waveforms| {
+                    let names: Vec<&str> = waveforms.sites.iter().map(|s| s.name.as_str()).collect();
+                    EncodedWaveforms {
+                        sample_interval_s: waveforms.sample_interval_s,
+                        samples: waveforms.samples,
+                        site_names: serde_json::to_string(&names).expect("names serialise"),
+                        data: waveform_codec::encode(waveforms),
+                    }
+                });
                 let mut criteria: Vec<String> =
                     simulate.acceptance.reasons.iter().map(|r| r.criterion.clone()).collect();
                 criteria.sort();
                 criteria.dedup();
-                (Some(simulate.acceptance.accepted), criteria, Some(encoded))
+                (Some(simulate.acceptance.accepted), criteria, encoded)
             }
         };
         PreparedResult {
@@ -84,7 +109,7 @@ impl PreparedResult {
             provenance: result.provenance().clone(),
             kind: result.kind(),
             measures: match result {
-                JobResult::Simulate(simulate) => Some(measures(simulate)),
+                JobResult::Simulate(simulate) => Some(Fig5Measures::of(simulate)),
                 JobResult::Noop(_) | JobResult::Fit(_) => None,
             },
             fit: match result {
@@ -244,12 +269,12 @@ async fn insert_result(
     .bind(p.beats as i64)
     .bind(p.elements as i64)
     .bind(now.0)
-    .bind(result.measures.map(|m| m[0]))
-    .bind(result.measures.map(|m| m[1]))
-    .bind(result.measures.map(|m| m[2]))
-    .bind(result.measures.map(|m| m[3]))
-    .bind(result.measures.map(|m| m[4]))
-    .bind(result.measures.map(|m| m[5]))
+    .bind(result.measures.map(|m| m.hr_bpm))
+    .bind(result.measures.map(|m| m.sv_ml))
+    .bind(result.measures.map(|m| m.apwv_m_s))
+    .bind(result.measures.map(|m| m.dbp_mmhg))
+    .bind(result.measures.map(|m| m.sbp_mmhg))
+    .bind(result.measures.map(|m| m.mbp_mmhg))
     .execute(&mut **tx)
     .await?;
     for criterion in &result.rejections {

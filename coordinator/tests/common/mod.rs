@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use protocol::farm::{DIFFERENCE_NAMES, SENSOR_SITES};
+use ppg_sensors::{PAIR_NAMES, SENSOR_KEYS};
 use serde_json::{json, Value};
 
 pub fn provenance(worker: &str) -> Value {
@@ -18,9 +18,9 @@ pub fn simulate_result(samples: usize, site_lengths: [usize; 2]) -> Value {
         |n: usize, scale: f64| (0..n).map(|i| scale * (1.0 + (i as f64 * 0.1).sin() * 0.2)).collect::<Vec<f64>>();
     let timing = json!({"ptt_ff_ms": 80.0, "ptt_p_ms": 150.0, "ptt_d_ms": 100.0, "dat_ms": {"missing": "no_notch"},
                         "pat_ff_ms": 120.0, "pat_p_ms": 190.0, "pat_d_ms": 140.0, "pat_dat_ms": {"missing": "no_notch"}});
-    let timings: BTreeMap<&str, Value> = SENSOR_SITES.iter().map(|s| (*s, timing.clone())).collect();
+    let timings: BTreeMap<&str, Value> = SENSOR_KEYS.iter().map(|s| (*s, timing.clone())).collect();
     let difference = json!({"ff_ms": 45.0, "p_ms": 50.0, "d_ms": 47.0, "dat_ms": {"missing": "no_notch"}});
-    let differences: BTreeMap<&str, Value> = DIFFERENCE_NAMES.iter().map(|d| (*d, difference.clone())).collect();
+    let differences: BTreeMap<&str, Value> = PAIR_NAMES.iter().map(|d| (*d, difference.clone())).collect();
     let sites: Vec<Value> = ["left_carotid", "right_radial"]
         .iter()
         .zip(site_lengths)

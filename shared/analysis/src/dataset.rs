@@ -5,7 +5,7 @@
 //! column at once; writing gives the layout back, numbers in shortest round-trip form.
 
 use crate::dataset_problems::{DatasetError, DatasetProblem};
-use crate::grid::timing_columns;
+use ppg_sensors::timing_columns;
 use std::collections::{BTreeMap, HashMap};
 
 /// The columns every dataset must hold besides the timings and sampled parameters.
@@ -75,7 +75,17 @@ impl Dataset {
         crate::dataset_reader::read_dataset(text)
     }
 
-    /// Builds a dataset from records (the export's route): the identity columns, HR and targets,
+    /// Reads a table of text cells (the export's table in memory: `coordinator analyze --db`)
+    /// with the checks of [`Dataset::from_csv`], each problem at the line the row would have.
+    pub fn from_cells<R, C>(names: Vec<String>, rows: R) -> Result<Dataset, DatasetError>
+    where
+        R: IntoIterator<Item = C>,
+        C: AsRef<[String]>,
+    {
+        crate::dataset_reader::read_cells(names, rows)
+    }
+
+    /// Builds a dataset from records: the identity columns, HR and targets,
     /// all 60 timing columns, then the other columns the records use, sorted by name.
     pub fn from_records(records: &[SubjectRecord]) -> Result<Dataset, DatasetError> {
         let mut problems = Vec::new();
@@ -250,33 +260,18 @@ impl Dataset {
 
     /// The CSV layout, in this dataset's column order; an empty cell for a missing value.
     pub fn to_csv(&self) -> String {
-        let mut out = String::new();
-        let header: Vec<&str> = IDENTITY_COLUMNS
+        let header = IDENTITY_COLUMNS
             .iter()
             .copied()
             .chain(self.columns.iter().map(String::as_str))
-            .chain(self.provenance.keys().map(String::as_str))
-            .collect();
-        out.push_str(&header.join(","));
-        out.push('\n');
-        for row in 0..self.rows() {
-            out.push_str(&quote_if_needed(&self.subjects[row]));
-            out.push(',');
-            out.push_str(self.splits[row].label());
-            out.push_str(if self.accepted[row] { ",true" } else { ",false" });
-            for column in &self.values {
-                out.push(',');
-                if let Some(value) = column[row] {
-                    out.push_str(&value.to_string());
-                }
-            }
-            for value in self.provenance.values() {
-                out.push(',');
-                out.push_str(&quote_if_needed(value));
-            }
-            out.push('\n');
-        }
-        out
+            .chain(self.provenance.keys().map(String::as_str));
+        let rows = (0..self.rows()).map(|row| {
+            [self.subjects[row].clone(), self.splits[row].label().to_string(), self.accepted[row].to_string()]
+                .into_iter()
+                .chain(self.values.iter().map(move |column| crate::csv_text::number(column[row])))
+                .chain(self.provenance.values().cloned())
+        });
+        crate::csv_text::to_string(header, rows)
     }
 
     pub fn rows(&self) -> usize {
@@ -309,13 +304,5 @@ impl Dataset {
     /// against a different dataset.
     pub fn fingerprint(&self) -> String {
         format!("{:016x}", crate::seeds::fnv1a(self.to_csv().as_bytes()))
-    }
-}
-
-fn quote_if_needed(field: &str) -> String {
-    if field.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", field.replace('"', "\"\""))
-    } else {
-        field.to_string()
     }
 }

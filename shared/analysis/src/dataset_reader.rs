@@ -5,14 +5,14 @@ use std::collections::BTreeMap;
 
 use crate::dataset::{Dataset, Split, IDENTITY_COLUMNS, MEASURE_COLUMNS, PROVENANCE_COLUMNS};
 use crate::dataset_problems::{DatasetError, DatasetProblem};
-use crate::grid::{pair_column_stem, timing_columns, DIFFERENCES};
+use ppg_sensors::{timing_columns, PAIRS};
 
 /// A column of the first layout under its current name: `LCA-Fem_ptt_ff_ms` → `LCA_Fem_ptt_ff_ms`.
 fn current_name(name: &str) -> String {
-    for pair in DIFFERENCES {
-        if let Some(rest) = name.strip_prefix(pair) {
+    for pair in &PAIRS {
+        if let Some(rest) = name.strip_prefix(pair.name) {
             if rest.starts_with("_ptt_") {
-                return format!("{}{rest}", pair_column_stem(pair));
+                return format!("{}{rest}", pair.column_stem());
             }
         }
     }
@@ -133,7 +133,6 @@ fn parse_accepted(text: &str, line: usize, problems: &mut Vec<DatasetProblem>) -
 
 /// Reads the layout of [`Dataset::from_csv`].
 pub(crate) fn read_dataset(text: &str) -> Result<Dataset, DatasetError> {
-    let mut problems = Vec::new();
     let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(text.as_bytes());
     let mut records = reader.records();
     let names = match records.next() {
@@ -144,73 +143,125 @@ pub(crate) fn read_dataset(text: &str) -> Result<Dataset, DatasetError> {
         }
         None => Vec::new(),
     };
+    let mut problems = Vec::new();
     let Some(header) = read_header(names, &mut problems) else { return Err(DatasetError { problems }) };
-    let mut subjects = Vec::new();
-    let mut splits = Vec::new();
-    let mut accepted = Vec::new();
-    let mut lines = Vec::new();
-    let mut values: Vec<Vec<Option<f64>>> = vec![Vec::new(); header.numeric.len()];
-    // Each provenance column's distinct non-empty values, in the order met.
-    let mut provenance: Vec<Vec<String>> = vec![Vec::new(); header.provenance.len()];
+    let mut lowering = Lowering::new(header, problems);
     for record in records {
-        let record = match record {
-            Ok(record) => record,
+        match record {
+            Ok(record) => {
+                let line = record.position().map_or(0, |p| p.line() as usize);
+                let cells: Vec<&str> = record.iter().collect();
+                lowering.row(line, &cells);
+            }
             Err(error) => {
                 let line = error.position().map_or(0, |p| p.line() as usize);
-                problems.push(DatasetProblem::Syntax { line, message: error.to_string() });
-                continue;
+                lowering.problems.push(DatasetProblem::Syntax { line, message: error.to_string() });
             }
-        };
-        let line = record.position().map_or(0, |p| p.line() as usize);
-        if record.len() == 1 && record.get(0).is_some_and(|f| f.trim().is_empty()) {
-            continue;
+        }
+    }
+    lowering.finish()
+}
+
+/// Reads the layout from its header and rows of cells (a table in memory, as the export builds
+/// it): the checks of [`read_dataset`], each problem at the line the row would have in CSV.
+pub(crate) fn read_cells<R, C>(names: Vec<String>, rows: R) -> Result<Dataset, DatasetError>
+where
+    R: IntoIterator<Item = C>,
+    C: AsRef<[String]>,
+{
+    let mut problems = Vec::new();
+    let Some(header) = read_header(names, &mut problems) else { return Err(DatasetError { problems }) };
+    let mut lowering = Lowering::new(header, problems);
+    for (row, cells) in rows.into_iter().enumerate() {
+        let cells: Vec<&str> = cells.as_ref().iter().map(String::as_str).collect();
+        lowering.row(row + 2, &cells);
+    }
+    lowering.finish()
+}
+
+/// The dataset being read, row by row, with every problem met so far.
+struct Lowering {
+    header: Header,
+    problems: Vec<DatasetProblem>,
+    subjects: Vec<String>,
+    splits: Vec<Split>,
+    accepted: Vec<bool>,
+    lines: Vec<usize>,
+    values: Vec<Vec<Option<f64>>>,
+    /// Each provenance column's distinct non-empty values, in the order met.
+    provenance: Vec<Vec<String>>,
+}
+
+impl Lowering {
+    fn new(header: Header, problems: Vec<DatasetProblem>) -> Lowering {
+        Lowering {
+            values: vec![Vec::new(); header.numeric.len()],
+            provenance: vec![Vec::new(); header.provenance.len()],
+            header,
+            problems,
+            subjects: Vec::new(),
+            splits: Vec::new(),
+            accepted: Vec::new(),
+            lines: Vec::new(),
+        }
+    }
+
+    /// One row of cells, at its line of the file.
+    fn row(&mut self, line: usize, record: &[&str]) {
+        let (header, problems) = (&self.header, &mut self.problems);
+        if record.len() == 1 && record[0].trim().is_empty() {
+            return;
         }
         if record.len() != header.names.len() {
             problems.push(DatasetProblem::FieldCount { line, expected: header.names.len(), found: record.len() });
-            continue;
+            return;
         }
         let subject = record[header.subject].trim();
         if subject.is_empty() {
             problems.push(DatasetProblem::Empty { line, column: "subject".into() });
         }
-        subjects.push(subject.to_string());
-        lines.push(line);
-        splits.push(parse_split(&record[header.split], line, &mut problems));
-        accepted.push(parse_accepted(&record[header.accepted], line, &mut problems));
+        self.subjects.push(subject.to_string());
+        self.lines.push(line);
+        self.splits.push(parse_split(record[header.split], line, problems));
+        self.accepted.push(parse_accepted(record[header.accepted], line, problems));
         for (slot, &field) in header.numeric.iter().enumerate() {
             let name = &header.names[field];
             let value = if is_flag_column(name) {
-                parse_flag(&record[field], line, name, &mut problems)
+                parse_flag(record[field], line, name, problems)
             } else {
-                parse_number(&record[field], line, name, &mut problems)
+                parse_number(record[field], line, name, problems)
             };
-            values[slot].push(value);
+            self.values[slot].push(value);
         }
-        for (seen, (_, field)) in provenance.iter_mut().zip(&header.provenance) {
+        for (seen, (_, field)) in self.provenance.iter_mut().zip(&header.provenance) {
             let value = record[*field].trim();
             if !value.is_empty() && !seen.iter().any(|v| v == value) {
                 seen.push(value.to_string());
             }
         }
     }
-    if subjects.is_empty() && problems.is_empty() {
-        problems.push(DatasetProblem::NoRows);
-    }
-    let mut stated = BTreeMap::new();
-    for (mut seen, (column, _)) in provenance.into_iter().zip(header.provenance) {
-        if seen.len() > 1 {
-            seen.truncate(4);
-            problems.push(DatasetProblem::MixedProvenance { column, values: seen });
-        } else {
-            stated.insert(column, seen.pop().unwrap_or_default());
+
+    fn finish(self) -> Result<Dataset, DatasetError> {
+        let Lowering { header, mut problems, subjects, splits, accepted, lines, values, provenance } = self;
+        if subjects.is_empty() && problems.is_empty() {
+            problems.push(DatasetProblem::NoRows);
         }
-    }
-    let columns = header.numeric.iter().map(|&i| header.names[i].clone()).collect();
-    let dataset = Dataset::assemble(subjects, splits, accepted, columns, values).with_provenance(stated);
-    problems.extend(dataset.duplicate_subject_problems(|row| lines[row]));
-    if problems.is_empty() {
-        Ok(dataset)
-    } else {
-        Err(DatasetError { problems })
+        let mut stated = BTreeMap::new();
+        for (mut seen, (column, _)) in provenance.into_iter().zip(header.provenance) {
+            if seen.len() > 1 {
+                seen.truncate(4);
+                problems.push(DatasetProblem::MixedProvenance { column, values: seen });
+            } else {
+                stated.insert(column, seen.pop().unwrap_or_default());
+            }
+        }
+        let columns = header.numeric.iter().map(|&i| header.names[i].clone()).collect();
+        let dataset = Dataset::assemble(subjects, splits, accepted, columns, values).with_provenance(stated);
+        problems.extend(dataset.duplicate_subject_problems(|row| lines[row]));
+        if problems.is_empty() {
+            Ok(dataset)
+        } else {
+            Err(DatasetError { problems })
+        }
     }
 }

@@ -12,6 +12,8 @@
 
 use std::fmt;
 
+use ppg_sensors::{Feature, Origin, SENSOR_KEYS};
+
 /// One input of a regressor, in the order the paper names them (`ff`, `p`, `D`, `DAT`, `HR`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Input {
@@ -36,13 +38,13 @@ impl Input {
         }
     }
 
-    /// The fiducial's part of a timing column name (`LCA_ptt_<this>_ms`); HR has none.
-    fn column_suffix(self) -> Option<&'static str> {
+    /// The timed feature of the pulse the input is; HR is none.
+    fn feature(self) -> Option<Feature> {
         match self {
-            Input::Foot => Some("ff"),
-            Input::Peak => Some("p"),
-            Input::SteepestRise => Some("d"),
-            Input::DicroticNotch => Some("dat"),
+            Input::Foot => Some(Feature::Foot),
+            Input::Peak => Some(Feature::Peak),
+            Input::SteepestRise => Some(Feature::SteepestRise),
+            Input::DicroticNotch => Some(Feature::DicroticNotch),
             Input::HeartRate => None,
         }
     }
@@ -201,12 +203,6 @@ impl Target {
     }
 }
 
-/// The PPG sensor sites (the paper's Table 1, plus the left femoral).
-pub const SITES: [&str; 6] = ["LCA", "RCA", "LRad", "RRad", "RFem", "LFem"];
-
-/// Two-sensor differences: the paper's LCA−Fem (right femoral), LCA−RCA and LRad−RRad.
-pub const DIFFERENCES: [&str; 3] = ["LCA-Fem", "LCA-RCA", "LRad-RRad"];
-
 /// How a setup times the pulse.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Setup {
@@ -230,11 +226,14 @@ impl Setup {
 
     /// The dataset column of an input in this setup.
     pub fn column(&self, input: Input) -> String {
-        let Some(suffix) = input.column_suffix() else { return "hr_bpm".to_string() };
+        let Some(feature) = input.feature() else { return "hr_bpm".to_string() };
         match self {
-            Setup::TransitTime { site } => format!("{site}_ptt_{suffix}_ms"),
-            Setup::ArrivalTime { site } => format!("{site}_pat_{suffix}_ms"),
-            Setup::Difference { pair } => format!("{}_ptt_{suffix}_ms", pair_column_stem(pair)),
+            Setup::TransitTime { site } => ppg_sensors::site_column(site, Origin::ValveOpening, feature),
+            Setup::ArrivalTime { site } => ppg_sensors::site_column(site, Origin::RWave, feature),
+            Setup::Difference { pair } => match ppg_sensors::pair(pair) {
+                Some(pair) => ppg_sensors::pair_column(pair, feature),
+                None => format!("{pair}_ptt_{}_ms", feature.suffix()),
+            },
         }
     }
 
@@ -272,31 +271,8 @@ pub fn all_setups() -> Vec<Setup> {
     let mut setups = paper_setups();
     setups.push(Setup::TransitTime { site: "RRad" });
     setups.push(Setup::TransitTime { site: "LFem" });
-    setups.extend(SITES.iter().filter(|&&site| site != "LCA").map(|&site| Setup::ArrivalTime { site }));
+    setups.extend(SENSOR_KEYS.iter().filter(|&&site| site != "LCA").map(|&site| Setup::ArrivalTime { site }));
     setups
-}
-
-/// Every timing column a dataset may hold: PTT and PAT of each fiducial at each site, then the
-/// differences (the export's column order).
-/// The columns' stem of a pair: `LCA-Fem` → `LCA_Fem` (a name pandas, R and SQL take as it is;
-/// the setup keeps the paper's `PTT_LCA-Fem`). Datasets of the first layout, with `LCA-Fem_…`
-/// columns, are read under these names.
-pub fn pair_column_stem(pair: &str) -> String {
-    pair.replace('-', "_")
-}
-
-pub fn timing_columns() -> Vec<String> {
-    let fiducials = [Input::Foot, Input::Peak, Input::SteepestRise, Input::DicroticNotch];
-    let mut columns = Vec::new();
-    for site in SITES {
-        for setup in [Setup::TransitTime { site }, Setup::ArrivalTime { site }] {
-            columns.extend(fiducials.iter().map(|&input| setup.column(input)));
-        }
-    }
-    for pair in DIFFERENCES {
-        columns.extend(fiducials.iter().map(|&input| Setup::Difference { pair }.column(input)));
-    }
-    columns
 }
 
 /// One regressor of the grid: a setup, an input combination and a target.
@@ -358,7 +334,7 @@ mod tests {
         assert_eq!(all_setups().len(), 15);
         assert_eq!(grid(&paper_setups()).len(), 736, "the paper's ≈ 740 point-estimate fits");
         assert_eq!(grid_with(&paper_setups(), Combinations::All).len(), 8 * 28 * 4);
-        assert_eq!(timing_columns().len(), 60);
+        assert_eq!(ppg_sensors::timing_columns().len(), 60);
     }
 
     #[test]

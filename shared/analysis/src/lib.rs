@@ -16,6 +16,7 @@
 //! No file, network, clock or environment access: the coordinator reads and writes the files;
 //! this crate takes text and returns text and bytes. Randomness is keyed ([`seeds`]).
 
+pub mod csv_text;
 pub mod dataset;
 mod dataset_problems;
 mod dataset_reader;

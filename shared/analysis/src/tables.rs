@@ -35,20 +35,18 @@ pub fn column_highlights(values: &[Option<f64>], sizes: &[usize]) -> Vec<Highlig
 
 /// `tables.csv`: `setup,inputs,target,r,ci_lo,ci_hi`; empty cells where a value is missing.
 pub fn tables_csv(summaries: &[ModelSummary]) -> String {
-    let mut out = String::from("setup,inputs,target,r,ci_lo,ci_hi\n");
-    let number = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
-    for s in summaries {
-        out.push_str(&format!(
-            "{},{},{},{},{},{}\n",
+    use crate::csv_text::number;
+    let rows = summaries.iter().map(|s| {
+        [
             s.key.setup.name(),
-            s.key.inputs,
-            s.key.target.label(),
+            s.key.inputs.to_string(),
+            s.key.target.label().to_string(),
             number(s.r),
             number(s.interval.map(|i| i.low)),
             number(s.interval.map(|i| i.high)),
-        ));
-    }
-    out
+        ]
+    });
+    crate::csv_text::to_string(["setup", "inputs", "target", "r", "ci_lo", "ci_hi"], rows)
 }
 
 /// One setup's table: its rows (combinations in grid order) × the four targets.

@@ -62,6 +62,26 @@ fn every_kind_of_problem_is_reported_with_its_line_and_column() {
     assert!(message.contains("header: required column `sbp_mmhg` is missing"), "{message}");
 }
 
+/// A simple CSV (no quotes) as its header and rows of cells.
+fn cells_of(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut lines = text.lines().map(|line| line.split(',').map(str::to_string).collect::<Vec<_>>());
+    (lines.next().unwrap(), lines.collect())
+}
+
+#[test]
+fn a_table_of_cells_reads_as_its_csv_does_with_the_same_problems() {
+    let text =
+        format!("{HEADER}\n7,train,true,72.5,6.1,78,121,70.2,61.25,,0.12\n8,test,false,80,7.0,81,130,65,,-12.5,\n");
+    let (names, rows) = cells_of(&text);
+    assert_eq!(Dataset::from_cells(names, rows).unwrap(), Dataset::from_csv(&text).unwrap());
+    let bad = "subject,split,accepted,hr_bpm,apwv_m_s,dbp_mmhg,sbp_mmhg,sv_ml\n\
+               1,train,true,70,6,80,120,70\n\
+               2,validation,true,abc,6,80,120,70\n\
+               1,train,true,70,6,80,120\n";
+    let (names, rows) = cells_of(bad);
+    assert_eq!(Dataset::from_cells(names, rows).unwrap_err(), Dataset::from_csv(bad).unwrap_err());
+}
+
 #[test]
 fn empty_subjects_no_rows_and_an_empty_text_are_refused() {
     let header_only = "subject,split,accepted,hr_bpm,apwv_m_s,dbp_mmhg,sbp_mmhg,sv_ml\n";

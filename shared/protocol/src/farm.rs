@@ -18,8 +18,7 @@ use serde::{Deserialize, Serialize};
 pub use fit::{FitOutput, FitResult, FitSettings, FitSpec, FIT_DISCRETIZATION};
 pub use result::{
     Acceptance, AcceptanceReason, BrachialProbe, Differences, JobResult, NoopResult, Provenance, SimulateResult,
-    SiteTimings, SiteWaveform, Targets, Timing, ValidationProblem, Waveforms, DIFFERENCE_NAMES, MAX_SAMPLES, MAX_SITES,
-    MIN_SAMPLES, SENSOR_SITES,
+    SiteTimings, SiteWaveform, Targets, Timing, ValidationProblem, Waveforms, MAX_SAMPLES, MAX_SITES, MIN_SAMPLES,
 };
 pub use study::{Discretization, PopulationOverride, StudyFile, StudyFileError};
 pub use views::{

@@ -16,6 +16,7 @@
 //!   pressures at every position of [`BRACHIAL_PROBE_POSITIONS`], so the effect of the choice on
 //!   the acceptance counts can be measured (`coordinator calibrate`).
 
+use serde::{Deserialize, Serialize};
 use simulate::BeatRecord;
 
 use crate::haemodynamics::{SummaryError, MMHG};
@@ -27,8 +28,10 @@ pub const BRACHIAL_PROBE_POSITIONS: [(f64, &str); 3] = [(0.25, "_proximal"), (0.
 /// The position whose pressures the criteria read.
 pub const BRACHIAL_PROBE_POSITION: f64 = 0.5;
 
-/// Brachial pressures at one probe position of both arms, mmHg.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Brachial pressures at one probe position of both arms, mmHg (also the database row's and the
+/// wire format's).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BrachialProbe {
     pub position: f64,
     pub left_sbp_mmhg: f64,
@@ -37,8 +40,9 @@ pub struct BrachialProbe {
     pub right_dbp_mmhg: f64,
 }
 
-/// The four quantities the paper predicts.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The four quantities the paper predicts (also the database row's and the wire format's).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Targets {
     pub apwv_m_s: f64,
     pub dbp_mmhg: f64,
@@ -101,9 +105,9 @@ impl std::fmt::Display for Rejection {
     }
 }
 
-/// The acceptance verdict.
+/// The acceptance verdict ([`crate::row::Acceptance`] is its record in the database row).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Acceptance {
+pub struct Verdict {
     pub accepted: bool,
     pub reasons: Vec<Rejection>,
     pub reflection_coefficient: f64,
@@ -170,7 +174,7 @@ pub fn targets(beat: &BeatRecord) -> Result<Targets, SummaryError> {
 }
 
 /// The acceptance filters of the final beat; `density` is blood's, kg/m³.
-pub fn acceptance(beat: &BeatRecord, density: f64) -> Result<Acceptance, SummaryError> {
+pub fn acceptance(beat: &BeatRecord, density: f64) -> Result<Verdict, SummaryError> {
     let mut brachial_probes = Vec::with_capacity(BRACHIAL_PROBE_POSITIONS.len());
     for (position, suffix) in BRACHIAL_PROBE_POSITIONS {
         let (left_sbp_mmhg, left_dbp_mmhg) =
@@ -200,5 +204,5 @@ pub fn acceptance(beat: &BeatRecord, density: f64) -> Result<Acceptance, Summary
         (admittance("distal_abdominal_aorta")?, admittance("left_common_iliac")?, admittance("right_common_iliac")?);
     let reflection_coefficient = (abdominal - left - right) / (abdominal + left + right);
     reasons.extend(reflection_rejection(reflection_coefficient));
-    Ok(Acceptance { accepted: reasons.is_empty(), reasons, reflection_coefficient, brachial_probes })
+    Ok(Verdict { accepted: reasons.is_empty(), reasons, reflection_coefficient, brachial_probes })
 }

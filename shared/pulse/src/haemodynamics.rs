@@ -48,35 +48,66 @@ pub struct Summary {
     pub steps: u64,
 }
 
+/// The summary's keys ([`Summary::entries`]): the names summary.json and the stored results
+/// carry, for whoever reads one of them back.
+pub mod keys {
+    pub const HR_BPM: &str = "hr_bpm";
+    pub const SV_ML: &str = "sv_ml";
+    pub const CO_L_MIN: &str = "co_l_min";
+    pub const AORTIC_SBP_MMHG: &str = "aortic_sbp_mmhg";
+    pub const AORTIC_DBP_MMHG: &str = "aortic_dbp_mmhg";
+    pub const AORTIC_MBP_MMHG: &str = "aortic_mbp_mmhg";
+    pub const BRACHIAL_LEFT_SBP_MMHG: &str = "brachial_left_sbp_mmhg";
+    pub const BRACHIAL_LEFT_DBP_MMHG: &str = "brachial_left_dbp_mmhg";
+    pub const BRACHIAL_RIGHT_SBP_MMHG: &str = "brachial_right_sbp_mmhg";
+    pub const BRACHIAL_RIGHT_DBP_MMHG: &str = "brachial_right_dbp_mmhg";
+    pub const APWV_M_S: &str = "apwv_m_s";
+    pub const LVEDP_MMHG: &str = "lvedp_mmhg";
+    pub const RA_MEAN_MMHG: &str = "ra_mean_mmhg";
+    pub const PA_SBP_MMHG: &str = "pa_sbp_mmhg";
+    pub const PA_DBP_MMHG: &str = "pa_dbp_mmhg";
+    pub const PEP_MS: &str = "pep_ms";
+    pub const LVET_MS: &str = "lvet_ms";
+    pub const PEAK_AORTIC_FLOW_ML_S: &str = "peak_aortic_flow_ml_s";
+    pub const TIME_TO_PEAK_FLOW_MS: &str = "time_to_peak_flow_ms";
+    pub const REGURGITANT_VOLUME_ML: &str = "regurgitant_volume_ml";
+    pub const CORONARY_FLOW_FRACTION: &str = "coronary_flow_fraction";
+    pub const BLOOD_VOLUME_DRIFT_REL: &str = "blood_volume_drift_rel";
+    pub const PERIODICITY_REL: &str = "periodicity_rel";
+    pub const AORTIC_FLOW_RMS_REL: &str = "aortic_flow_rms_rel";
+    pub const STEPS: &str = "steps";
+}
+
 impl Summary {
     /// (key, value) pairs in a fixed order, for writing.
     pub fn entries(&self) -> Vec<(&'static str, f64)> {
+        use keys::*;
         vec![
-            ("hr_bpm", self.hr_bpm),
-            ("sv_ml", self.sv_ml),
-            ("co_l_min", self.co_l_min),
-            ("aortic_sbp_mmhg", self.aortic_sbp_mmhg),
-            ("aortic_dbp_mmhg", self.aortic_dbp_mmhg),
-            ("aortic_mbp_mmhg", self.aortic_mbp_mmhg),
-            ("brachial_left_sbp_mmhg", self.brachial_left_sbp_mmhg),
-            ("brachial_left_dbp_mmhg", self.brachial_left_dbp_mmhg),
-            ("brachial_right_sbp_mmhg", self.brachial_right_sbp_mmhg),
-            ("brachial_right_dbp_mmhg", self.brachial_right_dbp_mmhg),
-            ("apwv_m_s", self.apwv_m_s),
-            ("lvedp_mmhg", self.lvedp_mmhg),
-            ("ra_mean_mmhg", self.ra_mean_mmhg),
-            ("pa_sbp_mmhg", self.pa_sbp_mmhg),
-            ("pa_dbp_mmhg", self.pa_dbp_mmhg),
-            ("pep_ms", self.pep_ms),
-            ("lvet_ms", self.lvet_ms),
-            ("peak_aortic_flow_ml_s", self.peak_aortic_flow_ml_s),
-            ("time_to_peak_flow_ms", self.time_to_peak_flow_ms),
-            ("regurgitant_volume_ml", self.regurgitant_volume_ml),
-            ("coronary_flow_fraction", self.coronary_flow_fraction),
-            ("blood_volume_drift_rel", self.blood_volume_drift_rel),
-            ("periodicity_rel", self.periodicity_rel),
-            ("aortic_flow_rms_rel", self.aortic_flow_rms_rel),
-            ("steps", self.steps as f64),
+            (HR_BPM, self.hr_bpm),
+            (SV_ML, self.sv_ml),
+            (CO_L_MIN, self.co_l_min),
+            (AORTIC_SBP_MMHG, self.aortic_sbp_mmhg),
+            (AORTIC_DBP_MMHG, self.aortic_dbp_mmhg),
+            (AORTIC_MBP_MMHG, self.aortic_mbp_mmhg),
+            (BRACHIAL_LEFT_SBP_MMHG, self.brachial_left_sbp_mmhg),
+            (BRACHIAL_LEFT_DBP_MMHG, self.brachial_left_dbp_mmhg),
+            (BRACHIAL_RIGHT_SBP_MMHG, self.brachial_right_sbp_mmhg),
+            (BRACHIAL_RIGHT_DBP_MMHG, self.brachial_right_dbp_mmhg),
+            (APWV_M_S, self.apwv_m_s),
+            (LVEDP_MMHG, self.lvedp_mmhg),
+            (RA_MEAN_MMHG, self.ra_mean_mmhg),
+            (PA_SBP_MMHG, self.pa_sbp_mmhg),
+            (PA_DBP_MMHG, self.pa_dbp_mmhg),
+            (PEP_MS, self.pep_ms),
+            (LVET_MS, self.lvet_ms),
+            (PEAK_AORTIC_FLOW_ML_S, self.peak_aortic_flow_ml_s),
+            (TIME_TO_PEAK_FLOW_MS, self.time_to_peak_flow_ms),
+            (REGURGITANT_VOLUME_ML, self.regurgitant_volume_ml),
+            (CORONARY_FLOW_FRACTION, self.coronary_flow_fraction),
+            (BLOOD_VOLUME_DRIFT_REL, self.blood_volume_drift_rel),
+            (PERIODICITY_REL, self.periodicity_rel),
+            (AORTIC_FLOW_RMS_REL, self.aortic_flow_rms_rel),
+            (STEPS, self.steps as f64),
         ]
     }
 }

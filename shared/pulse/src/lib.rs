@@ -12,6 +12,8 @@
 //! [`fiducials::beat_timings`] turns them into PTT/PAT against the aortic-valve opening.
 //! [`acceptance::targets`] reads the paper's four targets (aPWV, DBP, SBP, SV) and
 //! [`acceptance::acceptance`] applies its filters, recording every criterion that fails.
+//! [`row::database_row`] puts it all together as the subject's database row (the types the wire
+//! format and summary.json carry), at the sensors of `ppg_sensors`.
 //!
 //! No I/O.
 
@@ -20,3 +22,4 @@ pub mod fiducials;
 pub mod haemodynamics;
 mod local_fit;
 pub mod ppg;
+pub mod row;

@@ -10,13 +10,20 @@ pub struct Site {
     pub position: f64,
 }
 
-/// The sites every run records. Positions of the carotid, radial and femoral sites are the
-/// paper's PPG sensor positions (Table 1): LCA 0.65 L, RCA 0.6 L, radials 0.9 L, femorals 0.5 L.
+impl Site {
+    /// The recording site of a PPG sensor.
+    pub const fn sensor(sensor: ppg_sensors::Sensor) -> Site {
+        Site { name: sensor.recorded_site, segment: sensor.segment, position: sensor.position }
+    }
+}
+
+/// The sites every run records; the carotid, radial and femoral ones are the paper's PPG
+/// sensors (`ppg_sensors::SENSORS`, its Table 1).
 pub const SITES: &[Site] = &[
     Site { name: "aortic_root", segment: "aortic_root", position: 0.0 },
     Site { name: "aortic_arch", segment: "aortic_arch_1", position: 0.5 },
-    Site { name: "left_carotid", segment: "left_common_carotid", position: 0.65 },
-    Site { name: "right_carotid", segment: "right_common_carotid", position: 0.6 },
+    Site::sensor(ppg_sensors::LEFT_CAROTID),
+    Site::sensor(ppg_sensors::RIGHT_CAROTID),
     Site { name: "left_brachial", segment: "left_brachial", position: 0.5 },
     Site { name: "right_brachial", segment: "right_brachial", position: 0.5 },
     // The acceptance filter's other brachial probe positions (`pulse::acceptance`).
@@ -24,10 +31,10 @@ pub const SITES: &[Site] = &[
     Site { name: "right_brachial_proximal", segment: "right_brachial", position: 0.25 },
     Site { name: "left_brachial_distal", segment: "left_brachial", position: 0.75 },
     Site { name: "right_brachial_distal", segment: "right_brachial", position: 0.75 },
-    Site { name: "left_radial", segment: "left_radial", position: 0.9 },
-    Site { name: "right_radial", segment: "right_radial", position: 0.9 },
-    Site { name: "left_femoral", segment: "left_femoral", position: 0.5 },
-    Site { name: "right_femoral", segment: "right_femoral", position: 0.5 },
+    Site::sensor(ppg_sensors::LEFT_RADIAL),
+    Site::sensor(ppg_sensors::RIGHT_RADIAL),
+    Site::sensor(ppg_sensors::LEFT_FEMORAL),
+    Site::sensor(ppg_sensors::RIGHT_FEMORAL),
     Site { name: "main_pulmonary_artery", segment: "main_pulmonary_artery", position: 0.0 },
     Site { name: "left_main_coronary", segment: "left_main_coronary", position: 0.0 },
     Site { name: "right_coronary", segment: "right_coronary", position: 0.0 },

@@ -1,4 +1,4 @@
-//! The compute pool: a fixed set of OS threads, one per slot, that run the simulations.
+//! The compute pool: a rayon thread pool of one thread per slot that runs the simulations.
 //!
 //! Simulations are minutes of pure CPU; they must never run on the async runtime's threads (the
 //! heartbeats would stall and the leases expire) nor on tokio's blocking pool (unbounded: it
@@ -13,9 +13,7 @@
 
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{channel, Receiver, Sender};
-use std::sync::{Arc, Mutex};
-use std::thread;
+use std::sync::Arc;
 
 use tokio::sync::oneshot;
 
@@ -52,24 +50,18 @@ pub enum TaskEnd<T> {
     Panicked(String),
 }
 
-type Task = Box<dyn FnOnce() + Send>;
-
 pub struct ComputePool {
-    sender: Mutex<Sender<Task>>,
+    pool: rayon::ThreadPool,
 }
 
 impl ComputePool {
     pub fn new(threads: usize) -> ComputePool {
-        let (sender, receiver) = channel::<Task>();
-        let receiver = Arc::new(Mutex::new(receiver));
-        for index in 0..threads.max(1) {
-            let receiver = Arc::clone(&receiver);
-            thread::Builder::new()
-                .name(format!("compute-{index}"))
-                .spawn(move || run_tasks(&receiver))
-                .expect("the operating system starts a compute thread");
-        }
-        ComputePool { sender: Mutex::new(sender) }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .thread_name(|index| format!("compute-{index}"))
+            .build()
+            .expect("the operating system starts the compute threads");
+        ComputePool { pool }
     }
 
     /// Queues `work`; the receiver gets how it ended.
@@ -78,7 +70,7 @@ impl ComputePool {
         work: impl FnOnce() -> T + Send + 'static,
     ) -> oneshot::Receiver<TaskEnd<T>> {
         let (reply, answer) = oneshot::channel();
-        let task: Task = Box::new(move || {
+        self.pool.spawn(move || {
             let end = match catch_unwind(AssertUnwindSafe(work)) {
                 Ok(value) => TaskEnd::Finished(value),
                 Err(payload) if payload.is::<Cancelled>() => TaskEnd::Cancelled,
@@ -87,19 +79,7 @@ impl ComputePool {
             // The job task may have given up waiting (the worker is exiting): nothing to tell.
             let _ = reply.send(end);
         });
-        let sender = self.sender.lock().unwrap_or_else(|p| p.into_inner());
-        sender.send(task).expect("the compute threads live as long as the pool");
         answer
-    }
-}
-
-fn run_tasks(receiver: &Mutex<Receiver<Task>>) {
-    loop {
-        let next = receiver.lock().unwrap_or_else(|p| p.into_inner()).recv();
-        match next {
-            Ok(task) => task(),
-            Err(_) => return,
-        }
     }
 }
 
@@ -116,6 +96,7 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::thread;
     use std::time::{Duration, Instant};
 
     fn wait<T>(answer: oneshot::Receiver<TaskEnd<T>>) -> TaskEnd<T> {

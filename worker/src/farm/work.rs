@@ -106,7 +106,7 @@ pub fn simulate_result(
 ) -> Result<SimulateResult, String> {
     let summary = pulse::haemodynamics::summarise(run).map_err(|e| format!("cannot summarise the run: {e}"))?;
     let tables = anatomy::Tables::shared().map_err(|e| format!("the network tables: {e}"))?;
-    let row = crate::database_row::database_row(run, subject, tables)?;
+    let row = pulse::row::database_row(run, subject, tables)?;
     let result = SimulateResult {
         provenance,
         hr_bpm: summary.hr_bpm,
@@ -116,7 +116,7 @@ pub fn simulate_result(
         targets: row.targets,
         acceptance: row.acceptance,
         path_length_cm: row.path_length_cm,
-        waveforms: stored_waveforms(run, settings.sample_interval_s),
+        waveforms: Some(stored_waveforms(run, settings.sample_interval_s)),
     };
     let problems = JobResult::Simulate(result.clone()).validate();
     if !problems.is_empty() {
@@ -261,7 +261,7 @@ mod tests {
         };
         let result = simulate_result(&run, &subject, &settings, provenance).unwrap();
         let tables = anatomy::Tables::load().unwrap();
-        let row = crate::database_row::database_row(&run, &subject, &tables).unwrap().to_json();
+        let row = serde_json::to_value(pulse::row::database_row(&run, &subject, &tables).unwrap()).unwrap();
         let wire = serde_json::to_value(&result).unwrap();
         for key in ["timings", "differences", "targets", "acceptance", "path_length_cm"] {
             assert_eq!(wire[key], row[key], "{key}: the farm and summary.json disagree");
@@ -269,7 +269,7 @@ mod tests {
         assert_eq!(result.hr_bpm.round(), 75.0);
         assert_eq!(result.summary["hr_bpm"], result.hr_bpm);
         assert_eq!(result.timings.len(), 6);
-        let waveforms = &result.waveforms;
+        let waveforms = result.waveforms.as_ref().expect("a posted result carries its waveforms");
         assert_eq!(waveforms.sample_interval_s, 1e-3);
         assert_eq!(waveforms.samples, 800, "0.8 s at 1 ms");
         assert_eq!(waveforms.sites.len(), simulate::SITES.len());

@@ -23,7 +23,6 @@ pub const TEST_SIMULATED: usize = 1792;
 pub const TEST_ACCEPTED: usize = 930;
 
 /// The fiducials in the layout's order and their column suffixes.
-const FIDUCIALS: [&str; 4] = ["ff", "p", "d", "dat"];
 
 /// Uniforms and normals from xoshiro256**.
 struct Draws(Xoshiro256StarStar);
@@ -78,10 +77,6 @@ const fn path(site: &'static str, aorta_m: f64, branch_m: f64, branch: Branch, p
     Path { site, aorta_m, branch_m, branch, peak_extra_ms: peak, notch_extra_ms: notch }
 }
 
-/// The two sites of each difference, as `analysis::grid::DIFFERENCES` names them.
-const DIFFERENCE_SITES: [(&str, &str, &str); 3] =
-    [("LCA-Fem", "LCA", "RFem"), ("LCA-RCA", "LCA", "RCA"), ("LRad-RRad", "LRad", "RRad")];
-
 /// One subject's values in the layout's column order (see [`header`]); `None` is an empty cell.
 fn subject_values(draws: &mut Draws, accepted: bool) -> Vec<Option<f64>> {
     let hr = 55.0 + 45.0 * draws.uniform();
@@ -122,8 +117,8 @@ fn subject_values(draws: &mut Draws, accepted: bool) -> Vec<Option<f64>> {
         values.extend(ptt.iter().enumerate().map(|(k, &t)| notch_or_empty(k, t)));
         values.extend(ptt.iter().enumerate().map(|(k, &t)| notch_or_empty(k, t + pep_ms)));
     }
-    for (_, first, second) in DIFFERENCE_SITES {
-        let (a, b) = (at(first), at(second));
+    for pair in &ppg_sensors::PAIRS {
+        let (a, b) = (at(pair.first), at(pair.second));
         values.extend((0..4).map(|k| notch_or_empty(k, b[k] - a[k])));
     }
     values
@@ -136,15 +131,8 @@ fn header() -> Vec<String> {
             .iter()
             .map(|s| s.to_string())
             .collect();
-    for path in &PATHS {
-        for kind in ["ptt", "pat"] {
-            names.extend(FIDUCIALS.iter().map(|f| format!("{}_{kind}_{f}_ms", path.site)));
-        }
-    }
-    for (pair, _, _) in DIFFERENCE_SITES {
-        let stem = analysis::grid::pair_column_stem(pair);
-        names.extend(FIDUCIALS.iter().map(|f| format!("{stem}_ptt_{f}_ms")));
-    }
+    // The sensors of PATHS are in ppg_sensors::SENSORS's order.
+    names.extend(ppg_sensors::timing_columns());
     names
 }
 

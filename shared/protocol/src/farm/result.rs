@@ -6,10 +6,10 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-/// The paper's PPG sensor sites, the keys of `timings` and `path_length_cm`.
-pub const SENSOR_SITES: [&str; 6] = ["LCA", "RCA", "LRad", "RRad", "RFem", "LFem"];
-/// The site differences of the paper's setups, the keys of `differences`.
-pub const DIFFERENCE_NAMES: [&str; 3] = ["LCA-Fem", "LCA-RCA", "LRad-RRad"];
+use ppg_sensors::{PAIR_NAMES, SENSOR_KEYS};
+/// The database row's parts are `pulse`'s (its one owner); the wire carries them as they are.
+pub use pulse::row::{Acceptance, AcceptanceReason, BrachialProbe, Differences, SiteTimings, Targets, Timing};
+
 /// Bounds on a stored waveform: samples per site and number of sites.
 pub const MIN_SAMPLES: usize = 10;
 pub const MAX_SAMPLES: usize = 5000;
@@ -39,137 +39,18 @@ pub struct SimulateResult {
     pub provenance: Provenance,
     /// The haemodynamic summary of the last beat (`<name>` → number), as summary.json has it.
     pub summary: BTreeMap<String, f64>,
-    /// PTT and PAT per sensor site (`LCA`, `RCA`, `LRad`, `RRad`, `RFem`, `LFem`).
+    /// PTT and PAT per sensor (the keys of `ppg_sensors::SENSOR_KEYS`).
     pub timings: BTreeMap<String, SiteTimings>,
-    /// Differences between sites (`LCA-Fem`, `LCA-RCA`, `LRad-RRad`).
+    /// Differences between sensors (the keys of `ppg_sensors::PAIR_NAMES`).
     pub differences: BTreeMap<String, Differences>,
     pub targets: Targets,
     pub acceptance: Acceptance,
     pub path_length_cm: BTreeMap<String, f64>,
     pub hr_bpm: f64,
-    pub waveforms: Waveforms,
-}
-
-/// A timing in milliseconds, or the reason the fiducial could not be found (never guessed).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum Timing {
-    Value(f64),
-    Missing { missing: String },
-}
-
-impl Timing {
-    pub fn value(&self) -> Option<f64> {
-        match self {
-            Timing::Value(v) => Some(*v),
-            Timing::Missing { .. } => None,
-        }
-    }
-}
-
-/// The timings of one sensor site; `dat_ms` is the PTT of the dicrotic notch.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SiteTimings {
-    pub ptt_ff_ms: Timing,
-    pub ptt_p_ms: Timing,
-    pub ptt_d_ms: Timing,
-    pub dat_ms: Timing,
-    pub pat_ff_ms: Timing,
-    pub pat_p_ms: Timing,
-    pub pat_d_ms: Timing,
-    pub pat_dat_ms: Timing,
-}
-
-impl SiteTimings {
-    /// (field name, timing), in the order of the struct.
-    pub fn fields(&self) -> [(&'static str, &Timing); 8] {
-        [
-            ("ptt_ff_ms", &self.ptt_ff_ms),
-            ("ptt_p_ms", &self.ptt_p_ms),
-            ("ptt_d_ms", &self.ptt_d_ms),
-            ("dat_ms", &self.dat_ms),
-            ("pat_ff_ms", &self.pat_ff_ms),
-            ("pat_p_ms", &self.pat_p_ms),
-            ("pat_d_ms", &self.pat_d_ms),
-            ("pat_dat_ms", &self.pat_dat_ms),
-        ]
-    }
-}
-
-/// The time a feature takes from the first site of a pair to the second.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Differences {
-    pub ff_ms: Timing,
-    pub p_ms: Timing,
-    pub d_ms: Timing,
-    pub dat_ms: Timing,
-}
-
-impl Differences {
-    pub fn fields(&self) -> [(&'static str, &Timing); 4] {
-        [("ff_ms", &self.ff_ms), ("p_ms", &self.p_ms), ("d_ms", &self.d_ms), ("dat_ms", &self.dat_ms)]
-    }
-}
-
-/// The paper's regression targets.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Targets {
-    pub apwv_m_s: f64,
-    pub dbp_mmhg: f64,
-    pub sbp_mmhg: f64,
-    pub sv_ml: f64,
-}
-
-/// The acceptance verdict: every failing criterion.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Acceptance {
-    pub accepted: bool,
-    pub reasons: Vec<AcceptanceReason>,
-    pub reflection_coefficient: Option<f64>,
-    /// The brachial pressures at each probe position along the brachial segments (the criteria
-    /// read one of them; `pulse::acceptance::BRACHIAL_PROBE_POSITION`). Absent in results of
-    /// workers before 2026-12-17.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub brachial_probes: Vec<BrachialProbe>,
-}
-
-/// Brachial SBP and DBP of both arms at one relative position along the brachial segments.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BrachialProbe {
-    pub position: f64,
-    pub left_sbp_mmhg: f64,
-    pub left_dbp_mmhg: f64,
-    pub right_sbp_mmhg: f64,
-    pub right_dbp_mmhg: f64,
-}
-
-/// The wire form of the verdict's probe, field for field.
-impl From<&pulse::acceptance::BrachialProbe> for BrachialProbe {
-    fn from(p: &pulse::acceptance::BrachialProbe) -> Self {
-        let pulse::acceptance::BrachialProbe { position, left_sbp_mmhg, left_dbp_mmhg, right_sbp_mmhg, right_dbp_mmhg } =
-            *p;
-        BrachialProbe { position, left_sbp_mmhg, left_dbp_mmhg, right_sbp_mmhg, right_dbp_mmhg }
-    }
-}
-
-/// Back to the verdict's type, to judge a stored probe again (`pulse::acceptance::brachial_rejections`).
-impl From<&BrachialProbe> for pulse::acceptance::BrachialProbe {
-    fn from(p: &BrachialProbe) -> Self {
-        let BrachialProbe { position, left_sbp_mmhg, left_dbp_mmhg, right_sbp_mmhg, right_dbp_mmhg } = *p;
-        pulse::acceptance::BrachialProbe { position, left_sbp_mmhg, left_dbp_mmhg, right_sbp_mmhg, right_dbp_mmhg }
-    }
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AcceptanceReason {
-    pub criterion: String,
-    pub detail: String,
+    /// Required of a posted result; the database keeps them apart (its waveforms table), so a
+    /// stored result has none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub waveforms: Option<Waveforms>,
 }
 
 /// Where and how a result was made.
@@ -311,13 +192,13 @@ fn validate_simulate(problems: &mut Problems, result: &SimulateResult) {
     for (name, value) in &result.summary {
         problems.finite(|| format!("result.summary.{name}"), *value);
     }
-    problems.keys("result.timings", &result.timings, &SENSOR_SITES);
+    problems.keys("result.timings", &result.timings, &SENSOR_KEYS);
     for (site, timings) in &result.timings {
         for (field, timing) in timings.fields() {
             problems.timing(format!("result.timings.{site}.{field}"), timing);
         }
     }
-    problems.keys("result.differences", &result.differences, &DIFFERENCE_NAMES);
+    problems.keys("result.differences", &result.differences, &PAIR_NAMES);
     for (pair, differences) in &result.differences {
         for (field, timing) in differences.fields() {
             problems.timing(format!("result.differences.{pair}.{field}"), timing);
@@ -346,12 +227,15 @@ fn validate_simulate(problems: &mut Problems, result: &SimulateResult) {
             problems.finite(|| format!("result.acceptance.brachial_probes.{i}.{name}"), value);
         }
     }
-    problems.keys("result.path_length_cm", &result.path_length_cm, &SENSOR_SITES);
+    problems.keys("result.path_length_cm", &result.path_length_cm, &SENSOR_KEYS);
     for (site, length) in &result.path_length_cm {
         problems.finite(|| format!("result.path_length_cm.{site}"), *length);
     }
     problems.finite(|| "result.hr_bpm".into(), result.hr_bpm);
-    validate_waveforms(problems, &result.waveforms);
+    match &result.waveforms {
+        Some(waveforms) => validate_waveforms(problems, waveforms),
+        None => problems.push("result.waveforms", "missing: a simulate result carries its waveforms"),
+    }
 }
 
 fn validate_waveforms(problems: &mut Problems, waveforms: &Waveforms) {

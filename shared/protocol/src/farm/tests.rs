@@ -37,8 +37,8 @@ pub(crate) fn simulate_result(samples: usize) -> SimulateResult {
     SimulateResult {
         provenance: provenance(),
         summary: [("aortic_root_pressure_max_mmhg".to_string(), 120.0)].into_iter().collect(),
-        timings: SENSOR_SITES.iter().map(|s| (s.to_string(), site_timings(80.0))).collect(),
-        differences: DIFFERENCE_NAMES
+        timings: ppg_sensors::SENSOR_KEYS.iter().map(|s| (s.to_string(), site_timings(80.0))).collect(),
+        differences: ppg_sensors::PAIR_NAMES
             .iter()
             .map(|d| {
                 let diff = Differences {
@@ -63,9 +63,9 @@ pub(crate) fn simulate_result(samples: usize) -> SimulateResult {
                 right_dbp_mmhg: 75.5,
             }],
         },
-        path_length_cm: SENSOR_SITES.iter().map(|s| (s.to_string(), 20.0)).collect(),
+        path_length_cm: ppg_sensors::SENSOR_KEYS.iter().map(|s| (s.to_string(), 20.0)).collect(),
         hr_bpm: 70.0,
-        waveforms: Waveforms {
+        waveforms: Some(Waveforms {
             sample_interval_s: 1e-3,
             samples,
             sites: vec![SiteWaveform {
@@ -74,7 +74,7 @@ pub(crate) fn simulate_result(samples: usize) -> SimulateResult {
                 flow_m3_s: series(1e-5),
                 area_m2: series(3e-5),
             }],
-        },
+        }),
     }
 }
 
@@ -145,8 +145,8 @@ fn problems_of(result: SimulateResult) -> Vec<String> {
 #[test]
 fn validation_names_each_bad_case_by_path() {
     let mut bad = simulate_result(20);
-    bad.waveforms.sites[0].flow_m3_s[3] = f64::NAN;
-    bad.waveforms.sites[0].area_m2.pop();
+    bad.waveforms.as_mut().unwrap().sites[0].flow_m3_s[3] = f64::NAN;
+    bad.waveforms.as_mut().unwrap().sites[0].area_m2.pop();
     bad.hr_bpm = f64::INFINITY;
     bad.targets.sv_ml = f64::NEG_INFINITY;
     bad.timings.get_mut("LCA").unwrap().ptt_p_ms = Timing::Value(f64::NAN);
@@ -166,6 +166,9 @@ fn validation_names_each_bad_case_by_path() {
         assert!(problems.iter().any(|p| p == expected), "missing {expected:?} in {problems:#?}");
     }
     assert!(problems.iter().any(|p| p.starts_with("result.timings.Nose: unknown key")), "{problems:#?}");
+    let mut without = simulate_result(20);
+    without.waveforms = None;
+    assert_eq!(problems_of(without), ["result.waveforms: missing: a simulate result carries its waveforms"]);
 }
 
 #[test]
@@ -175,16 +178,18 @@ fn validation_enforces_the_documented_bounds() {
     let too_long = problems_of(simulate_result(MAX_SAMPLES + 1));
     assert!(too_long.iter().any(|p| p.starts_with("result.waveforms.samples: 5001 samples")), "{too_long:?}");
     let mut unknown = simulate_result(20);
-    unknown.waveforms.sites[0].name = "left_ear".into();
-    unknown.waveforms.sites.push(unknown.waveforms.sites[0].clone());
+    let sites = &mut unknown.waveforms.as_mut().unwrap().sites;
+    sites[0].name = "left_ear".into();
+    sites.push(sites[0].clone());
     let problems = problems_of(unknown);
     assert!(problems.iter().any(|p| p.starts_with("result.waveforms.sites[0].name: unknown site")), "{problems:?}");
     assert!(problems.iter().any(|p| p.contains("appears twice")), "{problems:?}");
     let mut many = simulate_result(20);
-    many.waveforms.sites = vec![many.waveforms.sites[0].clone(); MAX_SITES + 1];
+    let sites = &mut many.waveforms.as_mut().unwrap().sites;
+    *sites = vec![sites[0].clone(); MAX_SITES + 1];
     assert!(problems_of(many).iter().any(|p| p.starts_with("result.waveforms.sites: 33 sites")));
     let mut interval = simulate_result(20);
-    interval.waveforms.sample_interval_s = 0.0;
+    interval.waveforms.as_mut().unwrap().sample_interval_s = 0.0;
     assert!(problems_of(interval).iter().any(|p| p.starts_with("result.waveforms.sample_interval_s")));
 }
 
