@@ -181,6 +181,33 @@ async fn lost_leases_are_409_and_failures_retry_then_release_keeps_the_attempt()
 }
 
 #[tokio::test]
+async fn a_heartbeats_beat_shows_on_the_workers_view_and_a_bad_one_is_refused_by_name() {
+    let farm = Farm::noop(2).await;
+    let (job, token, _) = farm.lease("w1").await;
+    let path = format!("/api/v1/jobs/{job}/heartbeat");
+    let (status, _) = farm.post(&path, json!({"lease_token": token, "beat": 7})).await;
+    assert_eq!(status, StatusCode::OK);
+    // A heartbeat without a beat keeps the last one said.
+    let (status, _) = farm.post(&path, json!({"lease_token": token})).await;
+    assert_eq!(status, StatusCode::OK);
+    let (_, workers) = farm.get("/api/v1/workers").await;
+    let w1 = workers.as_array().unwrap().iter().find(|w| w["worker_id"] == "w1").unwrap().clone();
+    assert_eq!(w1["leased_jobs"], json!([job]));
+    assert_eq!(w1["beats"], json!({job.to_string(): 7}));
+    for bad in [json!(0), json!(1001)] {
+        let (status, error) = farm.post(&path, json!({"lease_token": token, "beat": bad})).await;
+        assert_eq!(status, StatusCode::BAD_REQUEST, "{error}");
+        assert!(error["message"].as_str().unwrap().starts_with("beat: "), "{error}");
+    }
+    // Once the job is done it is no longer leased, and its beat leaves the view.
+    let complete = json!({"lease_token": token, "result": noop_result("w1")});
+    assert_eq!(farm.post(&format!("/api/v1/jobs/{job}/complete"), complete).await.0, StatusCode::OK);
+    let (_, workers) = farm.get("/api/v1/workers").await;
+    let w1 = workers.as_array().unwrap().iter().find(|w| w["worker_id"] == "w1").unwrap().clone();
+    assert_eq!(w1["beats"], json!({}));
+}
+
+#[tokio::test]
 async fn cancel_reaches_the_worker_on_its_heartbeat() {
     let farm = Farm::noop(1).await;
     let (job, token, _) = farm.lease("w").await;

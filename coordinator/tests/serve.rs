@@ -107,13 +107,20 @@ fn an_older_database_is_refused_by_reads_until_migrated() {
     let refused = coordinator().args(["check", "--db", db_arg]).output().unwrap();
     let message = String::from_utf8_lossy(&refused.stderr);
     assert_eq!(refused.status.code(), Some(2));
-    assert!(message.contains("written by an older coordinator (4 of 5 schema migrations applied)"), "{message}");
+    let latest = coordinator::queue::MIGRATOR.migrations.len();
+    let expected = format!("written by an older coordinator (4 of {latest} schema migrations applied)");
+    assert!(message.contains(&expected), "{message}");
     assert!(message.contains(&format!("coordinator migrate --db {db_arg}")), "{message}");
     let migrated = coordinator().args(["migrate", "--db", db_arg]).output().unwrap();
     assert!(migrated.status.success(), "{}", String::from_utf8_lossy(&migrated.stderr));
-    assert!(String::from_utf8_lossy(&migrated.stdout).contains("1 migration(s) applied, now at schema version 5"));
+    let applied = format!("{} migration(s) applied, now at schema version {latest}", latest - 4);
+    assert!(
+        String::from_utf8_lossy(&migrated.stdout).contains(&applied),
+        "{}",
+        String::from_utf8_lossy(&migrated.stdout)
+    );
     let again = coordinator().args(["migrate", "--db", db_arg]).output().unwrap();
-    assert!(String::from_utf8_lossy(&again.stdout).contains("already at schema version 5"));
+    assert!(String::from_utf8_lossy(&again.stdout).contains(&format!("already at schema version {latest}")));
     let checked = coordinator().args(["check", "--db", db_arg]).output().unwrap();
     assert!(checked.status.success(), "{}", String::from_utf8_lossy(&checked.stdout));
 }

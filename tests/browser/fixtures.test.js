@@ -41,6 +41,9 @@ test("a populated study: numbers, workers, failures as text, histograms and wave
     const workers = fixture("populated", "workers");
     assert.equal(await page.locator("#workers tbody tr").count(), workers.length);
     assert.equal(await textOf(page, '[data-worker-id="node03-13-00ff00ff"] .state-quarantined'), "quarantined");
+    // Running jobs with the beat their heartbeats said (job 33's said none).
+    assert.equal(await textOf(page, '[data-worker-id="node01-4242-0a1b2c3d"] td:last-child'),
+                 "31 (beat 7), 32 (beat 2), 33");
 
     // Failures: hostile strings arrive as text, and nothing of them ran.
     const failures = fixture("populated", "failures");

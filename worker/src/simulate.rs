@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anatomy::Subject;
-use circulation::heart::BeatSpec;
+use circulation::lumped_models::BeatSpec;
 use clap::builder::PossibleValue;
 use clap::{Args, ValueEnum};
 use simulate::{run_subject, Preset, RunSettings, SubjectRun};

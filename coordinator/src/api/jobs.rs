@@ -35,9 +35,12 @@ async fn heartbeat(
 ) -> Result<Json<HeartbeatResponse>, ApiError> {
     let job_id = body::job_id(path)?;
     let request: HeartbeatRequest = body::json(&body::bytes(bytes)?)?;
+    if let Some(problem) = request.problem() {
+        return Err(ApiError::InvalidRequest(problem));
+    }
     let answer = state
         .write(move |store, clock| async move {
-            queue::heartbeat(&store, job_id, &request.lease_token, clock.as_ref()).await
+            queue::heartbeat(&store, job_id, &request.lease_token, request.beat, clock.as_ref()).await
         })
         .await;
     state.metrics.count("pulsefarm_heartbeats_total", if answer.is_ok() { "accepted" } else { "refused" });

@@ -6,11 +6,13 @@ use protocol::farm::HeartbeatResponse;
 
 use super::{Clock, Fault, QueueError, Store};
 
-/// Extends the lease of `job_id` held by `token` by one TTL.
+/// Extends the lease of `job_id` held by `token` by one TTL, and records the beat its
+/// simulation is in when the heartbeat says (a heartbeat without one keeps the last).
 pub async fn heartbeat(
     store: &Store,
     job_id: i64,
     token: &str,
+    beat: Option<u32>,
     clock: &dyn Clock,
 ) -> Result<HeartbeatResponse, QueueError> {
     let mut tx = store.begin_write().await?;
@@ -42,8 +44,9 @@ pub async fn heartbeat(
     let Some(cancel) = extended else {
         return Err(QueueError::LeaseLost { job_id });
     };
-    sqlx::query("UPDATE attempts SET last_heartbeat_ms = ? WHERE token = ?")
+    sqlx::query("UPDATE attempts SET last_heartbeat_ms = ?, beat = COALESCE(?, beat) WHERE token = ?")
         .bind(now.0)
+        .bind(beat.map(i64::from))
         .bind(token)
         .execute(&mut *tx)
         .await?;

@@ -314,7 +314,7 @@ pub(super) async fn insert_job(
          updated_ms) VALUES (?, ?, ?, ?, ?, 'queued', ?, ?, ?)",
     )
     .bind(job.index as i64)
-    .bind(job.split.map(Split::as_str))
+    .bind(job.split.map(Split::label))
     .bind(job.kind)
     .bind(spec)
     .bind(job.variables.to_string())

@@ -81,18 +81,21 @@ async fn lease_complete_and_done_with_replay_and_duplicate() {
 async fn heartbeat_is_fenced_and_late_results_count_if_first() {
     let q = noop_queue(1, QueueSettings::default(), vec![]).await;
     let (job, old, _) = lease_one(&q.store, "w1", 0).await;
-    assert!(!heartbeat(&q.store, job, &old, &Millis(30_000)).await.unwrap().cancel);
-    assert!(matches!(heartbeat(&q.store, job, &new_token(), &Millis(30_000)).await, Err(QueueError::LeaseLost { .. })));
+    assert!(!heartbeat(&q.store, job, &old, None, &Millis(30_000)).await.unwrap().cancel);
+    assert!(matches!(
+        heartbeat(&q.store, job, &new_token(), None, &Millis(30_000)).await,
+        Err(QueueError::LeaseLost { .. })
+    ));
     // The lease runs to 90 s after the heartbeat; past it, the reaper requeues the job.
     assert_eq!(reap(&q.store, &Millis(89_000)).await.unwrap(), Reaped::default());
     assert_eq!(reap(&q.store, &Millis(90_000)).await.unwrap().requeued, 1);
-    assert!(matches!(heartbeat(&q.store, job, &old, &Millis(91_000)).await, Err(QueueError::LeaseLost { .. })));
+    assert!(matches!(heartbeat(&q.store, job, &old, None, &Millis(91_000)).await, Err(QueueError::LeaseLost { .. })));
     let (again, new, attempt) = lease_one(&q.store, "w2", 92_000).await;
     assert_eq!((again, attempt), (job, 2));
     // The paused first worker posts late: first result wins, the live lease is superseded.
     let result = PreparedResult::new(&noop_result("w1"));
     assert_eq!(complete(&q.store, job, &old, &result, &Millis(93_000)).await.unwrap(), CompleteOutcome::Recorded);
-    assert!(matches!(heartbeat(&q.store, job, &new, &Millis(94_000)).await, Err(QueueError::LeaseLost { .. })));
+    assert!(matches!(heartbeat(&q.store, job, &new, None, &Millis(94_000)).await, Err(QueueError::LeaseLost { .. })));
     let outcome = complete(&q.store, job, &new, &PreparedResult::new(&noop_result("w2")), &Millis(95_000)).await;
     assert_eq!(outcome.unwrap(), CompleteOutcome::Duplicate { checksum_matches: true });
     assert!(violations(&q.store, true).await.is_empty(), "{:?}", violations(&q.store, true).await);
@@ -175,7 +178,7 @@ async fn start_up_grace_extends_open_leases() {
     let (job, token, _) = lease_one(&q.store, "w", 0).await;
     assert_eq!(grant_grace(&q.store, &Millis(500_000)).await.unwrap(), 1);
     assert_eq!(reap(&q.store, &Millis(500_000)).await.unwrap(), Reaped::default());
-    heartbeat(&q.store, job, &token, &Millis(550_000)).await.unwrap();
+    heartbeat(&q.store, job, &token, None, &Millis(550_000)).await.unwrap();
 }
 
 #[tokio::test]
@@ -183,7 +186,7 @@ async fn cancellation_travels_on_heartbeats() {
     let q = noop_queue(2, QueueSettings::default(), vec![]).await;
     let (job, token, _) = lease_one(&q.store, "w", 0).await;
     cancel(&q.store, job, &Millis(1)).await.unwrap();
-    assert!(heartbeat(&q.store, job, &token, &Millis(2)).await.unwrap().cancel);
+    assert!(heartbeat(&q.store, job, &token, None, &Millis(2)).await.unwrap().cancel);
     release(&q.store, job, &token, &Millis(3)).await.unwrap();
     cancel(&q.store, 2, &Millis(4)).await.unwrap();
     let counts = views::job_counts(&q.store).await.unwrap();
@@ -226,7 +229,7 @@ async fn the_checker_catches_an_unfenced_heartbeat() {
     let q = noop_queue(1, settings, vec![]).await;
     let (job, token, _) = lease_one(&q.store, "w", 0).await;
     reap(&q.store, &Millis(60_000)).await.unwrap();
-    heartbeat(&q.store, job, &token, &Millis(70_000)).await.unwrap();
+    heartbeat(&q.store, job, &token, None, &Millis(70_000)).await.unwrap();
     let found = violations(&q.store, false).await;
     assert!(found.iter().any(|v| v.contains("heartbeat was accepted")), "{found:?}");
 }

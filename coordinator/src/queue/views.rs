@@ -238,6 +238,8 @@ struct WorkerRow {
     consecutive_failures: i64,
     quarantined_ms: Option<i64>,
     leased_jobs: Option<String>,
+    /// `job:beat` of each leased job whose heartbeats said its beat.
+    beats: Option<String>,
 }
 
 /// `GET /api/v1/workers`; a worker unseen for three lease TTLs is `gone`.
@@ -245,7 +247,9 @@ pub async fn workers(store: &Store, now: Millis) -> Result<Vec<WorkerView>, Queu
     let rows: Vec<WorkerRow> = sqlx::query_as(
         "SELECT w.worker_id, w.host, w.version, w.slots, w.last_seen_ms, w.succeeded, w.failed, w.consecutive_failures, \
          w.quarantined_ms, (SELECT GROUP_CONCAT(id) FROM jobs WHERE state = 'leased' AND lease_worker = w.worker_id) \
-         AS leased_jobs FROM workers w ORDER BY w.worker_id",
+         AS leased_jobs, (SELECT GROUP_CONCAT(j.id || ':' || a.beat) FROM jobs j JOIN attempts a \
+         ON a.token = j.lease_token WHERE j.state = 'leased' AND j.lease_worker = w.worker_id \
+         AND a.beat IS NOT NULL) AS beats FROM workers w ORDER BY w.worker_id",
     )
     .fetch_all(&store.reader)
     .await?;
@@ -255,6 +259,13 @@ pub async fn workers(store: &Store, now: Millis) -> Result<Vec<WorkerView>, Queu
         .map(|w| {
             let leased_jobs: Vec<i64> =
                 w.leased_jobs.unwrap_or_default().split(',').filter_map(|id| id.parse().ok()).collect();
+            let beats = w
+                .beats
+                .unwrap_or_default()
+                .split(',')
+                .filter_map(|pair| pair.split_once(':'))
+                .filter_map(|(job, beat)| Some((job.parse().ok()?, beat.parse().ok()?)))
+                .collect();
             let ago = Millis(w.last_seen_ms).seconds_until(now).max(0.0);
             let state = if w.quarantined_ms.is_some() {
                 WorkerState::Quarantined
@@ -276,6 +287,7 @@ pub async fn workers(store: &Store, now: Millis) -> Result<Vec<WorkerView>, Queu
                 failed: w.failed as u64,
                 consecutive_failures: w.consecutive_failures as u32,
                 leased_jobs,
+                beats,
             }
         })
         .collect())

@@ -17,8 +17,10 @@ pub const PROVENANCE_COLUMNS: [&str; 3] = ["seed", "population_id", "code_versio
 /// HR and the four targets, in the layout's order.
 pub const MEASURE_COLUMNS: [&str; 5] = ["hr_bpm", "apwv_m_s", "dbp_mmhg", "sbp_mmhg", "sv_ml"];
 
-/// Which of the paper's two databases a subject belongs to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// Which of the paper's two databases a subject belongs to (`train` or `test` in the dataset,
+/// the farm's database and its wire format).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Split {
     Train,
     Test,
@@ -30,6 +32,10 @@ impl Split {
             Split::Train => "train",
             Split::Test => "test",
         }
+    }
+
+    pub fn parse(text: &str) -> Option<Split> {
+        [Split::Train, Split::Test].into_iter().find(|split| split.label() == text)
     }
 }
 

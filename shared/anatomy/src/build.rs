@@ -19,7 +19,9 @@
 
 use std::collections::BTreeMap;
 
-use circulation::heart::{BedInletSpec, Chamber, CoronaryBedSpec, CoronaryLayerSpec, GenericBedSpec, HepaticBedSpec};
+use circulation::lumped_models::{
+    BedInletSpec, Chamber, CoronaryBedSpec, CoronaryLayerSpec, GenericBedSpec, HepaticBedSpec,
+};
 use circulation::{End, Fluid, InvalidNetwork, Network, NetworkBuilder, SegmentSpec, WallLaw};
 
 use crate::subject::{CoronaryLayerScaling, Subject};

@@ -7,7 +7,7 @@
 
 use std::collections::BTreeMap;
 
-use circulation::heart::{ActivationShape, BeatSpec, ChamberSpec, PericardiumSpec, ValveSpec};
+use circulation::lumped_models::{ActivationShape, BeatSpec, ChamberSpec, PericardiumSpec, ValveSpec};
 
 const MMHG: f64 = 133.322_387_415;
 const ML: f64 = 1.0e-6;
@@ -307,8 +307,8 @@ impl Subject {
 
     /// The heart of the closed loop: chambers, septa, pericardium, mitral and tricuspid
     /// valves and the beats (the aortic and pulmonary valves sit between segments).
-    pub fn heart_spec(&self) -> circulation::heart::HeartSpec {
-        circulation::heart::HeartSpec {
+    pub fn heart_spec(&self) -> circulation::lumped_models::HeartSpec {
+        circulation::lumped_models::HeartSpec {
             chambers: self.heart.chambers,
             ventricular_septum_elastance_pa_m3: self.heart.ventricular_septum_elastance_pa_m3,
             atrial_septum_elastance_pa_m3: self.heart.atrial_septum_elastance_pa_m3,

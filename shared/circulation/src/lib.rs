@@ -16,11 +16,11 @@
 
 mod boundary;
 mod coupling;
-pub mod heart;
 mod interpolation;
 mod kernel_avx2;
 mod legendre;
 mod local_time_stepping;
+pub mod lumped_models;
 mod multistep;
 mod network;
 mod network_checks;

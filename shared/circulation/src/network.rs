@@ -8,7 +8,7 @@
 use std::fmt;
 
 use crate::boundary::BoundaryKind;
-use crate::heart::{CoronaryBedSpec, GenericBedSpec, HeartSpec, HepaticBedSpec, ValveSpec};
+use crate::lumped_models::{CoronaryBedSpec, GenericBedSpec, HeartSpec, HepaticBedSpec, ValveSpec};
 use crate::network_checks::{check_component_order, check_fluid, check_inflow, EndClaims};
 use crate::tube_law::TubeLawExponent;
 

@@ -1,7 +1,7 @@
 //! The closed loop: heart, valves, vascular beds and veins conserve blood, a closed valve passes
 //! nothing, and a heart that does not beat lets the circulation come to rest.
 
-use circulation::heart::{
+use circulation::lumped_models::{
     ActivationShape, BeatSpec, BedInletSpec, Chamber, ChamberSpec, CoronaryBedSpec, CoronaryLayerSpec, GenericBedSpec,
     HeartSpec, HepaticBedSpec, PericardiumSpec, ValveSpec,
 };

@@ -28,7 +28,7 @@
 //! a non-positive duration, and a valve's closed area at or above its open area.
 
 use anatomy::{BedScaling, CoronaryLayerScaling, SegmentScaling, Subject, Tables, VesselKind};
-use circulation::heart::{BeatSpec, ValveSpec};
+use circulation::lumped_models::{BeatSpec, ValveSpec};
 
 use crate::pink_noise::{pink_noise, rescaled};
 use crate::random::{name_key, Stream};

@@ -26,30 +26,8 @@ pub use views::{
     JobInfo, JobView, StatusView, StudySummary, WorkerState, WorkerView, WorkersSummary,
 };
 
-/// The split a subject belongs to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Split {
-    Train,
-    Test,
-}
-
-impl Split {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Split::Train => "train",
-            Split::Test => "test",
-        }
-    }
-
-    pub fn parse(text: &str) -> Option<Split> {
-        match text {
-            "train" => Some(Split::Train),
-            "test" => Some(Split::Test),
-            _ => None,
-        }
-    }
-}
+/// The split a subject belongs to: the analysis's own type, on the wire as `train` or `test`.
+pub use analysis::Split;
 
 /// The longest `worker_id`, `host` or `version` a worker may send (characters).
 pub const MAX_IDENTIFIER_CHARS: usize = 200;
@@ -151,6 +129,19 @@ impl NoopFailure {
 #[serde(deny_unknown_fields)]
 pub struct HeartbeatRequest {
     pub lease_token: String,
+    /// The beat a simulation is in (1-based), for the dashboard; absent for other jobs and from
+    /// workers before 2026-12-18.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beat: Option<u32>,
+}
+
+impl HeartbeatRequest {
+    /// What is wrong with the request beyond its shape: a beat outside 1–`anatomy::MAX_BEATS`.
+    pub fn problem(&self) -> Option<String> {
+        let beat = self.beat?;
+        (!(1..=anatomy::MAX_BEATS as u32).contains(&beat))
+            .then(|| format!("beat: {beat} is not a beat of a run (1 to {})", anatomy::MAX_BEATS))
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -22,7 +22,7 @@ const DATASET_TIMEOUT: Duration = Duration::from_secs(300);
 
 /// How a request to the coordinator went wrong, sorted by what the worker does next.
 #[derive(Clone, Debug, PartialEq)]
-pub enum ApiError {
+pub enum RequestError {
     /// No answer, a timeout, or a 5xx: try again later (within the unreachable budget).
     Unreachable(String),
     /// 401: the token is wrong; the worker exits 78.
@@ -35,14 +35,14 @@ pub enum ApiError {
     Rejected { status: u16, code: String, message: String },
 }
 
-impl fmt::Display for ApiError {
+impl fmt::Display for RequestError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            ApiError::Unreachable(why) => write!(f, "the coordinator is unreachable: {why}"),
-            ApiError::Unauthorized(why) => write!(f, "the coordinator refused the token (401): {why}"),
-            ApiError::Quarantined(why) => write!(f, "this worker is quarantined (403): {why}"),
-            ApiError::LeaseLost(why) => write!(f, "the lease is lost (409): {why}"),
-            ApiError::Rejected { status, code, message } => {
+            RequestError::Unreachable(why) => write!(f, "the coordinator is unreachable: {why}"),
+            RequestError::Unauthorized(why) => write!(f, "the coordinator refused the token (401): {why}"),
+            RequestError::Quarantined(why) => write!(f, "this worker is quarantined (403): {why}"),
+            RequestError::LeaseLost(why) => write!(f, "the lease is lost (409): {why}"),
+            RequestError::Rejected { status, code, message } => {
                 write!(f, "the coordinator refused ({status} {code}): {message}")
             }
         }
@@ -99,50 +99,60 @@ impl Coordinator {
         })
     }
 
-    pub async fn lease(&self, request: &LeaseRequest) -> Result<LeaseResponse, ApiError> {
+    pub async fn lease(&self, request: &LeaseRequest) -> Result<LeaseResponse, RequestError> {
         self.post("/api/v1/lease", request).await
     }
 
-    pub async fn heartbeat(&self, job_id: i64, lease_token: &str) -> Result<HeartbeatResponse, ApiError> {
-        let body = HeartbeatRequest { lease_token: lease_token.to_string() };
+    pub async fn heartbeat(
+        &self,
+        job_id: i64,
+        lease_token: &str,
+        beat: Option<u32>,
+    ) -> Result<HeartbeatResponse, RequestError> {
+        let body = HeartbeatRequest { lease_token: lease_token.to_string(), beat };
         self.post(&format!("/api/v1/jobs/{job_id}/heartbeat"), &body).await
     }
 
     /// `result` is the spooled JSON of a `JobResult`, sent as it was written.
-    pub async fn complete(&self, job_id: i64, lease_token: &str, result: &Value) -> Result<CompleteOutcome, ApiError> {
+    pub async fn complete(
+        &self,
+        job_id: i64,
+        lease_token: &str,
+        result: &Value,
+    ) -> Result<CompleteOutcome, RequestError> {
         let body = json!({ "lease_token": lease_token, "result": result });
         self.post(&format!("/api/v1/jobs/{job_id}/complete"), &body).await
     }
 
-    pub async fn fail(&self, job_id: i64, request: &FailRequest) -> Result<FailOutcome, ApiError> {
+    pub async fn fail(&self, job_id: i64, request: &FailRequest) -> Result<FailOutcome, RequestError> {
         self.post(&format!("/api/v1/jobs/{job_id}/fail"), request).await
     }
 
-    pub async fn release(&self, job_id: i64, lease_token: &str) -> Result<ReleaseOutcome, ApiError> {
+    pub async fn release(&self, job_id: i64, lease_token: &str) -> Result<ReleaseOutcome, RequestError> {
         let body = ReleaseRequest { lease_token: lease_token.to_string() };
         self.post(&format!("/api/v1/jobs/{job_id}/release"), &body).await
     }
 
     /// The canonical CSV text of the dataset `fingerprint` names (`GET /api/v1/datasets/{fingerprint}`).
-    /// An unknown fingerprint is a 404: [`ApiError::Rejected`] with the coordinator's message.
-    pub async fn dataset(&self, fingerprint: &str) -> Result<String, ApiError> {
+    /// An unknown fingerprint is a 404: [`RequestError::Rejected`] with the coordinator's message.
+    pub async fn dataset(&self, fingerprint: &str) -> Result<String, RequestError> {
         let request = format!("GET /api/v1/datasets/{fingerprint}");
         let url = format!("{}/api/v1/datasets/{fingerprint}", self.base_url);
         // Megabytes at paper scale, to many workers at once: more time than a JSON call.
         let builder = self.http.get(&url).bearer_auth(&self.token).timeout(DATASET_TIMEOUT);
         let (status, bytes) = self.send(&request, builder).await?;
-        String::from_utf8(bytes).map_err(|e| ApiError::Rejected {
+        String::from_utf8(bytes).map_err(|e| RequestError::Rejected {
             status,
             code: "unexpected_answer".into(),
             message: format!("{request}: the dataset is not UTF-8 text: {e}"),
         })
     }
 
-    async fn post<B: Serialize, R: DeserializeOwned>(&self, path: &str, body: &B) -> Result<R, ApiError> {
+    async fn post<B: Serialize, R: DeserializeOwned>(&self, path: &str, body: &B) -> Result<R, RequestError> {
         let request = format!("POST {path}");
         let url = format!("{}{path}", self.base_url);
         let (status, bytes) = self.send(&request, self.http.post(&url).bearer_auth(&self.token).json(body)).await?;
-        serde_json::from_slice(&bytes).map_err(|e| ApiError::Rejected {
+        serde_json::from_slice(&bytes).map_err(|e| RequestError::Rejected {
             status,
             code: "unexpected_answer".into(),
             message: format!("{request}: the answer is not what docs/farm-api.md says: {e}"),
@@ -150,18 +160,18 @@ impl Coordinator {
     }
 
     /// Sends the request and reads the whole answer: a 2xx status and its body, or the error.
-    async fn send(&self, request: &str, builder: reqwest::RequestBuilder) -> Result<(u16, Vec<u8>), ApiError> {
+    async fn send(&self, request: &str, builder: reqwest::RequestBuilder) -> Result<(u16, Vec<u8>), RequestError> {
         let response = match builder.send().await {
             Ok(response) => response,
             Err(e) => {
                 self.reachability.record(false);
-                return Err(ApiError::Unreachable(format!("{request}: {}", error_chain(&e))));
+                return Err(RequestError::Unreachable(format!("{request}: {}", error_chain(&e))));
             }
         };
         let status = response.status();
         let bytes = response.bytes().await.map_err(|e| {
             self.reachability.record(false);
-            ApiError::Unreachable(format!("{request}: reading the answer: {}", error_chain(&e)))
+            RequestError::Unreachable(format!("{request}: reading the answer: {}", error_chain(&e)))
         })?;
         self.reachability.record(!status.is_server_error());
         if status.is_success() {
@@ -172,7 +182,7 @@ impl Coordinator {
 }
 
 /// Sorts a non-2xx answer to `request` (`POST /api/v1/lease`) by its status and `code`.
-pub fn classify_error(request: &str, status: u16, body: &[u8]) -> ApiError {
+pub fn classify_error(request: &str, status: u16, body: &[u8]) -> RequestError {
     let parsed: Option<ApiErrorBody> = serde_json::from_slice(body).ok();
     let (code, message) = match parsed {
         Some(body) => (body.code, body.message),
@@ -180,13 +190,13 @@ pub fn classify_error(request: &str, status: u16, body: &[u8]) -> ApiError {
     };
     let message = format!("{request}: {message}");
     match status {
-        401 => ApiError::Unauthorized(message),
-        403 => ApiError::Quarantined(message),
-        409 if code == "lease_lost" => ApiError::LeaseLost(message),
+        401 => RequestError::Unauthorized(message),
+        403 => RequestError::Quarantined(message),
+        409 if code == "lease_lost" => RequestError::LeaseLost(message),
         // A proxy in front of the coordinator may answer 408/429 while it is overloaded.
-        408 | 429 => ApiError::Unreachable(format!("{status} {code}: {message}")),
-        s if s >= 500 => ApiError::Unreachable(format!("{status} {code}: {message}")),
-        _ => ApiError::Rejected { status, code, message },
+        408 | 429 => RequestError::Unreachable(format!("{status} {code}: {message}")),
+        s if s >= 500 => RequestError::Unreachable(format!("{status} {code}: {message}")),
+        _ => RequestError::Rejected { status, code, message },
     }
 }
 
@@ -213,18 +223,22 @@ mod tests {
     #[test]
     fn answers_are_sorted_by_status_and_code() {
         let path = "POST /api/v1/lease";
-        assert!(matches!(classify_error(path, 401, &body("unauthorized", "no")), ApiError::Unauthorized(_)));
-        assert!(matches!(classify_error(path, 403, &body("worker_quarantined", "q")), ApiError::Quarantined(_)));
-        assert!(matches!(classify_error(path, 409, &body("lease_lost", "gone")), ApiError::LeaseLost(_)));
-        assert!(matches!(classify_error(path, 503, b"bad gateway"), ApiError::Unreachable(_)));
+        assert!(matches!(classify_error(path, 401, &body("unauthorized", "no")), RequestError::Unauthorized(_)));
+        assert!(matches!(classify_error(path, 403, &body("worker_quarantined", "q")), RequestError::Quarantined(_)));
+        assert!(matches!(classify_error(path, 409, &body("lease_lost", "gone")), RequestError::LeaseLost(_)));
+        assert!(matches!(classify_error(path, 503, b"bad gateway"), RequestError::Unreachable(_)));
         assert_eq!(
             classify_error(path, 409, &body("conflict", "other")),
-            ApiError::Rejected { status: 409, code: "conflict".into(), message: "POST /api/v1/lease: other".into() }
+            RequestError::Rejected {
+                status: 409,
+                code: "conflict".into(),
+                message: "POST /api/v1/lease: other".into()
+            }
         );
         let rejected = classify_error(path, 413, b"<html>too large</html>");
         assert_eq!(
             rejected,
-            ApiError::Rejected {
+            RequestError::Rejected {
                 status: 413,
                 code: "unknown".into(),
                 message: "POST /api/v1/lease: <html>too large</html>".into()

@@ -12,7 +12,7 @@
 //! is dropped on the way out; nothing is shared with the async side but the flag.
 
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::Arc;
 
 use tokio::sync::oneshot;
@@ -38,6 +38,22 @@ impl CancelFlag {
         if self.is_cancelled() {
             resume_unwind(Box::new(Cancelled));
         }
+    }
+}
+
+/// The beat a running simulation is in (1-based), written by its progress callback on the pool
+/// and read by its heartbeats on the async side.
+#[derive(Clone, Debug, Default)]
+pub struct BeatCounter(Arc<AtomicU32>);
+
+impl BeatCounter {
+    pub fn set(&self, beat: u32) {
+        self.0.store(beat, Ordering::Relaxed);
+    }
+
+    /// The beat, or none before the first report.
+    pub fn get(&self) -> Option<u32> {
+        Some(self.0.load(Ordering::Relaxed)).filter(|&beat| beat > 0)
     }
 }
 

@@ -10,8 +10,8 @@ use serde_json::Value;
 use tokio::sync::OwnedSemaphorePermit;
 
 use super::backoff::Backoff;
-use super::client::ApiError;
-use super::compute::{CancelFlag, TaskEnd};
+use super::client::RequestError;
+use super::compute::{BeatCounter, CancelFlag, TaskEnd};
 use super::fit::{self, DatasetUnavailable};
 use super::log::JobLog;
 use super::session::{reached, sleep_unless, ExitReason, JobContext, Stop};
@@ -23,7 +23,7 @@ pub use protocol::farm::Lease;
 pub async fn run_lease(farm: Arc<JobContext>, lease: Lease, slot: OwnedSemaphorePermit) {
     let log = JobLog::for_job(lease.job_id, &farm.identity.worker_id);
     let kind = match &lease.spec {
-        JobSpec::Simulate(spec) => format!("simulate subject {} ({})", spec.subject_index, spec.split.as_str()),
+        JobSpec::Simulate(spec) => format!("simulate subject {} ({})", spec.subject_index, spec.split.label()),
         JobSpec::Fit(spec) => {
             format!("fit {} item(s) of study {} on dataset {}", spec.items.len(), spec.study, spec.dataset)
         }
@@ -88,11 +88,15 @@ pub async fn run_lease(farm: Arc<JobContext>, lease: Lease, slot: OwnedSemaphore
 /// to report.
 async fn compute_with_heartbeats(farm: &Arc<JobContext>, lease: &Lease, log: &JobLog) -> Option<WorkOutcome> {
     let cancel = CancelFlag::default();
+    let beat = BeatCounter::default();
     let interval = Duration::from_secs_f64(lease.heartbeat_interval_s.clamp(0.05, 3600.0));
     let mut heartbeat = tokio::time::interval_at(tokio::time::Instant::now() + interval, interval);
-    let (identity, task_log, task_cancel) = (farm.identity.clone(), log.clone(), cancel.clone());
+    let (identity, task_log, task_cancel, task_beat) =
+        (farm.identity.clone(), log.clone(), cancel.clone(), beat.clone());
     let mut answer = match lease.spec.clone() {
-        JobSpec::Simulate(spec) => farm.pool.submit(move || simulate_job(&spec, &identity, &task_log, &task_cancel)),
+        JobSpec::Simulate(spec) => {
+            farm.pool.submit(move || simulate_job(&spec, &identity, &task_log, &task_cancel, &task_beat))
+        }
         JobSpec::Fit(spec) => {
             if let Some(problem) = fit::fingerprint_problem(&spec.dataset) {
                 return Some(WorkOutcome::Failed { permanent: true, error: problem });
@@ -102,7 +106,7 @@ async fn compute_with_heartbeats(farm: &Arc<JobContext>, lease: &Lease, log: &Jo
                 let fingerprint = spec.dataset.as_str();
                 let mut download =
                     Box::pin(farm.datasets.get(fingerprint, || download_dataset(farm, fingerprint, log)));
-                keep_alive(farm, lease, log, &cancel, &mut heartbeat, &mut download).await?
+                keep_alive(farm, lease, log, (&cancel, &beat), &mut heartbeat, &mut download).await?
             };
             let dataset = match fetched {
                 Ok(dataset) => dataset,
@@ -113,7 +117,7 @@ async fn compute_with_heartbeats(farm: &Arc<JobContext>, lease: &Lease, log: &Jo
         }
         JobSpec::Noop(_) => return None,
     };
-    match keep_alive(farm, lease, log, &cancel, &mut heartbeat, &mut answer).await {
+    match keep_alive(farm, lease, log, (&cancel, &beat), &mut heartbeat, &mut answer).await {
         Some(Ok(TaskEnd::Finished(outcome))) => Some(outcome),
         Some(Ok(TaskEnd::Panicked(message))) => {
             Some(WorkOutcome::Failed { permanent: false, error: format!("the worker panicked: {message}") })
@@ -130,14 +134,15 @@ async fn compute_with_heartbeats(farm: &Arc<JobContext>, lease: &Lease, log: &Jo
     }
 }
 
-/// Heartbeats until `work` ends and gives its output; `None` when the job was stopped meanwhile
-/// (`cancel` is then set, and a cancelled or drained job released). `work` is not awaited after
-/// a stop: the caller decides whether to wait for it.
+/// Heartbeats (with the beat the computation is in, when it says) until `work` ends and gives
+/// its output; `None` when the job was stopped meanwhile (`cancel` is then set, and a cancelled
+/// or drained job released). `work` is not awaited after a stop: the caller decides whether to
+/// wait for it.
 async fn keep_alive<W: Future + Unpin>(
     farm: &Arc<JobContext>,
     lease: &Lease,
     log: &JobLog,
-    cancel: &CancelFlag,
+    (cancel, beat): (&CancelFlag, &BeatCounter),
     heartbeat: &mut tokio::time::Interval,
     work: &mut W,
 ) -> Option<W::Output> {
@@ -146,7 +151,7 @@ async fn keep_alive<W: Future + Unpin>(
     loop {
         tokio::select! {
             end = &mut *work => return Some(end),
-            _ = heartbeat.tick() => match farm.coordinator.heartbeat(id, &lease.lease_token).await {
+            _ = heartbeat.tick() => match farm.coordinator.heartbeat(id, &lease.lease_token, beat.get()).await {
                 Ok(reply) if reply.cancel => {
                     log.line(&format!("job {id}: cancelled by the coordinator; stopping and releasing"));
                     cancel.cancel();
@@ -154,12 +159,12 @@ async fn keep_alive<W: Future + Unpin>(
                     return None;
                 }
                 Ok(_) => {}
-                Err(ApiError::LeaseLost(message)) => {
+                Err(RequestError::LeaseLost(message)) => {
                     log.line(&format!("job {id}: lease lost, stopping; the result will not be used ({message})"));
                     cancel.cancel();
                     return None;
                 }
-                Err(refused @ (ApiError::Unauthorized(_) | ApiError::Quarantined(_))) => {
+                Err(refused @ (RequestError::Unauthorized(_) | RequestError::Quarantined(_))) => {
                     log.line(&format!("job {id}: heartbeat refused: {refused}"));
                     farm.stop(Stop::Exit, ExitReason::BadConfiguration);
                 }
@@ -196,7 +201,7 @@ async fn download_dataset(farm: &JobContext, fingerprint: &str, log: &JobLog) ->
                 ));
                 return Ok(text);
             }
-            Err(ApiError::Unreachable(message)) if farm.stopping() < Stop::Exit => {
+            Err(RequestError::Unreachable(message)) if farm.stopping() < Stop::Exit => {
                 let delay = backoff.next_delay();
                 log.line(&format!(
                     "dataset {fingerprint}: fetch failed, retrying in {:.1} s: {message}",
@@ -205,11 +210,11 @@ async fn download_dataset(farm: &JobContext, fingerprint: &str, log: &JobLog) ->
                 sleep_unless(farm, delay, Stop::Exit).await;
             }
             Err(error) => {
-                if matches!(error, ApiError::Unauthorized(_) | ApiError::Quarantined(_)) {
+                if matches!(error, RequestError::Unauthorized(_) | RequestError::Quarantined(_)) {
                     farm.stop(Stop::Exit, ExitReason::BadConfiguration);
                 }
                 let what = match &error {
-                    ApiError::Rejected { status: 404, .. } => "the coordinator does not know the dataset",
+                    RequestError::Rejected { status: 404, .. } => "the coordinator does not know the dataset",
                     _ => "cannot fetch the dataset",
                 };
                 return Err(DatasetUnavailable::retryable(format!("{what} {fingerprint}: {error}")));
@@ -246,12 +251,12 @@ pub async fn upload_result(
                 }
                 return;
             }
-            Err(refused @ (ApiError::Unauthorized(_) | ApiError::Quarantined(_))) => {
+            Err(refused @ (RequestError::Unauthorized(_) | RequestError::Quarantined(_))) => {
                 log.line(&format!("job {job_id}: result refused, kept in the spool: {refused}"));
                 farm.stop(Stop::Exit, ExitReason::BadConfiguration);
                 return;
             }
-            Err(ApiError::Unreachable(message)) => {
+            Err(RequestError::Unreachable(message)) => {
                 if farm.stopping() >= Stop::Exit {
                     return;
                 }
@@ -259,11 +264,11 @@ pub async fn upload_result(
                 log.line(&format!("job {job_id}: upload failed, resending in {:.1} s: {message}", delay.as_secs_f64()));
                 sleep_unless(farm, delay, Stop::Exit).await;
             }
-            Err(refused @ (ApiError::LeaseLost(_) | ApiError::Rejected { .. })) => {
+            Err(refused @ (RequestError::LeaseLost(_) | RequestError::Rejected { .. })) => {
                 log.line(&format!("job {job_id}: result refused for good: {refused}"));
                 // 400/413: the result itself is wrong, a bug worth a failure report. 409: the job
                 // moved on (cancelled, or the token is unknown): nothing to report.
-                if matches!(refused, ApiError::Rejected { status, .. } if status != 409) {
+                if matches!(refused, RequestError::Rejected { status, .. } if status != 409) {
                     let error = format!("the coordinator rejected the result: {refused}");
                     let request = fail_request(lease_token, true, &error, log);
                     send_failure(farm, job_id, &request, log).await;
@@ -301,7 +306,7 @@ async fn send_failure(farm: &JobContext, job_id: i64, request: &FailRequest, log
                 log.line(&format!("job {job_id}: failure reported, {outcome:?}"));
                 return;
             }
-            Err(ApiError::Unreachable(message)) if farm.stopping() < Stop::Exit => {
+            Err(RequestError::Unreachable(message)) if farm.stopping() < Stop::Exit => {
                 let delay = backoff.next_delay();
                 log.line(&format!(
                     "job {job_id}: failure report failed, resending in {:.1} s: {message}",
@@ -311,7 +316,7 @@ async fn send_failure(farm: &JobContext, job_id: i64, request: &FailRequest, log
             }
             Err(error) => {
                 log.line(&format!("job {job_id}: failure report not taken: {error}"));
-                if matches!(error, ApiError::Unauthorized(_) | ApiError::Quarantined(_)) {
+                if matches!(error, RequestError::Unauthorized(_) | RequestError::Quarantined(_)) {
                     farm.stop(Stop::Exit, ExitReason::BadConfiguration);
                 }
                 return;
@@ -330,7 +335,7 @@ async fn release(farm: &JobContext, lease: &Lease, log: &JobLog) {
                 log.line(&format!("job {id} released"));
                 return;
             }
-            Err(ApiError::Unreachable(message)) => {
+            Err(RequestError::Unreachable(message)) => {
                 log.line(&format!("job {id}: release failed: {message}"));
                 sleep_unless(farm, backoff.next_delay(), Stop::Exit).await;
             }

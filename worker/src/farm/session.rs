@@ -10,7 +10,7 @@ use tokio::task::JoinSet;
 
 use super::allocation::{detect_allocation, AllocationInputs};
 use super::backoff::Backoff;
-use super::client::{ApiError, Coordinator};
+use super::client::{Coordinator, RequestError};
 use super::compute::ComputePool;
 use super::fit::DatasetCache;
 use super::job::{run_lease, upload_result};
@@ -233,22 +233,22 @@ async fn lease_loop(farm: &Arc<JobContext>, slots: usize, tasks: &mut JoinSet<()
                 log_line("the coordinator says the study is done: no job queued or leased");
                 farm.stop(Stop::Draining, ExitReason::StudyDone);
             }
-            Err(ApiError::Unauthorized(message)) => {
+            Err(RequestError::Unauthorized(message)) => {
                 log_line(&format!("lease refused, the token is wrong (401): {message}"));
                 farm.stop(Stop::Exit, ExitReason::BadConfiguration);
             }
             // The token still works: release what is running rather than let it expire.
-            Err(refused @ ApiError::Quarantined(_)) => {
+            Err(refused @ RequestError::Quarantined(_)) => {
                 log_line(&format!("lease refused: {refused}; draining"));
                 farm.stop(Stop::Draining, ExitReason::BadConfiguration);
             }
-            Err(ApiError::Unreachable(message)) => {
+            Err(RequestError::Unreachable(message)) => {
                 drop(permit);
                 let delay = backoff.next_delay();
                 log_line(&format!("lease failed, retrying in {:.1} s: {message}", delay.as_secs_f64()));
                 sleep_unless(farm, delay, Stop::Draining).await;
             }
-            Err(error @ (ApiError::LeaseLost(_) | ApiError::Rejected { .. })) => {
+            Err(error @ (RequestError::LeaseLost(_) | RequestError::Rejected { .. })) => {
                 log_line(&format!("the coordinator refuses this worker's lease requests: {error}"));
                 farm.stop(Stop::Exit, ExitReason::BadConfiguration);
             }

@@ -9,7 +9,7 @@ use protocol::farm::{
 };
 use simulate::{run_subject, RunError, RunSettings, SubjectRun};
 
-use super::compute::CancelFlag;
+use super::compute::{BeatCounter, CancelFlag};
 use super::log::JobLog;
 
 /// The stored waveforms' sampling interval (docs/farm-api.md): the fiducials are located on the
@@ -43,8 +43,27 @@ impl WorkOutcome {
     }
 }
 
-/// Runs one subject; `cancel` is polled at every progress report of the run.
-pub fn simulate_job(spec: &SimulateSpec, identity: &Identity, log: &JobLog, cancel: &CancelFlag) -> WorkOutcome {
+/// The beat (1-based) that time `t_s` of a run falls in, the run's beats lasting `durations_s`.
+fn beat_at(durations_s: &[f64], t_s: f64) -> u32 {
+    let mut end = 0.0;
+    for (index, duration) in durations_s.iter().enumerate() {
+        end += duration;
+        if t_s < end {
+            return index as u32 + 1;
+        }
+    }
+    durations_s.len() as u32
+}
+
+/// Runs one subject; `cancel` is polled at every progress report of the run, and `beat` set to
+/// the beat the run is in.
+pub fn simulate_job(
+    spec: &SimulateSpec,
+    identity: &Identity,
+    log: &JobLog,
+    cancel: &CancelFlag,
+    beat: &BeatCounter,
+) -> WorkOutcome {
     let prepared = protocol::subject_from_value(&spec.subject)
         .map_err(|e| format!("the job's subject file is invalid: {e}"))
         .and_then(|subject| crate::simulate::with_beats(subject, spec.beats as usize))
@@ -59,8 +78,11 @@ pub fn simulate_job(spec: &SimulateSpec, identity: &Identity, log: &JobLog, canc
     };
     let started = Instant::now();
     let mut next_report = 0.25;
+    let durations: Vec<f64> = subject.beats.iter().map(|b| b.duration_s).collect();
+    let total_s: f64 = durations.iter().sum();
     let run = run_subject(&subject, &settings, &mut |fraction| {
         cancel.stop_if_cancelled();
+        beat.set(beat_at(&durations, fraction * total_s));
         if fraction >= next_report && fraction < 1.0 {
             log.line(&format!(
                 "subject {} {:.0} % after {:.0} s",
@@ -219,7 +241,9 @@ mod tests {
         let pool = ComputePool::new(1);
         let cancel = CancelFlag::default();
         cancel.cancel();
-        let answer = pool.submit(move || simulate_job(&baseline_spec(), &identity(), &JobLog::default(), &cancel));
+        let answer = pool.submit(move || {
+            simulate_job(&baseline_spec(), &identity(), &JobLog::default(), &cancel, &BeatCounter::default())
+        });
         assert_eq!(answer.blocking_recv().unwrap(), TaskEnd::Cancelled);
     }
 
@@ -227,12 +251,14 @@ mod tests {
     fn a_subject_that_cannot_run_is_a_permanent_failure() {
         let mut spec = baseline_spec();
         spec.subject["heart"] = serde_json::json!("not a heart");
-        let outcome = simulate_job(&spec, &identity(), &JobLog::default(), &CancelFlag::default());
+        let outcome =
+            simulate_job(&spec, &identity(), &JobLog::default(), &CancelFlag::default(), &BeatCounter::default());
         let WorkOutcome::Failed { permanent: true, error } = outcome else { panic!("{outcome:?}") };
         assert!(error.contains("subject file is invalid") && error.contains("heart"), "{error}");
         let mut spec = baseline_spec();
         spec.time_step_s = Some(1e-4);
-        let outcome = simulate_job(&spec, &identity(), &JobLog::default(), &CancelFlag::default());
+        let outcome =
+            simulate_job(&spec, &identity(), &JobLog::default(), &CancelFlag::default(), &BeatCounter::default());
         let WorkOutcome::Failed { permanent: true, error } = outcome else { panic!("{outcome:?}") };
         assert!(error.contains("the simulation failed"), "{error}");
     }
@@ -275,6 +301,17 @@ mod tests {
         assert_eq!(waveforms.sites.len(), simulate::SITES.len());
         let recorded = &run.last_beat.sites[0].pressure_pa;
         assert_eq!(waveforms.sites[0].pressure_pa[10], recorded[100], "1 ms samples are the 0.1 ms record's");
+    }
+
+    #[test]
+    fn the_beat_of_a_time_counts_the_beats_begun() {
+        let durations = [0.8, 0.75, 0.9];
+        assert_eq!(beat_at(&durations, 0.0), 1);
+        assert_eq!(beat_at(&durations, 0.79), 1);
+        assert_eq!(beat_at(&durations, 0.8), 2);
+        assert_eq!(beat_at(&durations, 1.6), 3);
+        assert_eq!(beat_at(&durations, 2.45), 3, "the run's end is in its last beat");
+        assert_eq!(beat_at(&durations, 9.0), 3);
     }
 
     #[test]

@@ -12,7 +12,7 @@ use super::lumped::{solve_impedance_ends, LumpedIntegrator};
 use crate::multistep::StepWeights;
 
 use super::{Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals, WarmStart};
-use crate::heart::{Chamber, CoronaryBedSpec};
+use crate::lumped_models::{Chamber, CoronaryBedSpec};
 
 pub(crate) struct CoronaryBed {
     spec: CoronaryBedSpec,

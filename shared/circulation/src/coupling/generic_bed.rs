@@ -10,7 +10,7 @@
 
 use super::lumped::{Compartments, LumpedBed};
 use super::EndState;
-use crate::heart::{BedInletSpec, GenericBedSpec};
+use crate::lumped_models::{BedInletSpec, GenericBedSpec};
 
 pub(crate) type GenericBed = LumpedBed<GenericBedSpec>;
 

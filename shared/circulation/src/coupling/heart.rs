@@ -26,7 +26,7 @@ use super::{
     Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, HeartSignals, Signals, WarmStart,
     NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE,
 };
-use crate::heart::{Chamber, FreeWallElastance, HeartSpec, ValveState};
+use crate::lumped_models::{Chamber, FreeWallElastance, HeartSpec, ValveState};
 
 pub(crate) struct Heart {
     spec: HeartSpec,

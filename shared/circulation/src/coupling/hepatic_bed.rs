@@ -6,7 +6,7 @@
 
 use super::lumped::{Compartments, LumpedBed};
 use super::EndState;
-use crate::heart::{BedInletSpec, HepaticBedSpec};
+use crate::lumped_models::{BedInletSpec, HepaticBedSpec};
 
 pub(crate) type HepaticBed = LumpedBed<HepaticBedSpec>;
 

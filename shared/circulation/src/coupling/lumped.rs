@@ -2,7 +2,7 @@
 //! of a vector of lumped states, and [`LumpedBed`], the one coupling behind the generic and
 //! hepatic beds, each of which only says what its compartments are ([`Compartments`]).
 
-use crate::heart::BedInletSpec;
+use crate::lumped_models::BedInletSpec;
 use crate::multistep::StepWeights;
 
 use super::{

@@ -17,7 +17,7 @@ mod junction;
 mod lumped;
 mod pressure;
 mod reflection_free;
-mod valve;
+mod segment_valve;
 mod windkessel;
 
 pub(crate) use coronary_bed::CoronaryBed;
@@ -28,7 +28,7 @@ pub(crate) use hepatic_bed::HepaticBed;
 pub(crate) use junction::Junction;
 pub(crate) use pressure::PrescribedPressure;
 pub(crate) use reflection_free::ReflectionFree;
-pub(crate) use valve::SegmentValve;
+pub(crate) use segment_valve::SegmentValve;
 pub(crate) use windkessel::Windkessel;
 
 use crate::multistep::StepWeights;

@@ -123,6 +123,10 @@ pub struct WorkerView {
     pub failed: u64,
     pub consecutive_failures: u32,
     pub leased_jobs: Vec<i64>,
+    /// The beat each leased simulation is in, by job id, as its last heartbeat said (a job whose
+    /// heartbeats carried none is absent).
+    #[serde(default)]
+    pub beats: BTreeMap<i64, u32>,
 }
 
 /// One row of `GET /api/v1/failures`: failures grouped by their error text.

@@ -7,7 +7,7 @@ mod sections;
 use std::fmt;
 
 use anatomy::{BedScaling, CoronaryLayerScaling, Subject};
-use circulation::heart::{ChamberSpec, ValveSpec};
+use circulation::lumped_models::{ChamberSpec, ValveSpec};
 use serde_json::{json, Map, Value};
 
 use reader::{range, Reader, FACTOR};

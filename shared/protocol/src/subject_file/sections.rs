@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 
 use anatomy::{BedScaling, CoronaryLayerScaling, HeartParameters, Pressures, SegmentScaling, Valves};
-use circulation::heart::{ActivationShape, BeatSpec, ChamberSpec, PericardiumSpec, ValveSpec};
+use circulation::lumped_models::{ActivationShape, BeatSpec, ChamberSpec, PericardiumSpec, ValveSpec};
 use serde_json::{Map, Value};
 
 use super::reader::{above_zero, kind, range, Reader, CHAMBER_VOLUME, ELASTANCE, FACTOR, PRESSURE};

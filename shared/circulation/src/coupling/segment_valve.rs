@@ -11,7 +11,7 @@ use super::junction::Junction;
 use super::{
     newton_on_wave_speed, Coupling, CouplingDiagnostics, CouplingFailure, EndState, EndTrace, Signals, WarmStart,
 };
-use crate::heart::{ValveSpec, ValveState};
+use crate::lumped_models::{ValveSpec, ValveState};
 use crate::multistep::StepWeights;
 
 pub(crate) struct SegmentValve {
@@ -68,7 +68,7 @@ impl Coupling for SegmentValve {
     }
 
     fn advance(&mut self, weights: &StepWeights, _states: &[EndState]) {
-        // The valve's own scheme (semi-implicit Euler, `heart/valve.rs`) needs only Δt.
+        // The valve's own scheme (semi-implicit Euler, `lumped_models/valve.rs`) needs only Δt.
         self.state.advance(&self.spec, self.density, self.pressure_difference, weights.dt);
     }
 
