@@ -72,6 +72,18 @@ pub fn run(args: SimulateArgs) -> Result<ExitCode, String> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The beat (1-based) that time `t_s` of a run falls in, the run's beats lasting `durations_s`.
+pub fn beat_at(durations_s: &[f64], t_s: f64) -> u32 {
+    let mut end = 0.0;
+    for (index, duration) in durations_s.iter().enumerate() {
+        end += duration;
+        if t_s < end {
+            return index as u32 + 1;
+        }
+    }
+    durations_s.len() as u32
+}
+
 /// Runs `subject` with `settings` and writes `out/summary.json` and the waveforms, drawing a
 /// progress bar labelled `label`: the haemodynamic summary's entries and the wall time.
 pub fn simulate_into(
@@ -83,7 +95,12 @@ pub fn simulate_into(
     fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let started = Instant::now();
     let mut bar = ProgressBar::new(label);
-    let result = run_subject(subject, settings, &mut |f| bar.update(f));
+    let durations: Vec<f64> = subject.beats.iter().map(|b| b.duration_s).collect();
+    let total_s: f64 = durations.iter().sum();
+    let result = run_subject(subject, settings, &mut |f| {
+        bar.update(f);
+        bar.set_beat(beat_at(&durations, f * total_s), durations.len());
+    });
     bar.finish();
     let run = result.map_err(|e| format!("the simulation failed: {e}"))?;
     let wall_time = started.elapsed().as_secs_f64();
@@ -187,4 +204,20 @@ fn write_waveforms(dir: &Path, run: &SubjectRun) -> Result<(), String> {
         write(&chamber.name, text)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::beat_at;
+
+    #[test]
+    fn the_beat_of_a_time_counts_the_beats_begun() {
+        let durations = [0.8, 0.75, 0.9];
+        assert_eq!(beat_at(&durations, 0.0), 1);
+        assert_eq!(beat_at(&durations, 0.79), 1);
+        assert_eq!(beat_at(&durations, 0.8), 2);
+        assert_eq!(beat_at(&durations, 1.6), 3);
+        assert_eq!(beat_at(&durations, 2.45), 3, "the run's end is in its last beat");
+        assert_eq!(beat_at(&durations, 9.0), 3);
+    }
 }

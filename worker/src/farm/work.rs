@@ -43,18 +43,6 @@ impl WorkOutcome {
     }
 }
 
-/// The beat (1-based) that time `t_s` of a run falls in, the run's beats lasting `durations_s`.
-fn beat_at(durations_s: &[f64], t_s: f64) -> u32 {
-    let mut end = 0.0;
-    for (index, duration) in durations_s.iter().enumerate() {
-        end += duration;
-        if t_s < end {
-            return index as u32 + 1;
-        }
-    }
-    durations_s.len() as u32
-}
-
 /// Runs one subject; `cancel` is polled at every progress report of the run, and `beat` set to
 /// the beat the run is in.
 pub fn simulate_job(
@@ -82,7 +70,7 @@ pub fn simulate_job(
     let total_s: f64 = durations.iter().sum();
     let run = run_subject(&subject, &settings, &mut |fraction| {
         cancel.stop_if_cancelled();
-        beat.set(beat_at(&durations, fraction * total_s));
+        beat.set(crate::simulate::beat_at(&durations, fraction * total_s));
         if fraction >= next_report && fraction < 1.0 {
             log.line(&format!(
                 "subject {} {:.0} % after {:.0} s",
@@ -301,17 +289,6 @@ mod tests {
         assert_eq!(waveforms.sites.len(), simulate::SITES.len());
         let recorded = &run.last_beat.sites[0].pressure_pa;
         assert_eq!(waveforms.sites[0].pressure_pa[10], recorded[100], "1 ms samples are the 0.1 ms record's");
-    }
-
-    #[test]
-    fn the_beat_of_a_time_counts_the_beats_begun() {
-        let durations = [0.8, 0.75, 0.9];
-        assert_eq!(beat_at(&durations, 0.0), 1);
-        assert_eq!(beat_at(&durations, 0.79), 1);
-        assert_eq!(beat_at(&durations, 0.8), 2);
-        assert_eq!(beat_at(&durations, 1.6), 3);
-        assert_eq!(beat_at(&durations, 2.45), 3, "the run's end is in its last beat");
-        assert_eq!(beat_at(&durations, 9.0), 3);
     }
 
     #[test]
