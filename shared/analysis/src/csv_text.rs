@@ -53,7 +53,7 @@ mod tests {
     #[test]
     fn cells_are_quoted_only_when_they_must_be() {
         let text = to_string(["a", "b,c"], [vec!["1", ""], vec!["say \"hi\"", "x\ny"]]);
-        assert_eq!(text, "a,\"b,c\"\n1,\nsay \"hi\" ,\"x\ny\"\n".replace("say \"hi\" ", "\"say \"\"hi\"\"\""));
+        assert_eq!(text, "a,\"b,c\"\n1,\n\"say \"\"hi\"\"\",\"x\ny\"\n");
     }
 
     #[test]

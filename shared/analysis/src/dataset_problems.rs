@@ -114,12 +114,22 @@ pub struct DatasetError {
 
 impl fmt::Display for DatasetError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "the dataset has {} problem(s):", self.problems.len())?;
-        for problem in &self.problems {
-            write!(f, "\n  {problem}")?;
-        }
-        Ok(())
+        write_problems(f, "the dataset has", &self.problems)
     }
+}
+
+/// `<heading> N problem(s):` and each problem on an indented line of its own: how the final
+/// stage's refusals list everything they found.
+pub(crate) fn write_problems<P: fmt::Display>(
+    f: &mut fmt::Formatter<'_>,
+    heading: &str,
+    problems: &[P],
+) -> fmt::Result {
+    write!(f, "{heading} {} problem(s):", problems.len())?;
+    for problem in problems {
+        write!(f, "\n  {problem}")?;
+    }
+    Ok(())
 }
 
 impl std::error::Error for DatasetError {}

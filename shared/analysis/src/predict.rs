@@ -77,11 +77,7 @@ pub struct PredictError {
 
 impl fmt::Display for PredictError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "cannot predict: {} problem(s):", self.problems.len())?;
-        for problem in &self.problems {
-            write!(f, "\n  {problem}")?;
-        }
-        Ok(())
+        crate::dataset_problems::write_problems(f, "cannot predict:", &self.problems)
     }
 }
 
