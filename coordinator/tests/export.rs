@@ -18,7 +18,8 @@ train_discretization = "paper-train"
 test_discretization = "paper-test"
 "#;
 
-async fn database_with_one_result(dir: &std::path::Path) -> Store {
+/// The study's database with `result` stored for its first job (subject 0).
+async fn database_with_result(dir: &std::path::Path, result: &JobResult) -> Store {
     let store = Store::open(&dir.join("farm.sqlite"), QueueSettings::default()).await.unwrap();
     create_study(&store, &StudyFile::from_toml(STUDY).unwrap(), &Millis(0)).await.unwrap();
     let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1 };
@@ -27,11 +28,14 @@ async fn database_with_one_result(dir: &std::path::Path) -> Store {
     else {
         panic!("no lease")
     };
+    complete(&store, job_id, &lease_token, &PreparedResult::new(result), &Millis(2)).await.unwrap();
+    store
+}
+
+async fn database_with_one_result(dir: &std::path::Path) -> Store {
     let mut result = common::simulate_result(50, [50, 50]);
     result["acceptance"]["reasons"][0]["criterion"] = "brachial_pp_below_25".into();
-    let result: JobResult = serde_json::from_value(result).unwrap();
-    complete(&store, job_id, &lease_token, &PreparedResult::new(&result), &Millis(2)).await.unwrap();
-    store
+    database_with_result(dir, &serde_json::from_value(result).unwrap()).await
 }
 
 #[tokio::test]
@@ -117,20 +121,12 @@ const STORED_RESULT: &str = include_str!("fixtures/stored_result.json");
 #[tokio::test]
 async fn every_column_of_the_layout_is_filled_from_a_real_result() {
     let dir = tempfile::tempdir().unwrap();
-    let store = Store::open(&dir.path().join("farm.sqlite"), QueueSettings::default()).await.unwrap();
-    create_study(&store, &StudyFile::from_toml(STUDY).unwrap(), &Millis(0)).await.unwrap();
-    let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1 };
-    let LeaseResponse::Leased(protocol::farm::Lease { job_id, lease_token, .. }) =
-        lease(&store, &request, &Millis(1)).await.unwrap()
-    else {
-        panic!("no lease")
-    };
     // Posted, a result carries its waveforms; the stored one has them apart.
     let mut posted: serde_json::Value = serde_json::from_str(STORED_RESULT).unwrap();
     posted["waveforms"] = common::simulate_result(50, [50, 50])["waveforms"].clone();
     let posted: JobResult = serde_json::from_value(posted).unwrap();
     assert!(posted.validate().is_empty(), "{:?}", posted.validate());
-    complete(&store, job_id, &lease_token, &PreparedResult::new(&posted), &Millis(2)).await.unwrap();
+    let store = database_with_result(dir.path(), &posted).await;
     let table = coordinator::export::subjects_table(&store).await.unwrap();
     let row = 0;
     assert!(table.rows() >= 1);
