@@ -2,10 +2,11 @@
 //! decide the numbers, then one [`ResultRecord`] per finished item. The caller persists the text;
 //! on restart it hands it back and the runner skips the items it holds. A log written for another
 //! dataset or other options is refused rather than mixed in; a torn last line (a run killed
-//! mid-write) is dropped and its item simply runs again.
+//! mid-write) is dropped and its item simply runs again. A log of point fits alone (B = 0) may be
+//! extended by a run with intervals: the replicate options decide nothing a point fit computes.
 
 use crate::runner::EvaluationOptions;
-use crate::work::ResultRecord;
+use crate::work::{ResultRecord, WorkKind};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -105,10 +106,14 @@ pub fn read_log(text: &str, expected: &LogHeader) -> Result<Vec<ResultRecord>, L
     compare("format", &header.format, &expected.format)?;
     compare("dataset fingerprint", &header.dataset_fingerprint, &expected.dataset_fingerprint)?;
     compare("study seed", header.study_seed, expected.study_seed)?;
-    compare("bootstrap reps", header.bootstrap_reps, expected.bootstrap_reps)?;
-    compare("jackknife", &header.jackknife, &expected.jackknife)?;
-    compare("warm start of replicates", header.warm_start_replicates, expected.warm_start_replicates)?;
-    compare("replicate fits", &header.replicate_fits, &expected.replicate_fits)?;
+    // A log of point fits alone (B = 0) holds nothing the replicate options decide: a run with
+    // intervals extends it, fitting only the reps (points now, intervals later).
+    if header.bootstrap_reps > 0 {
+        compare("bootstrap reps", header.bootstrap_reps, expected.bootstrap_reps)?;
+        compare("jackknife", &header.jackknife, &expected.jackknife)?;
+        compare("warm start of replicates", header.warm_start_replicates, expected.warm_start_replicates)?;
+        compare("replicate fits", &header.replicate_fits, &expected.replicate_fits)?;
+    }
     compare("active set size", header.active_set_size, expected.active_set_size)?;
     compare("max iterations", header.max_iterations, expected.max_iterations)?;
     let mut records = Vec::new();
@@ -118,6 +123,12 @@ pub fn read_log(text: &str, expected: &LogHeader) -> Result<Vec<ResultRecord>, L
             continue;
         }
         match serde_json::from_str::<ResultRecord>(line.trim()) {
+            Ok(record) if header.bootstrap_reps == 0 && record.kind != WorkKind::Point => {
+                return Err(LogError::BadLine {
+                    line: index + 1,
+                    message: format!("a {:?} record in a log of point fits alone (bootstrap reps 0)", record.kind),
+                })
+            }
             Ok(record) => records.push(record),
             Err(_) if !complete => break,
             Err(error) => return Err(LogError::BadLine { line: index + 1, message: error.to_string() }),

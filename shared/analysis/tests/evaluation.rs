@@ -1,6 +1,7 @@
 //! The evaluation wired end to end on synthetic data: r and its BCa interval find a known
 //! relationship and find none in noise; items are reproducible; a restart runs only what the log
-//! lacks; the log refuses another run's header and drops a torn last line.
+//! lacks; a log of point fits alone is extended by a run with intervals; the log refuses another
+//! run's header and drops a torn last line.
 
 mod common;
 
@@ -107,6 +108,53 @@ fn a_restart_runs_only_the_items_the_log_lacks_and_reproduces_them() {
     a.sort();
     b.sort();
     assert_eq!(a, b, "every item gives the same record whichever run, thread or order computes it");
+}
+
+#[test]
+fn a_log_of_point_fits_alone_is_extended_by_a_run_with_intervals() {
+    let dataset = synthetic_dataset(40, 20, 0, 7);
+    let models = plan(&dataset, &[key("ff", Target::SystolicPressure), key("p+HR", Target::StrokeVolume)]).unwrap();
+    let points_only = small_options(0, 0);
+    let points = run(&dataset, &models, &points_only, 2, Vec::new(), &mut |_, _| {}, &mut |_| Ok(())).unwrap();
+    assert_eq!(points.len(), 2);
+    let mut log = LogHeader::new(&dataset.fingerprint(), &points_only).to_line();
+    for record in &points {
+        log.push_str(&record_line(record));
+    }
+    for options in [
+        small_options(4, 3),
+        EvaluationOptions { replicate_fits: ReplicateFits::FixedHyperparameters, ..small_options(4, 3) },
+    ] {
+        let header = LogHeader::new(&dataset.fingerprint(), &options);
+        let previous = read_log(&log, &header).unwrap();
+        assert_eq!(previous, points, "the point fits are kept under {:?}", options.replicate_fits);
+        let mut ran = Vec::new();
+        let extended = run(&dataset, &models, &options, 2, previous, &mut |_, _| {}, &mut |done| {
+            ran.push(done.record.kind);
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(ran.len(), 2 * (4 + 3), "only the reps run");
+        assert!(!ran.contains(&WorkKind::Point));
+        let fresh = run(&dataset, &models, &options, 1, Vec::new(), &mut |_, _| {}, &mut |_| Ok(())).unwrap();
+        let mut a: Vec<String> = extended.iter().map(record_line).collect();
+        let mut b: Vec<String> = fresh.iter().map(record_line).collect();
+        a.sort();
+        b.sort();
+        assert_eq!(a, b, "extending a points-only log gives a fresh run's records");
+    }
+    // Such a log holds point fits only; a rep in it is a corrupted log, not something to resume.
+    let rep = ResultRecord { kind: WorkKind::Bootstrap { rep: 0 }, point: None, ..points[0].clone() };
+    let corrupted = format!("{log}{}", record_line(&rep));
+    let header = LogHeader::new(&dataset.fingerprint(), &small_options(4, 3));
+    let refused = read_log(&corrupted, &header).unwrap_err();
+    assert!(matches!(refused, LogError::BadLine { line: 4, .. }), "{refused}");
+    // A log with intervals is still refused by a run with other reps.
+    let with_reps = LogHeader::new(&dataset.fingerprint(), &small_options(4, 3)).to_line();
+    assert!(matches!(
+        read_log(&with_reps, &LogHeader::new(&dataset.fingerprint(), &small_options(0, 0))),
+        Err(LogError::Mismatch { field: "bootstrap reps", .. })
+    ));
 }
 
 #[test]
