@@ -355,7 +355,7 @@ fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
     }
     let problems = summaries.iter().filter(|s| !s.problems.is_empty()).count();
     println!(
-        "{}: {} models, {} fits; tables.csv, tables.md, tables.tex, figures/, models/, report.html",
+        "{}: {} models, {} fits; tables.csv, tables.md, tables.tex, paper_comparison.csv|md, figures/, models/, report.html",
         args.out.display(),
         models.len(),
         records.len()

@@ -10,8 +10,9 @@
 //! jackknife refits — on a worker pool, one `learn::fit` per thread, skipping items already in
 //! the caller's [`results_log`]. [`summary::summarise`] turns the records into r and its BCa
 //! interval per model; [`tables`], [`figures`] (via [`svg`] and [`png`]) and [`report`] render
-//! them, and [`outputs::render_outputs`] gathers every file of the output folder. [`predict`]
-//! applies a saved model to a timings CSV.
+//! them, [`paper_statements`] sets ours beside every correlation the paper's text states, and
+//! [`outputs::render_outputs`] gathers every file of the output folder. [`predict`] applies a
+//! saved model to a timings CSV.
 //!
 //! No file, network, clock or environment access: the coordinator reads and writes the files;
 //! this crate takes text and returns text and bytes. Randomness is keyed ([`seeds`]).
@@ -25,6 +26,7 @@ pub mod figures;
 pub mod grid;
 pub mod model_data;
 pub mod outputs;
+pub mod paper_statements;
 pub mod png;
 pub mod predict;
 pub mod report;

@@ -1,6 +1,7 @@
 //! Every file of the output folder except the model files and the results log (which the caller
-//! writes as fits finish): `tables.csv`, `tables.md`, `tables.tex`, `figures/*.svg|png` and
-//! `report.html`, as (relative path, bytes) for the caller to write.
+//! writes as fits finish): `tables.csv`, `tables.md`, `tables.tex`, `paper_comparison.csv|md`
+//! (when a setup the paper's text speaks of was analysed), `peak_fiducial.csv`,
+//! `figures/*.svg|png` and `report.html`, as (relative path, bytes) for the caller to write.
 
 use crate::dataset::Dataset;
 use crate::figures::{histogram_figure_svg, paper_prediction_figures, prediction_figure_svg};
@@ -66,6 +67,13 @@ pub fn render_outputs(
         OutputFile { path: "tables.md".into(), bytes: tables_markdown(summaries, &preamble).into_bytes() },
         OutputFile { path: "tables.tex".into(), bytes: tables_tex(summaries, &preamble).into_bytes() },
     ];
+    let comparisons = crate::paper_statements::compare(summaries);
+    if !comparisons.is_empty() {
+        let csv = crate::paper_statements::comparison_csv(&comparisons);
+        let markdown = crate::paper_statements::comparison_markdown(&comparisons, &preamble);
+        files.push(OutputFile { path: "paper_comparison.csv".into(), bytes: csv.into_bytes() });
+        files.push(OutputFile { path: "paper_comparison.md".into(), bytes: markdown.into_bytes() });
+    }
     let peak = crate::diagnostics::peak_fiducial(dataset);
     if let Some(diagnostics) = &peak {
         let bytes = crate::diagnostics::peak_fiducial_csv(diagnostics).into_bytes();

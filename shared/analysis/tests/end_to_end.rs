@@ -65,6 +65,17 @@ fn analyze_writes_every_output_and_each_parses() {
     }
     let markdown = file(&files, "tables.md");
     assert_eq!(markdown.lines().filter(|l| l.starts_with("| ")).count(), 1 + 23, "header and 23 rows");
+    // The 18 statements of the paper's text about PTT_LCA, each with our r from tables.csv.
+    let comparison = file(&files, "paper_comparison.csv");
+    let comparison: Vec<&str> = comparison.lines().collect();
+    assert_eq!(comparison.len(), 1 + 18, "{comparison:?}");
+    for line in &comparison[1..] {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!(fields[0], "PTT_LCA", "{line}");
+        let in_tables = format!("PTT_LCA,{},{},{}", fields[1], fields[2], fields[6]);
+        assert!(lines.iter().any(|l| l.starts_with(&in_tables)), "{line} is not tables.csv's r");
+    }
+    assert!(file(&files, "paper_comparison.md").contains("| PTT_LCA | ff+p | aPWV | 0.90 |"));
     let tex = file(&files, "tables.tex");
     assert_eq!(tex.matches("\\begin{table}").count(), tex.matches("\\end{table}").count());
     assert_eq!(tex.matches(" \\\\\n").count(), 1 + 23);
