@@ -112,6 +112,9 @@ pub fn fit(x: &Inputs, y: &[f64], options: &FitOptions) -> Result<GaussianProces
     );
     let estimate = estimate_hyperparameters(&problem, start, options.max_iterations)?;
     let summary = FitSummary { active_set_rows: active_rows.len(), ..estimate.summary };
+    // When the active set is every row (up to 2000 of them), the last evaluation already
+    // factored V on all rows at θ̂, bit for bit the matrix conditioning would build again.
+    let factor = (active_rows.len() == x.rows()).then_some(estimate.factor);
     GaussianProcess::condition(
         x.clone(),
         y.to_vec(),
@@ -120,6 +123,7 @@ pub fn fit(x: &Inputs, y: &[f64], options: &FitOptions) -> Result<GaussianProces
         estimate.beta,
         estimate.value,
         summary,
+        factor,
         par,
     )
 }
@@ -244,6 +248,8 @@ struct Estimate {
     point: Vec<f64>,
     value: f64,
     beta: Vec<f64>,
+    /// V's factor on the active set at `point`.
+    factor: Mat<f64>,
     summary: FitSummary,
 }
 
@@ -269,6 +275,7 @@ fn estimate_hyperparameters(
             point: start,
             value: at_start.value,
             beta: at_start.beta,
+            factor: at_start.factor,
         });
     }
     let first = problem.evaluate(&start, true).map_err(|failure| LearnError::OptimisationFailed {
@@ -291,6 +298,7 @@ fn estimate_hyperparameters(
         point: minimum.point,
         value: at_minimum.value,
         beta: at_minimum.beta,
+        factor: at_minimum.factor,
     })
 }
 

@@ -21,6 +21,8 @@ pub(crate) struct Evaluation {
     pub(crate) value: f64,
     pub(crate) gradient: Vec<f64>,
     pub(crate) beta: Vec<f64>,
+    /// The lower Cholesky factor of V at this point, on the problem's rows.
+    pub(crate) factor: Mat<f64>,
 }
 
 /// Why an evaluation has no value: V or HᵀV⁻¹H not numerically positive definite.
@@ -80,7 +82,7 @@ impl<'a> LikelihoodProblem<'a> {
         } else {
             Vec::new()
         };
-        Ok(Evaluation { value, gradient, beta })
+        Ok(Evaluation { value, gradient, beta, factor })
     }
 
     /// β̂ from the whitened system L⁻¹H β ≈ L⁻¹y, and the whitened residual L⁻¹(y − Hβ̂).

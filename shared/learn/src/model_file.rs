@@ -80,6 +80,7 @@ impl GaussianProcess {
             file.beta.clone(),
             file.negative_log_likelihood,
             file.summary.clone(),
+            None,
             Par::Seq,
         )
         .map_err(|e| LearnError::InvalidModelFile { problem: e.to_string() })?;

@@ -10,6 +10,9 @@ use faer::{Mat, Par};
 
 impl GaussianProcess {
     /// The model conditioned on all training rows: one Cholesky of V and α = V⁻¹(y − Hβ̂).
+    /// `factor` is V's lower factor on exactly these rows at exactly these hyperparameters when
+    /// the caller already has it (the likelihood's last evaluation, when the active set is every
+    /// row); otherwise it is computed here.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn condition(
         training_inputs: Inputs,
@@ -19,12 +22,20 @@ impl GaussianProcess {
         beta: Vec<f64>,
         negative_log_likelihood: f64,
         summary: FitSummary,
+        factor: Option<Mat<f64>>,
         par: Par,
     ) -> Result<GaussianProcess, LearnError> {
-        let kernel = MaternArd::new(&hyperparameters.length_scales, hyperparameters.signal_sd);
-        let covariance = kernel.training_covariance(&training_inputs, hyperparameters.noise_sd.powi(2));
-        let factor = cholesky_lower(covariance, par)
-            .map_err(|pivot| LearnError::NotPositiveDefinite { what: "training covariance (all rows)", pivot })?;
+        let factor = match factor {
+            Some(factor) => factor,
+            None => {
+                let kernel = MaternArd::new(&hyperparameters.length_scales, hyperparameters.signal_sd);
+                let covariance = kernel.training_covariance(&training_inputs, hyperparameters.noise_sd.powi(2));
+                cholesky_lower(covariance, par).map_err(|pivot| LearnError::NotPositiveDefinite {
+                    what: "training covariance (all rows)",
+                    pivot,
+                })?
+            }
+        };
         let mean = product(&linear_basis(&training_inputs), false, &column(&beta), par);
         let mut alpha = Mat::from_fn(training_targets.len(), 1, |i, _| training_targets[i] - mean[(i, 0)]);
         solve_lower(&factor, &mut alpha, par);
@@ -75,6 +86,9 @@ impl GaussianProcess {
             evaluation.beta,
             evaluation.value,
             summary,
+            // Not the evaluation's factor: that one is at exp(ln ℓ), which may differ from the
+            // given ℓ in the last bit.
+            None,
             Par::Seq,
         )
     }

@@ -115,6 +115,8 @@ fn subset_of_data_at_fitrgp_sizes() {
     assert!((model.hyperparameters().noise_sd / NOISE_SD - 1.0).abs() < 0.1);
 }
 
+/// Also the check that a fit on every row (no active subset) may keep its last likelihood
+/// evaluation's factor: the loaded model factors V afresh, and the variances agree bit for bit.
 #[test]
 fn a_saved_model_predicts_exactly_as_the_fitted_one() {
     let (x, y, _) = known_relationship(150, 8);
