@@ -5,6 +5,8 @@
 //! the peak (the split that minimises the within-group sum of squares: two-means in one
 //! dimension, exact) and gives r(PTT_p, aortic β) within each group and over all, beside
 //! r(PTT_ff, β): whether the peak carries stiffness information once the mode is known.
+//! [`notch_pulse_length`]: r(PTT_DAT, 60/HR) at each site, a population statistic the paper
+//! states (0.96–0.98).
 
 use learn::pearson;
 
@@ -139,11 +141,73 @@ pub fn peak_fiducial_csv(diagnostics: &[PeakDiagnostic]) -> String {
     text
 }
 
+/// r(PTT_DAT, pulse length 60/HR) at one site, over the accepted training subjects (the paper's
+/// "Extraction of aPWV, DBP, SBP and SV": r = 0.96–0.98, the reason DAT and HR predict alike).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NotchPulseLength {
+    pub site: &'static str,
+    pub subjects: usize,
+    /// `None` with fewer than three subjects or no spread.
+    pub r: Option<f64>,
+}
+
+/// The notch diagnostic at each PTT site of the paper's setups where some accepted training
+/// subject has the notch and HR.
+pub fn notch_pulse_length(dataset: &Dataset) -> Vec<NotchPulseLength> {
+    let Some(hr) = dataset.column(&Setup::TransitTime { site: "LCA" }.column(Input::HeartRate)) else {
+        return Vec::new();
+    };
+    ["LCA", "RCA", "LRad", "RFem"]
+        .into_iter()
+        .filter_map(|site| {
+            let notch = dataset.column(&Setup::TransitTime { site }.column(Input::DicroticNotch))?;
+            let (dat, length): (Vec<f64>, Vec<f64>) = (0..dataset.rows())
+                .filter(|&row| dataset.accepted(row) && dataset.split(row) == crate::Split::Train)
+                .filter_map(|row| Some((notch[row]?, 60.0 / hr[row].filter(|h| *h > 0.0)?)))
+                .unzip();
+            (!dat.is_empty()).then(|| NotchPulseLength { site, subjects: dat.len(), r: correlation(&dat, &length) })
+        })
+        .collect()
+}
+
+/// `site,subjects,r_ptt_dat_pulse_length`.
+pub fn notch_pulse_length_csv(rows: &[NotchPulseLength]) -> String {
+    let mut text = String::from("site,subjects,r_ptt_dat_pulse_length\n");
+    for row in rows {
+        text.push_str(&format!("{},{},{}\n", row.site, row.subjects, row.r.map_or(String::new(), |r| format!("{r:.4}"))));
+    }
+    text
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::{Split, SubjectRecord};
     use std::collections::BTreeMap;
+
+    #[test]
+    fn the_notch_follows_the_pulse_length_over_accepted_training_subjects() {
+        let mut records = Vec::new();
+        for i in 0..30 {
+            let hr = 50.0 + 3.0 * i as f64;
+            // DAT = 0.3 · T + a small wobble: r close to 1 but not exactly.
+            let dat = 0.3 * 60_000.0 / hr + if i % 2 == 0 { 2.0 } else { -2.0 };
+            let values =
+                BTreeMap::from([("hr_bpm".to_string(), hr), ("LCA_ptt_dat_ms".to_string(), dat)]);
+            records.push(SubjectRecord { subject: i.to_string(), split: Split::Train, accepted: true, values });
+        }
+        // Neither a rejected nor a test subject counts.
+        for (split, accepted) in [(Split::Train, false), (Split::Test, true)] {
+            let values = BTreeMap::from([("hr_bpm".to_string(), 60.0), ("LCA_ptt_dat_ms".to_string(), 900.0)]);
+            records.push(SubjectRecord { subject: format!("{split:?}{accepted}"), split, accepted, values });
+        }
+        let rows = notch_pulse_length(&Dataset::from_records(&records).unwrap());
+        assert_eq!(rows.len(), 1, "only LCA has values");
+        assert_eq!((rows[0].site, rows[0].subjects), ("LCA", 30));
+        let r = rows[0].r.unwrap();
+        assert!(r > 0.99 && r < 1.0, "{r}");
+        assert_eq!(notch_pulse_length_csv(&rows), format!("site,subjects,r_ptt_dat_pulse_length\nLCA,30,{r:.4}\n"));
+    }
 
     #[test]
     fn two_means_finds_the_gap() {

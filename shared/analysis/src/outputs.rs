@@ -1,6 +1,7 @@
 //! Every file of the output folder except the model files and the results log (which the caller
 //! writes as fits finish): `tables.csv`, `tables.md`, `tables.tex`, `paper_comparison.csv|md`
 //! (when a setup the paper's text speaks of was analysed), `peak_fiducial.csv`,
+//! `notch_pulse_length.csv`,
 //! `figures/*.svg|png` and `report.html`, as (relative path, bytes) for the caller to write.
 
 use crate::dataset::Dataset;
@@ -73,6 +74,11 @@ pub fn render_outputs(
         let markdown = crate::paper_statements::comparison_markdown(&comparisons, &preamble);
         files.push(OutputFile { path: "paper_comparison.csv".into(), bytes: csv.into_bytes() });
         files.push(OutputFile { path: "paper_comparison.md".into(), bytes: markdown.into_bytes() });
+    }
+    let notch = crate::diagnostics::notch_pulse_length(dataset);
+    if !notch.is_empty() {
+        let bytes = crate::diagnostics::notch_pulse_length_csv(&notch).into_bytes();
+        files.push(OutputFile { path: "notch_pulse_length.csv".into(), bytes });
     }
     let peak = crate::diagnostics::peak_fiducial(dataset);
     if let Some(diagnostics) = &peak {
