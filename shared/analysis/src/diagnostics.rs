@@ -10,7 +10,7 @@
 
 use learn::pearson;
 
-use crate::grid::{Input, Setup};
+use crate::grid::{paper_setups, Input, Setup};
 use crate::Dataset;
 
 /// The sampled aortic stiffening β of the export's parameter columns.
@@ -93,7 +93,7 @@ fn group(name: &'static str, rows: &[(f64, f64, f64, f64)]) -> PeakGroup {
 pub fn peak_fiducial(dataset: &Dataset) -> Option<Vec<PeakDiagnostic>> {
     let beta = dataset.column(AORTIC_STIFFENING_COLUMN)?;
     let mut out = Vec::new();
-    for site in ["LCA", "RCA", "LRad", "RFem"] {
+    for site in paper_transit_sites() {
         let setup = Setup::TransitTime { site };
         let (Some(peak), Some(foot)) =
             (dataset.column(&setup.column(Input::Peak)), dataset.column(&setup.column(Input::Foot)))
@@ -151,16 +151,28 @@ pub struct NotchPulseLength {
     pub r: Option<f64>,
 }
 
+/// The PTT sites of the paper's setups (LCA, RCA, LRad, RFem), in its order.
+fn paper_transit_sites() -> Vec<&'static str> {
+    paper_setups()
+        .into_iter()
+        .filter_map(|setup| match setup {
+            Setup::TransitTime { site } => Some(site),
+            _ => None,
+        })
+        .collect()
+}
+
 /// The notch diagnostic at each PTT site of the paper's setups where some accepted training
 /// subject has the notch and HR.
 pub fn notch_pulse_length(dataset: &Dataset) -> Vec<NotchPulseLength> {
-    let Some(hr) = dataset.column(&Setup::TransitTime { site: "LCA" }.column(Input::HeartRate)) else {
-        return Vec::new();
-    };
-    ["LCA", "RCA", "LRad", "RFem"]
+    paper_transit_sites()
         .into_iter()
         .filter_map(|site| {
-            let notch = dataset.column(&Setup::TransitTime { site }.column(Input::DicroticNotch))?;
+            let setup = Setup::TransitTime { site };
+            let (notch, hr) = (
+                dataset.column(&setup.column(Input::DicroticNotch))?,
+                dataset.column(&setup.column(Input::HeartRate))?,
+            );
             let (dat, length): (Vec<f64>, Vec<f64>) = (0..dataset.rows())
                 .filter(|&row| dataset.accepted(row) && dataset.split(row) == crate::Split::Train)
                 .filter_map(|row| Some((notch[row]?, 60.0 / hr[row].filter(|h| *h > 0.0)?)))
@@ -172,11 +184,10 @@ pub fn notch_pulse_length(dataset: &Dataset) -> Vec<NotchPulseLength> {
 
 /// `site,subjects,r_ptt_dat_pulse_length`.
 pub fn notch_pulse_length_csv(rows: &[NotchPulseLength]) -> String {
-    let mut text = String::from("site,subjects,r_ptt_dat_pulse_length\n");
-    for row in rows {
-        text.push_str(&format!("{},{},{}\n", row.site, row.subjects, row.r.map_or(String::new(), |r| format!("{r:.4}"))));
-    }
-    text
+    let lines = rows.iter().map(|row| {
+        [row.site.to_string(), row.subjects.to_string(), row.r.map_or(String::new(), |r| format!("{r:.4}"))]
+    });
+    crate::csv_text::to_string(["site", "subjects", "r_ptt_dat_pulse_length"], lines)
 }
 
 #[cfg(test)]
@@ -192,8 +203,7 @@ mod tests {
             let hr = 50.0 + 3.0 * i as f64;
             // DAT = 0.3 · T + a small wobble: r close to 1 but not exactly.
             let dat = 0.3 * 60_000.0 / hr + if i % 2 == 0 { 2.0 } else { -2.0 };
-            let values =
-                BTreeMap::from([("hr_bpm".to_string(), hr), ("LCA_ptt_dat_ms".to_string(), dat)]);
+            let values = BTreeMap::from([("hr_bpm".to_string(), hr), ("LCA_ptt_dat_ms".to_string(), dat)]);
             records.push(SubjectRecord { subject: i.to_string(), split: Split::Train, accepted: true, values });
         }
         // Neither a rejected nor a test subject counts.

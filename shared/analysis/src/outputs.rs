@@ -1,8 +1,8 @@
 //! Every file of the output folder except the model files and the results log (which the caller
 //! writes as fits finish): `tables.csv`, `tables.md`, `tables.tex`, `paper_comparison.csv|md`
 //! (when a setup the paper's text speaks of was analysed), `peak_fiducial.csv`,
-//! `notch_pulse_length.csv`,
-//! `figures/*.svg|png` and `report.html`, as (relative path, bytes) for the caller to write.
+//! `notch_pulse_length.csv`, `figures/*.svg|png` and `report.html`, as (relative path, bytes)
+//! for the caller to write.
 
 use crate::dataset::Dataset;
 use crate::figures::{histogram_figure_svg, paper_prediction_figures, prediction_figure_svg};

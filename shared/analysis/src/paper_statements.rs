@@ -188,11 +188,8 @@ pub fn compare(summaries: &[ModelSummary]) -> Vec<Comparison> {
             let ours_of = |s: &ModelSummary| {
                 s.r.map(|r| Ours { inputs: s.key.inputs.to_string(), r, interval: s.interval.map(|i| (i.low, i.high)) })
             };
-            let best = column
-                .iter()
-                .filter(|s| s.r.is_some())
-                .max_by(|a, b| a.r.unwrap().total_cmp(&b.r.unwrap()))
-                .copied();
+            let best =
+                column.iter().filter(|s| s.r.is_some()).max_by(|a, b| a.r.unwrap().total_cmp(&b.r.unwrap())).copied();
             let ours = match statement.inputs {
                 Some(inputs) => {
                     let key = ModelKey::parse(&format!("{}/{inputs}/{}", statement.setup, statement.target.label()))?;
@@ -274,7 +271,8 @@ pub fn comparison_markdown(comparisons: &[Comparison], preamble: &str) -> String
             s.target.label(),
             s.stated.text(),
             ours.map_or_else(|| "—".to_string(), |o| cell(o.r)),
-            ours.and_then(|o| o.interval).map_or_else(|| "—".to_string(), |(a, b)| format!("{} – {}", cell(a), cell(b))),
+            ours.and_then(|o| o.interval)
+                .map_or_else(|| "—".to_string(), |(a, b)| format!("{} – {}", cell(a), cell(b))),
             c.placement().map_or("—", |p| p.label()),
             c.our_best.as_ref().map_or_else(|| "—".to_string(), |(inputs, r)| format!("{inputs} ({})", cell(*r))),
         ));
@@ -362,9 +360,15 @@ mod tests {
             "setup,inputs,target,paper,paper_r,our_inputs,r,ci_lo,ci_hi,paper_vs_interval,our_best_inputs,our_best_r\n"
         ));
         assert!(csv.contains("\nPTT_LCA,ff+p,aPWV,0.90,0.9,ff+p,0.86,0.83,0.88,above,ff+p,0.86\n"), "{csv}");
-        assert!(csv.contains("\nPTT_LCA-RCA,(best),aPWV,0.75–0.78 (at best),,ff+p,0.77,0.7,0.79,inside,ff+p,0.77\n"), "{csv}");
+        assert!(
+            csv.contains("\nPTT_LCA-RCA,(best),aPWV,0.75–0.78 (at best),,ff+p,0.77,0.7,0.79,inside,ff+p,0.77\n"),
+            "{csv}"
+        );
         let markdown = comparison_markdown(&comparisons, "Dataset: test.");
-        assert!(markdown.contains("| PTT_LCA | ff+p | aPWV | 0.90 | 0.86 | 0.83 – 0.88 | above | ff+p (0.86) |\n"), "{markdown}");
+        assert!(
+            markdown.contains("| PTT_LCA | ff+p | aPWV | 0.90 | 0.86 | 0.83 – 0.88 | above | ff+p (0.86) |\n"),
+            "{markdown}"
+        );
         assert!(markdown.contains("| PTT_LCA-RCA | (best: ff+p) | aPWV | 0.75–0.78 (at best) | 0.77 |"), "{markdown}");
     }
 }
