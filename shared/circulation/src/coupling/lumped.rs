@@ -12,6 +12,13 @@ use super::{
 /// The state at a segment end joined through an impedance Z to a compartment at pressure
 /// p_c: Z·(A v) = p(c) − p_c, A v the flow out of the segment (negative into a vein). Newton in
 /// the wave speed from `guess`; returns the state, its wave speed and the iterations.
+///
+/// The tube law has a floor: as the area goes to zero (c → 0) the pressure falls to
+/// p(0) = p_ref − ρc0²·(2/b), and no state lies below it. A compartment below that floor draws
+/// the end towards collapse, where the condition has no state (found at the beds of sampled
+/// subjects with arterial stiffness factors α ≈ 0.15, wave speeds a seventh of the baseline's,
+/// in their first beat); when Newton fails so, the error says it, with the shortfall
+/// p(0) − p_c as its residual.
 pub(crate) fn impedance_end(
     trace: &EndTrace,
     impedance: f64,
@@ -22,14 +29,28 @@ pub(crate) fn impedance_end(
     let reference = *law.reference();
     let density = law.density_kg_m3();
     let scale = density * reference.wave_speed_m_s * reference.wave_speed_m_s;
-    let (c, iterations) = newton_on_wave_speed(guess.unwrap_or(reference.wave_speed_m_s), scale, |c| {
+    let solved = newton_on_wave_speed(guess.unwrap_or(reference.wave_speed_m_s), scale, |c| {
         let area = law.area_at_wave_speed(c);
         let v = trace.outgoing - law.characteristic_integral_at_wave_speed(c);
         let g = impedance * area * v - (law.pressure_at_wave_speed(c) - compartment_pressure);
         (g, law.four_over_b() * (impedance * area / c * (v - c) - density * c))
+    });
+    let (c, iterations) = solved.map_err(|failure| {
+        let floor = law.pressure_at_wave_speed(0.0);
+        if compartment_pressure < floor {
+            CouplingFailure { residual: floor - compartment_pressure, reason: BELOW_TUBE_LAW_FLOOR, ..failure }
+        } else {
+            failure
+        }
     })?;
     Ok((EndState::at_wave_speed(trace, c), c, iterations))
 }
+
+/// Why an impedance end has no state when its compartment lies below the tube law's floor.
+pub(crate) const BELOW_TUBE_LAW_FLOOR: &str =
+    "no solution: the compartment's pressure is below the lowest pressure this segment end can have \
+     (its tube law at zero area), so the end would have to collapse to meet it; the flow here is beyond what \
+     the 1D model represents (the residual is the shortfall, Pa)";
 
 /// Solves every end of a bed through its (impedance, compartment pressure), warm-started from
 /// `warm_starts`, counting the work in `diagnostics`.
@@ -154,5 +175,36 @@ impl<S: Compartments> Coupling for LumpedBed<S> {
 
     fn lumped_values(&self, out: &mut Vec<(&'static str, f64)>) {
         self.spec.lumped_values(&self.pressures, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tube_law::{TubeLaw, TubeLawExponent, WallReference};
+
+    /// A compliant arterial end (c0 = 0.8 m/s, as at α ≈ 0.15) drawing into a compartment.
+    fn compliant_end(outgoing: f64) -> EndTrace {
+        let reference = WallReference { area_m2: 3e-6, wave_speed_m_s: 0.8, pressure_pa: 666.611937075 };
+        EndTrace { law: TubeLaw::new(reference, TubeLawExponent::One, 1060.0), outgoing }
+    }
+
+    #[test]
+    fn an_impedance_end_above_the_floor_is_solved() {
+        let trace = compliant_end(0.1);
+        let impedance = 1e9;
+        let (state, c, _) = impedance_end(&trace, impedance, 0.0, None).expect("a solution exists");
+        let g = impedance * state.area * state.outward_velocity - (trace.law.pressure(state.area) - 0.0);
+        assert!(g.abs() <= 1e-9, "residual {g} Pa at c = {c}");
+    }
+
+    #[test]
+    fn a_compartment_below_the_tube_laws_floor_is_reported_as_collapse() {
+        let trace = compliant_end(0.1);
+        let floor = trace.law.pressure_at_wave_speed(0.0);
+        let failure = impedance_end(&trace, 1e9, floor - 250.0, None).expect_err("below the floor: no state");
+        assert_eq!(failure.reason, BELOW_TUBE_LAW_FLOOR);
+        assert!((failure.residual - 250.0).abs() < 1e-9, "the shortfall: {}", failure.residual);
+        assert!(failure.reason.contains("collapse"));
     }
 }
