@@ -361,7 +361,10 @@ fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
         records.len()
     );
     if problems > 0 {
-        println!("{problems} model(s) with failed fits or no interval: see report.html, section Problems");
+        println!(
+            "{problems} model(s) with a problem (failed fits, degenerate refits, no interval): see report.html, section \
+             Problems"
+        );
     }
     Ok(())
 }

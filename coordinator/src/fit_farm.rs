@@ -226,6 +226,7 @@ async fn unanswered(
             r: None,
             error: Some(error),
             point: None,
+            vanishing_length_scales: Vec::new(),
         });
     }
     Ok(records)
@@ -348,6 +349,7 @@ impl FitQueue<'_> {
                     r: None,
                     error: Some("held back: no job answered this model's point fit, which the rep starts from".into()),
                     point: None,
+                    vanishing_length_scales: Vec::new(),
                 }));
                 reps = ready;
             }

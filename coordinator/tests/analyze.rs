@@ -282,7 +282,7 @@ async fn analyze_reads_the_farm_database_through_the_export() {
         "PAT_LCA",
     ]);
     assert!(ran.status.success(), "{}", String::from_utf8_lossy(&ran.stderr));
-    assert!(String::from_utf8_lossy(&ran.stdout).contains("92 model(s) with failed fits"), "{ran:?}");
+    assert!(String::from_utf8_lossy(&ran.stdout).contains("92 model(s) with a problem (failed fits"), "{ran:?}");
     let report = text(&out.join("report.html"));
     assert!(report.contains("farm database") && report.contains("point fit failed"));
     // The paper's row order: HR first.

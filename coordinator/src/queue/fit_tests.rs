@@ -54,6 +54,7 @@ fn answer(spec: &FitSpec) -> JobResult {
                     r: Some(0.5),
                     error: None,
                     point: None,
+                    vanishing_length_scales: Vec::new(),
                 },
                 model_file: None,
             })

@@ -5,7 +5,7 @@
 use crate::grid::ModelKey;
 use crate::model_data::LeftOut;
 use crate::runner::{EvaluationOptions, JackknifeChoice, PlannedModel};
-use crate::work::{PointDetails, ResultRecord, WorkKind};
+use crate::work::{PointDetails, ResultRecord, WorkKind, VANISHING_LENGTH_SCALE};
 use learn::bootstrap::{bca_interval, Interval, JackknifeScale};
 use std::collections::{HashMap, HashSet};
 
@@ -61,7 +61,35 @@ fn summarise_one(model: &PlannedModel, records: &[&ResultRecord], options: &Eval
     let mut replicates = Vec::new();
     let mut jackknife = Vec::new();
     let mut failed = [0usize; 2];
+    // Fits that ended with a vanishing length scale, and fits done, of each kind of rep.
+    let mut vanished = [0usize; 2];
+    let mut done = [0usize; 2];
     for record in records {
+        let slot = match record.kind {
+            WorkKind::Point => None,
+            WorkKind::Bootstrap { .. } => Some(0),
+            WorkKind::Jackknife { .. } => Some(1),
+        };
+        if !record.vanishing_length_scales.is_empty() {
+            match slot {
+                Some(k) => vanished[k] += 1,
+                None => {
+                    let names: Vec<&str> = record
+                        .vanishing_length_scales
+                        .iter()
+                        .map(|&j| model.data.input_columns.get(j).map_or("?", String::as_str))
+                        .collect();
+                    summary.problems.push(format!(
+                        "point fit with a vanishing length scale: {} ended below {} of its SD",
+                        names.join(", "),
+                        VANISHING_LENGTH_SCALE
+                    ))
+                }
+            }
+        }
+        if let (Some(k), Some(_)) = (slot, record.r) {
+            done[k] += 1;
+        }
         if let Some(error) = &record.error {
             match record.kind {
                 WorkKind::Point => summary.problems.push(format!("point fit failed: {error}")),
@@ -82,6 +110,16 @@ fn summarise_one(model: &PlannedModel, records: &[&ResultRecord], options: &Eval
     for (count, what) in failed.iter().zip(["bootstrap", "jackknife"]) {
         if *count > 0 {
             summary.problems.push(format!("{count} {what} fit(s) failed and were left out of the interval"));
+        }
+    }
+    for ((count, of), what) in vanished.iter().zip(done).zip(["bootstrap", "jackknife"]) {
+        if *count > 0 {
+            summary.problems.push(format!(
+                "{what} refits with a vanishing length scale: {count} of {of} ended with a length scale below {} of \
+                 its input's SD (a resample's duplicated rows let the likelihood collapse onto them; their r are in the \
+                 interval, which they pull down: --replicate-fits fixed-hyperparameters avoids it; docs/model.md)",
+                VANISHING_LENGTH_SCALE
+            ));
         }
     }
     summary.bootstrap_used = replicates.len();

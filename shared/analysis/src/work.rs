@@ -66,6 +66,30 @@ pub struct ResultRecord {
     pub error: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub point: Option<PointDetails>,
+    /// The inputs (columns of the model's input list) whose fitted length scale ended below
+    /// [`VANISHING_LENGTH_SCALE`] of that input's SD over the fit's rows: a degenerate fit, as
+    /// the refits of a bootstrap resample can be when its duplicated rows let the likelihood
+    /// collapse onto them. Empty (and absent from the log) for a sound fit and for fixed-θ reps.
+    #[serde(skip_serializing_if = "Vec::is_empty", default)]
+    pub vanishing_length_scales: Vec<usize>,
+}
+
+/// A fitted length scale below this fraction of its input's SD counts as vanished: the kernel
+/// then correlates no two distinct rows, and the GP fits only the rows it has seen twice.
+pub const VANISHING_LENGTH_SCALE: f64 = 1e-3;
+
+/// The inputs whose length scale in `hyperparameters` is below [`VANISHING_LENGTH_SCALE`] of
+/// the SD of that column of `x` (columns without spread are never flagged).
+pub fn vanishing_length_scales(hyperparameters: &Hyperparameters, x: &learn::Inputs) -> Vec<usize> {
+    (0..x.columns().min(hyperparameters.length_scales.len()))
+        .filter(|&j| {
+            let column = x.column(j);
+            let n = column.len() as f64;
+            let mean = column.iter().sum::<f64>() / n;
+            let sd = (column.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n).sqrt();
+            sd > 0.0 && hyperparameters.length_scales[j] < VANISHING_LENGTH_SCALE * sd
+        })
+        .collect()
 }
 
 /// A finished item as the runner hands it to its caller: the record, and the model file of a
@@ -110,6 +134,7 @@ pub fn execute(dataset: &Dataset, item: &WorkItem, base: &FitOptions) -> Complet
                 r: None,
                 error: Some(error),
                 point: None,
+                vanishing_length_scales: Vec::new(),
             },
             model_file: None,
         },
@@ -167,7 +192,17 @@ fn try_execute(dataset: &Dataset, item: &WorkItem, base: &FitOptions) -> Result<
     } else {
         (None, None)
     };
-    let record = ResultRecord { model: item.model.clone(), kind: item.kind, r: Some(r), error: None, point };
+    // A fixed-θ rep keeps the point fit's θ̂, already judged by the point fit's own record.
+    let vanishing_length_scales =
+        if item.fixed_hyperparameters { Vec::new() } else { vanishing_length_scales(model.hyperparameters(), &x_fit) };
+    let record = ResultRecord {
+        model: item.model.clone(),
+        kind: item.kind,
+        r: Some(r),
+        error: None,
+        point,
+        vanishing_length_scales,
+    };
     Ok(CompletedWork { record, model_file })
 }
 
@@ -194,5 +229,22 @@ mod tests {
         assert_eq!((train.len(), test.len()), (50, 20));
         assert_eq!((train.clone(), test.clone()), bootstrap_indices(9, &item.model, 4, 50, 20), "keyed, not stateful");
         assert_ne!(train, bootstrap_indices(9, &item.model, 5, 50, 20).0);
+    }
+
+    #[test]
+    fn a_length_scale_far_below_its_inputs_spread_is_flagged_and_a_sound_one_is_not() {
+        // Column 0 has SD 0.5 (values 0 and 1), column 1 SD 50, column 2 no spread.
+        let rows: Vec<Vec<f64>> = (0..10).map(|i| vec![(i % 2) as f64, 100.0 * (i % 2) as f64, 3.0]).collect();
+        let x = learn::Inputs::from_rows(&rows).unwrap();
+        let theta = |l: [f64; 3]| Hyperparameters { length_scales: l.to_vec(), signal_sd: 1.0, noise_sd: 0.1 };
+        assert_eq!(vanishing_length_scales(&theta([0.4, 60.0, 1e-9]), &x), Vec::<usize>::new());
+        // 0.0004 < 10⁻³ · 0.5; 0.06 is above 10⁻³ · 50 = 0.05; the constant column is never flagged.
+        assert_eq!(vanishing_length_scales(&theta([4e-4, 0.06, 1e-9]), &x), vec![0]);
+        assert_eq!(vanishing_length_scales(&theta([4e-17, 8e-5, 1e-9]), &x), vec![0, 1]);
+        // A record without the field (every log written before it) reads as sound.
+        let old = r#"{"model":"PTT_LCA/ff/aPWV","kind":"bootstrap","rep":0,"r":0.77,"error":null}"#;
+        let record: ResultRecord = serde_json::from_str(old).unwrap();
+        assert!(record.vanishing_length_scales.is_empty());
+        assert_eq!(serde_json::to_string(&record).unwrap(), old, "a sound record's line is unchanged");
     }
 }

@@ -197,7 +197,14 @@ fn one_sided_replicates_give_no_bca_interval_and_say_where_the_replicates_lie() 
     let models = plan(&dataset, &[key("ff", Target::AorticPulseWaveVelocity)]).unwrap();
     let options = small_options(20, 5);
     let name = models[0].key.name();
-    let record = |kind, r: f64| ResultRecord { model: name.clone(), kind, r: Some(r), error: None, point: None };
+    let record = |kind, r: f64| ResultRecord {
+        model: name.clone(),
+        kind,
+        r: Some(r),
+        error: None,
+        point: None,
+        vanishing_length_scales: Vec::new(),
+    };
     let mut records = vec![record(WorkKind::Point, 0.99)];
     records.extend((0..20).map(|rep| record(WorkKind::Bootstrap { rep }, 0.90 + 0.004 * rep as f64)));
     records.extend(
@@ -211,6 +218,53 @@ fn one_sided_replicates_give_no_bca_interval_and_say_where_the_replicates_lie() 
     assert!(problem.contains("every replicate lies below the estimate"), "{problem}");
     // MATLAB type 5 on 20 sorted values: 2.5 % → index 0 (0.900), 97.5 % → index 19 (0.976).
     assert!(problem.contains("95 % percentile interval is [0.9000, 0.9760]"), "{problem}");
+}
+
+/// A refit that ends with a vanishing length scale (the bootstrap duplicates' artefact) is kept
+/// in the interval but named in the model's problems, by kind, with how many of how many.
+#[test]
+fn refits_with_a_vanishing_length_scale_are_counted_in_the_problems() {
+    let dataset = synthetic_dataset(40, 20, 9, 1);
+    let models = plan(&dataset, &[key("ff+p", Target::AorticPulseWaveVelocity)]).unwrap();
+    let options = small_options(20, 5);
+    let name = models[0].key.name();
+    let record = |kind, r: f64, vanished: Vec<usize>| ResultRecord {
+        model: name.clone(),
+        kind,
+        r: Some(r),
+        error: None,
+        point: None,
+        vanishing_length_scales: vanished,
+    };
+    let mut records = vec![record(WorkKind::Point, 0.9, Vec::new())];
+    records.extend((0..20).map(|rep| {
+        let vanished = if rep % 4 == 0 { vec![1] } else { Vec::new() };
+        record(WorkKind::Bootstrap { rep }, 0.85 + 0.01 * (rep % 10) as f64, vanished)
+    }));
+    records.extend(
+        (0..5).map(|rep| {
+            record(WorkKind::Jackknife { rep, left_out: rep as usize }, 0.9 + 0.001 * rep as f64, Vec::new())
+        }),
+    );
+    let summary = &summarise(&models, &records, &options)[0];
+    assert_eq!(summary.bootstrap_used, 20, "the degenerate refits' r stay in the interval");
+    assert!(summary.interval.is_some());
+    assert_eq!(summary.problems.len(), 1, "{:?}", summary.problems);
+    let problem = &summary.problems[0];
+    assert!(
+        problem.starts_with(
+            "bootstrap refits with a vanishing length scale: 5 of 20 ended with a length scale below 0.001"
+        ),
+        "{problem}"
+    );
+    assert!(problem.contains("--replicate-fits fixed-hyperparameters"), "{problem}");
+
+    // A point fit so is named with its input.
+    records[0].vanishing_length_scales = vec![0];
+    let summary = &summarise(&models, &records, &options)[0];
+    let inputs = &models[0].data.input_columns;
+    let expected = format!("point fit with a vanishing length scale: {} ended below 0.001 of its SD", inputs[0]);
+    assert!(summary.problems.contains(&expected), "{:?}", summary.problems);
 }
 
 /// The cheaper reps: each keeps its point fit's θ̂ (even without warm starts) and refits β only,

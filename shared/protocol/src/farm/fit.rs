@@ -216,6 +216,7 @@ mod tests {
                 r,
                 error: error.map(str::to_string),
                 point: None,
+                vanishing_length_scales: Vec::new(),
             },
             model_file: None,
         }
