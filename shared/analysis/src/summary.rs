@@ -60,10 +60,10 @@ fn summarise_one(model: &PlannedModel, records: &[&ResultRecord], options: &Eval
     };
     let mut replicates = Vec::new();
     let mut jackknife = Vec::new();
+    // Per kind of rep (bootstrap, jackknife): fits that failed, and fits that ended with a
+    // vanishing length scale.
     let mut failed = [0usize; 2];
-    // Fits that ended with a vanishing length scale, and fits done, of each kind of rep.
     let mut vanished = [0usize; 2];
-    let mut done = [0usize; 2];
     for record in records {
         let slot = match record.kind {
             WorkKind::Point => None,
@@ -87,14 +87,10 @@ fn summarise_one(model: &PlannedModel, records: &[&ResultRecord], options: &Eval
                 }
             }
         }
-        if let (Some(k), Some(_)) = (slot, record.r) {
-            done[k] += 1;
-        }
         if let Some(error) = &record.error {
-            match record.kind {
-                WorkKind::Point => summary.problems.push(format!("point fit failed: {error}")),
-                WorkKind::Bootstrap { .. } => failed[0] += 1,
-                WorkKind::Jackknife { .. } => failed[1] += 1,
+            match slot {
+                None => summary.problems.push(format!("point fit failed: {error}")),
+                Some(k) => failed[k] += 1,
             }
         }
         match (record.kind, record.r) {
@@ -112,7 +108,8 @@ fn summarise_one(model: &PlannedModel, records: &[&ResultRecord], options: &Eval
             summary.problems.push(format!("{count} {what} fit(s) failed and were left out of the interval"));
         }
     }
-    for ((count, of), what) in vanished.iter().zip(done).zip(["bootstrap", "jackknife"]) {
+    for ((count, of), what) in vanished.iter().zip([replicates.len(), jackknife.len()]).zip(["bootstrap", "jackknife"])
+    {
         if *count > 0 {
             summary.problems.push(format!(
                 "{what} refits with a vanishing length scale: {count} of {of} ended with a length scale below {} of \

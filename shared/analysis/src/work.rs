@@ -79,14 +79,12 @@ pub struct ResultRecord {
 pub const VANISHING_LENGTH_SCALE: f64 = 1e-3;
 
 /// The inputs whose length scale in `hyperparameters` is below [`VANISHING_LENGTH_SCALE`] of
-/// the SD of that column of `x` (columns without spread are never flagged).
+/// the sample SD of that column of `x` (the SD the fit starts the length scale from; columns
+/// without spread are never flagged).
 pub fn vanishing_length_scales(hyperparameters: &Hyperparameters, x: &learn::Inputs) -> Vec<usize> {
     (0..x.columns().min(hyperparameters.length_scales.len()))
         .filter(|&j| {
-            let column = x.column(j);
-            let n = column.len() as f64;
-            let mean = column.iter().sum::<f64>() / n;
-            let sd = (column.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n).sqrt();
+            let sd = learn::sample_standard_deviation(&x.column(j));
             sd > 0.0 && hyperparameters.length_scales[j] < VANISHING_LENGTH_SCALE * sd
         })
         .collect()
@@ -233,12 +231,12 @@ mod tests {
 
     #[test]
     fn a_length_scale_far_below_its_inputs_spread_is_flagged_and_a_sound_one_is_not() {
-        // Column 0 has SD 0.5 (values 0 and 1), column 1 SD 50, column 2 no spread.
+        // Column 0 has sample SD 0.53 (values 0 and 1), column 1 SD 52.7, column 2 no spread.
         let rows: Vec<Vec<f64>> = (0..10).map(|i| vec![(i % 2) as f64, 100.0 * (i % 2) as f64, 3.0]).collect();
         let x = learn::Inputs::from_rows(&rows).unwrap();
         let theta = |l: [f64; 3]| Hyperparameters { length_scales: l.to_vec(), signal_sd: 1.0, noise_sd: 0.1 };
         assert_eq!(vanishing_length_scales(&theta([0.4, 60.0, 1e-9]), &x), Vec::<usize>::new());
-        // 0.0004 < 10⁻³ · 0.5; 0.06 is above 10⁻³ · 50 = 0.05; the constant column is never flagged.
+        // 0.0004 < 10⁻³ · 0.53; 0.06 is above 10⁻³ · 52.7; the constant column is never flagged.
         assert_eq!(vanishing_length_scales(&theta([4e-4, 0.06, 1e-9]), &x), vec![0]);
         assert_eq!(vanishing_length_scales(&theta([4e-17, 8e-5, 1e-9]), &x), vec![0, 1]);
         // A record without the field (every log written before it) reads as sound.

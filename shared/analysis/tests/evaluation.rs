@@ -191,20 +191,18 @@ fn the_handler_can_stop_a_run() {
     assert_eq!(outcome.unwrap_err().to_string(), "stopped: disk full");
 }
 
+/// A successful fit's record as a run would log it, without point details.
+fn scored(model: &str, kind: WorkKind, r: f64, vanishing_length_scales: Vec<usize>) -> ResultRecord {
+    ResultRecord { model: model.to_string(), kind, r: Some(r), error: None, point: None, vanishing_length_scales }
+}
+
 #[test]
 fn one_sided_replicates_give_no_bca_interval_and_say_where_the_replicates_lie() {
     let dataset = synthetic_dataset(40, 20, 9, 1);
     let models = plan(&dataset, &[key("ff", Target::AorticPulseWaveVelocity)]).unwrap();
     let options = small_options(20, 5);
     let name = models[0].key.name();
-    let record = |kind, r: f64| ResultRecord {
-        model: name.clone(),
-        kind,
-        r: Some(r),
-        error: None,
-        point: None,
-        vanishing_length_scales: Vec::new(),
-    };
+    let record = |kind, r: f64| scored(&name, kind, r, Vec::new());
     let mut records = vec![record(WorkKind::Point, 0.99)];
     records.extend((0..20).map(|rep| record(WorkKind::Bootstrap { rep }, 0.90 + 0.004 * rep as f64)));
     records.extend(
@@ -228,14 +226,7 @@ fn refits_with_a_vanishing_length_scale_are_counted_in_the_problems() {
     let models = plan(&dataset, &[key("ff+p", Target::AorticPulseWaveVelocity)]).unwrap();
     let options = small_options(20, 5);
     let name = models[0].key.name();
-    let record = |kind, r: f64, vanished: Vec<usize>| ResultRecord {
-        model: name.clone(),
-        kind,
-        r: Some(r),
-        error: None,
-        point: None,
-        vanishing_length_scales: vanished,
-    };
+    let record = |kind, r: f64, vanished: Vec<usize>| scored(&name, kind, r, vanished);
     let mut records = vec![record(WorkKind::Point, 0.9, Vec::new())];
     records.extend((0..20).map(|rep| {
         let vanished = if rep % 4 == 0 { vec![1] } else { Vec::new() };

@@ -227,7 +227,8 @@ impl InitialValues {
     }
 }
 
-fn sample_standard_deviation(values: &[f64]) -> f64 {
+/// The sample standard deviation (n − 1): what fitrgp starts each length scale from.
+pub fn sample_standard_deviation(values: &[f64]) -> f64 {
     let n = values.len() as f64;
     let mean = values.iter().sum::<f64>() / n;
     (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()

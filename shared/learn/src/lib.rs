@@ -34,7 +34,7 @@ mod prediction;
 mod random;
 
 pub use error::LearnError;
-pub use gp::{fit, FitOptions, FitSummary, GaussianProcess, Hyperparameters, Prediction};
+pub use gp::{fit, sample_standard_deviation, FitOptions, FitSummary, GaussianProcess, Hyperparameters, Prediction};
 pub use inputs::Inputs;
 pub use likelihood::{profiled_likelihood, ProfiledLikelihood};
 pub use model_file::{ModelFile, MODEL_FILE_FORMAT};
