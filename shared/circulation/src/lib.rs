@@ -14,6 +14,7 @@
 //! run are [`SimulationError`] values naming the segment or coupling and the time.
 //! Units are SI throughout.
 
+mod batch_segment;
 mod boundary;
 mod coupling;
 mod interpolation;
@@ -30,6 +31,7 @@ mod simulation;
 mod stability;
 mod tube_law;
 
+pub use batch_segment::MAX_LANES;
 pub use boundary::{
     BoundaryKind, FlowSignal, Interpolation, PreparedPressure, PressureSignal, TimeTable, WindkesselSpec,
 };
@@ -44,6 +46,11 @@ pub use network::{
     SegmentEnd, SegmentId, SegmentSpec, WallLaw,
 };
 pub use recorder::{ProbeRecord, Recorder};
-pub use simulation::{Kernels, ProbePoint, ProbeSample, Simulation, SimulationError, SimulationSettings};
-pub use stability::{plan_time_steps, segment_stable_time_steps, substeps_for, StabilityBounds, TimeStepPlan};
+pub use simulation::{
+    BatchError, BatchSimulation, Kernels, LaneStatus, ProbePoint, ProbeSample, Simulation, SimulationError,
+    SimulationSettings,
+};
+pub use stability::{
+    plan_time_steps, segment_stable_time_steps, substeps_for, time_step_for_substeps, StabilityBounds, TimeStepPlan,
+};
 pub use tube_law::{TubeLaw, TubeLawExponent, WallReference};

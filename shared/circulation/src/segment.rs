@@ -324,56 +324,111 @@ fn volume_kernel<const M: usize, const Q: usize, L: PowHalfB>(
     for e in first_element..mesh.elements {
         let a: &[f64; M] = area[e * M..(e + 1) * M].try_into().unwrap();
         let u: &[f64; M] = velocity[e * M..(e + 1) * M].try_into().unwrap();
-        let inverse_area0: &[f64; Q] = mesh.inverse_area0[e * Q..(e + 1) * Q].try_into().unwrap();
-        let stiffness: &[f64; Q] = mesh.stiffness[e * Q..(e + 1) * Q].try_into().unwrap();
-        let pressure0: &[f64; Q] = mesh.pressure0[e * Q..(e + 1) * Q].try_into().unwrap();
-        // A and U at the Gauss points: Σ_i Û_i φ_i(ξ_q), as a sum of vectors over the points.
-        let mut aq = [0.0; Q];
-        let mut uq = [0.0; Q];
-        for i in 0..M {
-            for q in 0..Q {
-                aq[q] += basis.phi_by_mode[i][q] * a[i];
-                uq[q] += basis.phi_by_mode[i][q] * u[i];
-            }
-        }
-        // The flux F = (AU, U²/2 + p/ρ) and the friction S₂ = −(K_r/ρ) U/A at the points.
-        let mut mass_flux = [0.0; Q];
-        let mut momentum_flux = [0.0; Q];
-        let mut source = [0.0; Q];
-        for q in 0..Q {
-            let pressure = pressure0[q] + stiffness[q] * (law.pow_half_b(aq[q] * inverse_area0[q]) - 1.0);
-            mass_flux[q] = aq[q] * uq[q];
-            momentum_flux[q] = 0.5 * uq[q] * uq[q] + pressure * constants.inverse_density;
-            source[q] = -constants.friction_over_density * uq[q] / aq[q];
-        }
-        // Projection on the test functions: (2i+1)/h [Σ_q w_q F φ_i' + (h/2) Σ_q w_q S φ_i].
-        let mut ra = [0.0; M];
-        let mut ru = [0.0; M];
-        for q in 0..Q {
-            for i in 0..M {
-                ra[i] += basis.weighted_dphi[q][i] * mass_flux[q];
-                ru[i] += basis.weighted_dphi[q][i] * momentum_flux[q] + half_h * basis.weighted_phi[q][i] * source[q];
-            }
-        }
-        for i in 0..M {
-            rhs_area[e * M + i] = scale[i] * ra[i];
-            rhs_velocity[e * M + i] = scale[i] * ru[i];
-        }
-        let (mut a_right, mut u_right, mut a_left, mut u_left) = (0.0, 0.0, 0.0, 0.0);
-        for i in 0..M {
-            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
-            a_right += a[i];
-            u_right += u[i];
-            a_left += sign * a[i];
-            u_left += sign * u[i];
-        }
-        healthy &= a_left > 0.0 && a_right > 0.0 && (u_left + u_right).is_finite();
-        traces.left_area[e] = a_left;
-        traces.left_velocity[e] = u_left;
-        traces.right_area[e] = a_right;
-        traces.right_velocity[e] = u_right;
+        let wall: ElementWall<Q> = ElementWall {
+            inverse_area0: mesh.inverse_area0[e * Q..(e + 1) * Q].try_into().unwrap(),
+            stiffness: mesh.stiffness[e * Q..(e + 1) * Q].try_into().unwrap(),
+            pressure0: mesh.pressure0[e * Q..(e + 1) * Q].try_into().unwrap(),
+        };
+        let out = volume_element::<M, Q, _>(basis, a, u, &wall, half_h, &scale, constants, law);
+        rhs_area[e * M..(e + 1) * M].copy_from_slice(&out.rhs_area);
+        rhs_velocity[e * M..(e + 1) * M].copy_from_slice(&out.rhs_velocity);
+        healthy &= out.healthy();
+        traces.left_area[e] = out.left_area;
+        traces.left_velocity[e] = out.left_velocity;
+        traces.right_area[e] = out.right_area;
+        traces.right_velocity[e] = out.right_velocity;
     }
     healthy
+}
+
+/// The wall of one element at its quadrature points: 1/A0, 2ρc0²/b and P0.
+pub(crate) struct ElementWall<const Q: usize> {
+    pub inverse_area0: [f64; Q],
+    pub stiffness: [f64; Q],
+    pub pressure0: [f64; Q],
+}
+
+/// What the volume integrals of one element give: its right-hand sides and its traces.
+pub(crate) struct ElementVolume<const M: usize> {
+    pub rhs_area: [f64; M],
+    pub rhs_velocity: [f64; M],
+    pub left_area: f64,
+    pub left_velocity: f64,
+    pub right_area: f64,
+    pub right_velocity: f64,
+}
+
+impl<const M: usize> ElementVolume<M> {
+    /// A > 0 at both ends and U finite.
+    #[inline(always)]
+    pub fn healthy(&self) -> bool {
+        self.left_area > 0.0 && self.right_area > 0.0 && (self.left_velocity + self.right_velocity).is_finite()
+    }
+}
+
+/// The weak form's volume and source integrals on one element (coefficients `a`, `u`), with
+/// `half_h` = h/2 and `scale` = (2i+1)/h: the one scalar definition, which the single-subject
+/// and the batch kernels share and the vector kernels mirror operation for operation.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn volume_element<const M: usize, const Q: usize, L: PowHalfB>(
+    basis: &BasisTables,
+    a: &[f64; M],
+    u: &[f64; M],
+    wall: &ElementWall<Q>,
+    half_h: f64,
+    scale: &[f64; M],
+    constants: KernelConstants,
+    law: L,
+) -> ElementVolume<M> {
+    // A and U at the Gauss points: Σ_i Û_i φ_i(ξ_q), as a sum of vectors over the points.
+    let mut aq = [0.0; Q];
+    let mut uq = [0.0; Q];
+    for i in 0..M {
+        for q in 0..Q {
+            aq[q] += basis.phi_by_mode[i][q] * a[i];
+            uq[q] += basis.phi_by_mode[i][q] * u[i];
+        }
+    }
+    // The flux F = (AU, U²/2 + p/ρ) and the friction S₂ = −(K_r/ρ) U/A at the points.
+    let mut mass_flux = [0.0; Q];
+    let mut momentum_flux = [0.0; Q];
+    let mut source = [0.0; Q];
+    for q in 0..Q {
+        let pressure = wall.pressure0[q] + wall.stiffness[q] * (law.pow_half_b(aq[q] * wall.inverse_area0[q]) - 1.0);
+        mass_flux[q] = aq[q] * uq[q];
+        momentum_flux[q] = 0.5 * uq[q] * uq[q] + pressure * constants.inverse_density;
+        source[q] = -constants.friction_over_density * uq[q] / aq[q];
+    }
+    // Projection on the test functions: (2i+1)/h [Σ_q w_q F φ_i' + (h/2) Σ_q w_q S φ_i].
+    let mut ra = [0.0; M];
+    let mut ru = [0.0; M];
+    for q in 0..Q {
+        for i in 0..M {
+            ra[i] += basis.weighted_dphi[q][i] * mass_flux[q];
+            ru[i] += basis.weighted_dphi[q][i] * momentum_flux[q] + half_h * basis.weighted_phi[q][i] * source[q];
+        }
+    }
+    let mut out = ElementVolume {
+        rhs_area: [0.0; M],
+        rhs_velocity: [0.0; M],
+        left_area: 0.0,
+        left_velocity: 0.0,
+        right_area: 0.0,
+        right_velocity: 0.0,
+    };
+    for i in 0..M {
+        out.rhs_area[i] = scale[i] * ra[i];
+        out.rhs_velocity[i] = scale[i] * ru[i];
+    }
+    for i in 0..M {
+        let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+        out.right_area += a[i];
+        out.right_velocity += u[i];
+        out.left_area += sign * a[i];
+        out.left_velocity += sign * u[i];
+    }
+    out
 }
 
 /// The physical flux F(A, U) = (AU, U²/2 + p(A)/ρ).

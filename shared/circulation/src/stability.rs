@@ -75,6 +75,25 @@ pub fn substeps_for(step_s: f64, stable_s: f64) -> u32 {
     substeps
 }
 
+/// The largest network step, at most `largest_step_s`, at which every segment is stable with
+/// the given substeps (in the network's order): min(largest, min_s r_s · stable_s). What a
+/// subject of a batch in lockstep runs at — the substeps are the batch's, the step its own.
+/// `None` if the substeps do not match the network or the step is not positive.
+pub fn time_step_for_substeps(
+    network: &Network,
+    bounds: &StabilityBounds,
+    scheme: TimeScheme,
+    substeps: &[u32],
+    largest_step_s: f64,
+) -> Option<f64> {
+    if substeps.len() != network.segments.len() || !(largest_step_s > 0.0) {
+        return None;
+    }
+    let stable = segment_stable_time_steps(network, bounds, scheme);
+    let step = stable.iter().zip(substeps).map(|(&s, &r)| s * r as f64).fold(largest_step_s, f64::min);
+    (step > 0.0 && step.is_finite()).then_some(step)
+}
+
 /// A network step and the substeps of each segment within it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TimeStepPlan {

@@ -260,6 +260,42 @@ impl Simulation {
         check_time_step(time_step_s)?;
         let segment_substeps = segment_substeps(&self.network, time_step_s, time_scheme, local_time_stepping.as_ref())
             .map_err(|message| SimulationError::InvalidSettings { message })?;
+        self.replan(time_step_s, time_scheme, segment_substeps);
+        Ok(())
+    }
+
+    /// Goes on from now with another network step and scheme and the given substeps of every
+    /// segment (in the network's order; powers of two, 1–64) instead of planned ones: what a
+    /// batch of subjects in lockstep shares ([`crate::BatchSimulation`]). Every time integrator
+    /// restarts as in [`Simulation::change_time_step`]. The caller owns the plan's stability.
+    /// Refused (nothing changed) if the step or the substeps cannot be used.
+    pub fn change_time_step_with_substeps(
+        &mut self,
+        time_step_s: f64,
+        time_scheme: TimeScheme,
+        substeps: &[u32],
+    ) -> Result<(), SimulationError> {
+        check_time_step(time_step_s)?;
+        let invalid = |message: String| Err(SimulationError::InvalidSettings { message });
+        if substeps.len() != self.network.segments.len() {
+            return invalid(format!(
+                "substeps: {} given, the network has {} segments",
+                substeps.len(),
+                self.network.segments.len()
+            ));
+        }
+        if let Some((segment, r)) =
+            self.network.segments.iter().zip(substeps).find(|(_, r)| !(r.is_power_of_two() && **r <= 64))
+        {
+            return invalid(format!("substeps of segment {}: {r} — expected a power of two, 1–64", segment.name));
+        }
+        self.replan(time_step_s, time_scheme, substeps.to_vec());
+        Ok(())
+    }
+
+    /// Restarts every time integrator now at `time_step_s` with `segment_substeps`: the
+    /// couplings' substeps, the slow ends' exchanges and the schedule follow from them.
+    fn replan(&mut self, time_step_s: f64, time_scheme: TimeScheme, segment_substeps: Vec<u32>) {
         self.time_scheme = time_scheme;
         self.origin_time_s = self.time_s();
         self.origin_steps = self.steps;
@@ -276,7 +312,6 @@ impl Simulation {
             }
         }
         self.schedule = self.build_schedule();
-        Ok(())
     }
 }
 

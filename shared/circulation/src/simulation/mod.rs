@@ -6,8 +6,11 @@
 //! This file holds the types and the step; `build.rs` makes a simulation (and remakes it at
 //! another step or order), `observe.rs` reads it.
 
+mod batch;
 mod build;
 mod observe;
+
+pub use batch::{BatchError, BatchSimulation, LaneStatus};
 
 use std::fmt;
 use std::ops::Range;
@@ -238,19 +241,36 @@ impl Simulation {
                 (state.traces.right_area[last], state.traces.right_velocity[last])
             }
         };
+        self.outgoing_at(slot, area, outward_velocity)
+    }
+
+    /// ω = σU + Ψ(A) at end `slot` from the trace (A, σU) there.
+    #[inline(always)]
+    fn outgoing_at(&self, slot: usize, area: f64, outward_velocity: f64) -> f64 {
         outward_velocity + self.end_traces[slot].law.characteristic_integral(area)
     }
 
-    fn solve_couplings(&mut self, time: f64, substep: u32) -> Result<(), SimulationError> {
+    /// Takes ω at end `slot` of a segment starting a step at `substep` (what its coupling
+    /// sees, and what a faster coupling extrapolates from).
+    fn take_outgoing(&mut self, slot: usize, fresh: f64, substep: u32) {
         let first = self.steps == self.origin_steps && substep == 0;
+        self.exchanges[slot].record_outgoing(fresh, first);
+        self.end_traces[slot].outgoing = fresh;
+    }
+
+    fn solve_couplings(&mut self, time: f64, substep: u32) -> Result<(), SimulationError> {
         // The outgoing characteristics of every segment starting a step, in one pass (their
         // roots are independent, so they overlap in the pipeline).
         for position in 0..self.schedule[substep as usize].starting_slots.len() {
             let slot = self.schedule[substep as usize].starting_slots[position];
             let fresh = self.fresh_outgoing(slot);
-            self.exchanges[slot].record_outgoing(fresh, first);
-            self.end_traces[slot].outgoing = fresh;
+            self.take_outgoing(slot, fresh, substep);
         }
+        self.solve_starting_couplings(time, substep)
+    }
+
+    /// The couplings that start a step at `substep`, once every end's ω is taken.
+    fn solve_starting_couplings(&mut self, time: f64, substep: u32) -> Result<(), SimulationError> {
         for position in 0..self.schedule[substep as usize].starting_couplings.len() {
             let index = self.schedule[substep as usize].starting_couplings[position];
             let substeps = self.coupling_substeps[index];
@@ -296,27 +316,33 @@ impl Simulation {
         physical_flux(&self.end_traces[slot].law, state.area, velocity, self.constants.inverse_density)
     }
 
-    fn add_interface_fluxes(&mut self, time: f64, substep: u32) -> Result<(), SimulationError> {
+    /// The fluxes F* at segment `i`'s inlet and outlet from their couplings' states; an end
+    /// whose coupling steps faster gets its flux as an integral at the step's end, so zero here.
+    fn end_fluxes(&self, i: usize) -> ((f64, f64), (f64, f64)) {
         let inverse_density = self.constants.inverse_density;
+        let mesh = &self.meshes[i];
+        let (inlet_slot, outlet_slot) = (self.inlet_slot[i], self.outlet_slot[i]);
+        let inlet = self.end_states[inlet_slot];
+        let outlet = self.end_states[outlet_slot];
+        let inlet_law = &mesh.interface_laws[0];
+        let outlet_law = &mesh.interface_laws[mesh.elements];
+        let inlet_flux = if self.exchanges[inlet_slot].multirate {
+            (0.0, 0.0)
+        } else {
+            physical_flux(inlet_law, inlet.area, -inlet.outward_velocity, inverse_density)
+        };
+        let outlet_flux = if self.exchanges[outlet_slot].multirate {
+            (0.0, 0.0)
+        } else {
+            physical_flux(outlet_law, outlet.area, outlet.outward_velocity, inverse_density)
+        };
+        (inlet_flux, outlet_flux)
+    }
+
+    fn add_interface_fluxes(&mut self, time: f64, substep: u32) -> Result<(), SimulationError> {
         for &i in &self.schedule[substep as usize].starting_segments {
-            let (mesh, state) = (&self.meshes[i], &mut self.states[i]);
-            let (inlet_slot, outlet_slot) = (self.inlet_slot[i], self.outlet_slot[i]);
-            let inlet = self.end_states[inlet_slot];
-            let outlet = self.end_states[outlet_slot];
-            let inlet_law = &mesh.interface_laws[0];
-            let outlet_law = &mesh.interface_laws[mesh.elements];
-            // An end whose coupling steps faster gets its flux as an integral at the step's end.
-            let inlet_flux = if self.exchanges[inlet_slot].multirate {
-                (0.0, 0.0)
-            } else {
-                physical_flux(inlet_law, inlet.area, -inlet.outward_velocity, inverse_density)
-            };
-            let outlet_flux = if self.exchanges[outlet_slot].multirate {
-                (0.0, 0.0)
-            } else {
-                physical_flux(outlet_law, outlet.area, outlet.outward_velocity, inverse_density)
-            };
-            if !interface_pass(mesh, state, inlet_flux, outlet_flux, self.constants) {
+            let (inlet_flux, outlet_flux) = self.end_fluxes(i);
+            if !interface_pass(&self.meshes[i], &mut self.states[i], inlet_flux, outlet_flux, self.constants) {
                 return Err(SimulationError::NonFinite {
                     time_s: time,
                     segment: self.network.segments[i].name.clone(),
@@ -327,20 +353,43 @@ impl Simulation {
     }
 
     fn advance_in_time(&mut self, substep: u32) {
-        let work = &self.schedule[substep as usize];
-        for &i in &work.ending_segments {
-            // The step that ends now started `stride − 1` substeps ago.
-            let substeps = self.segment_substeps[i];
-            let weights = self.weights(substeps, substep + 1 - self.stride(substeps));
+        for position in 0..self.schedule[substep as usize].ending_segments.len() {
+            let i = self.schedule[substep as usize].ending_segments[position];
+            let weights = self.ending_weights(i, substep);
             adams_bashforth_update(&mut self.states[i], &weights);
-            for (slot, end) in [(self.inlet_slot[i], End::Inlet), (self.outlet_slot[i], End::Outlet)] {
-                if self.exchanges[slot].multirate {
-                    let integral = self.exchanges[slot].take_integral();
-                    add_end_flux_integral(&self.meshes[i], &mut self.states[i], end, integral);
-                }
+            for (end, integral) in self.take_end_integrals(i).into_iter().flatten() {
+                add_end_flux_integral(&self.meshes[i], &mut self.states[i], end, integral);
             }
         }
-        for &index in &work.starting_couplings {
+        self.advance_couplings(substep);
+    }
+
+    /// The weights of segment `i`'s step that ends with `substep` (it started `stride − 1`
+    /// substeps before).
+    fn ending_weights(&self, i: usize, substep: u32) -> StepWeights {
+        let substeps = self.segment_substeps[i];
+        self.weights(substeps, substep + 1 - self.stride(substeps))
+    }
+
+    /// The flux integrals that segment `i`'s faster couplings gathered over its step that ends
+    /// now, one per multirate end (reset for the next step).
+    fn take_end_integrals(&mut self, i: usize) -> [Option<(End, (f64, f64))>; 2] {
+        let mut integrals = [None, None];
+        for (k, (slot, end)) in
+            [(self.inlet_slot[i], End::Inlet), (self.outlet_slot[i], End::Outlet)].into_iter().enumerate()
+        {
+            if self.exchanges[slot].multirate {
+                integrals[k] = Some((end, self.exchanges[slot].take_integral()));
+            }
+        }
+        integrals
+    }
+
+    /// The couplings' lumped states, and the boundary inflow, over the steps they start at
+    /// `substep`.
+    fn advance_couplings(&mut self, substep: u32) {
+        for position in 0..self.schedule[substep as usize].starting_couplings.len() {
+            let index = self.schedule[substep as usize].starting_couplings[position];
             let weights = self.weights(self.coupling_substeps[index], substep);
             let range = self.coupling_ends[index].clone();
             self.couplings[index].advance(&weights, &self.end_states[range.clone()]);
