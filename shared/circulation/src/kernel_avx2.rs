@@ -423,3 +423,56 @@ pub(crate) unsafe fn batch_adams_bashforth(
     }
     done
 }
+
+/// ω = σU + Ψ(A) of four lanes at one segment end (b = 1), as `TubeLaw::characteristic_integral`
+/// computes Ψ = 4(c0 (A/A0)^(1/4) − c0): from the traces `area`, the outward velocities
+/// `outward`, and the end's c0 and 1/A0.
+///
+/// # Safety
+/// The processor must support AVX2 ([`available`]).
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn batch_outgoing(
+    area: &[f64],
+    outward: &[f64; 4],
+    wave_speed0: &[f64],
+    inverse_area0: &[f64],
+) -> [f64; 4] {
+    let load = |values: &[f64]| _mm256_loadu_pd(values[..4].as_ptr());
+    let c0 = load(wave_speed0);
+    let c = _mm256_mul_pd(c0, _mm256_sqrt_pd(_mm256_sqrt_pd(_mm256_mul_pd(load(area), load(inverse_area0)))));
+    let psi = _mm256_mul_pd(_mm256_set1_pd(4.0), _mm256_sub_pd(c, c0));
+    let mut out = [0.0; 4];
+    _mm256_storeu_pd(out.as_mut_ptr(), _mm256_add_pd(load(outward), psi));
+    out
+}
+
+/// F(A, U) = (AU, U²/2 + p(A)/ρ) of four lanes at one segment end (b = 1), as
+/// `segment::physical_flux` with `TubeLaw::pressure`: p = P0 + β(√(A/A0) − 1), the end's P0, β
+/// and 1/A0 at `at … at + 4`.
+///
+/// # Safety
+/// The processor must support AVX2 ([`available`]).
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn batch_end_flux(
+    area: [f64; 4],
+    velocity: [f64; 4],
+    segment: &BatchSegment,
+    at: usize,
+    inverse_density: f64,
+) -> ([f64; 4], [f64; 4]) {
+    let load = |values: &[f64]| _mm256_loadu_pd(values[at..at + 4].as_ptr());
+    let (a, u) = (_mm256_loadu_pd(area.as_ptr()), _mm256_loadu_pd(velocity.as_ptr()));
+    let root = _mm256_sqrt_pd(_mm256_mul_pd(a, load(&segment.interface_inverse_area0)));
+    let pressure = _mm256_add_pd(
+        load(&segment.interface_pressure0),
+        _mm256_mul_pd(load(&segment.interface_stiffness), _mm256_sub_pd(root, _mm256_set1_pd(1.0))),
+    );
+    let momentum = _mm256_add_pd(
+        _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(0.5), u), u),
+        _mm256_mul_pd(pressure, _mm256_set1_pd(inverse_density)),
+    );
+    let (mut mass_out, mut momentum_out) = ([0.0; 4], [0.0; 4]);
+    _mm256_storeu_pd(mass_out.as_mut_ptr(), _mm256_mul_pd(a, u));
+    _mm256_storeu_pd(momentum_out.as_mut_ptr(), momentum);
+    (mass_out, momentum_out)
+}

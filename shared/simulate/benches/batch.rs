@@ -55,7 +55,7 @@ fn main() {
         baseline.segments.iter().zip(&substeps).map(|(s, &r)| s.elements as u64 * r as u64).sum();
     let subjects: Vec<Subject> =
         (0..8).map(|index| sample_subject(&PopulationSpec::default(), 2026, index).expect("a subject")).collect();
-    let steps = if quick { 200 } else { 1000 };
+    let steps = if quick { 200 } else { 3000 };
     println!(
         "{} subjects, {} elements, {} element-steps per network step, {steps} network steps timed",
         subjects.len(),

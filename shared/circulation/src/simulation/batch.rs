@@ -19,6 +19,7 @@ use super::{Simulation, SimulationError};
 use crate::batch_segment::{adams_bashforth_update, interface_pass, volume_pass, BatchSegment, LaneMask, MAX_LANES};
 use crate::multistep::{StepWeights, TimeScheme};
 use crate::network::End;
+use crate::tube_law::TubeLawExponent;
 
 /// Where a lane stands.
 #[derive(Clone, Debug, PartialEq)]
@@ -39,6 +40,8 @@ pub struct BatchSimulation {
     segments: Vec<BatchSegment>,
     /// Who takes part in each substep: every lane's schedule (lane 0's copy).
     schedule: Vec<super::Substep>,
+    /// ω of every lane at the ends starting a step, `position · lanes + k` (scratch).
+    outgoing: Vec<f64>,
     /// Whether lane k's simulation holds its current state (reading it writes it back from the
     /// batch first). Always true of a lane that is not running.
     synced: Vec<bool>,
@@ -83,6 +86,7 @@ impl BatchSimulation {
         let count = lanes.len();
         Ok(BatchSimulation {
             schedule: lanes[0].schedule.clone(),
+            outgoing: Vec::new(),
             status: vec![LaneStatus::Running; count],
             synced: vec![true; count],
             lanes,
@@ -178,6 +182,105 @@ impl BatchSimulation {
         }
     }
 
+    /// ω at end `slot` (the `position`-th starting end of this substep) of the first lanes, four
+    /// at a time, into `outgoing`, where the vector kernels run and the segment has b = 1 — the
+    /// operations of `Simulation::fresh_outgoing`; returns how many lanes it did.
+    fn vector_outgoing(&mut self, position: usize, slot: usize) -> usize {
+        let end = self.lanes[0].ends[slot];
+        let segment = &self.segments[end.segment.0];
+        let lanes = segment.lanes;
+        if !(self.lanes[0].constants.vector_kernels && segment.exponent == TubeLawExponent::One) {
+            return 0;
+        }
+        let done = lanes - lanes % 4;
+        let (trace, law) = match end.end {
+            End::Inlet => (0, 0),
+            End::Outlet => ((segment.elements - 1) * lanes, segment.elements * lanes),
+        };
+        for k in (0..done).step_by(4) {
+            let (area, velocity) = match end.end {
+                End::Inlet => (&segment.left_area, &segment.left_velocity),
+                End::Outlet => (&segment.right_area, &segment.right_velocity),
+            };
+            let outward: [f64; 4] = std::array::from_fn(|l| match end.end {
+                End::Inlet => -velocity[trace + k + l],
+                End::Outlet => velocity[trace + k + l],
+            });
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `vector_kernels` is only set where `kernel_avx2::available()` said so.
+            let omega = unsafe {
+                crate::kernel_avx2::batch_outgoing(
+                    &area[trace + k..],
+                    &outward,
+                    &segment.interface_wave_speed0[law + k..],
+                    &segment.interface_inverse_area0[law + k..],
+                )
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            let omega: [f64; 4] = unreachable!("vector kernels run on x86-64 only ({area:?}, {outward:?})");
+            self.outgoing[position * lanes + k..position * lanes + k + 4].copy_from_slice(&omega);
+        }
+        done
+    }
+
+    /// The fluxes F* at both ends of segment `i` of the first lanes, four at a time, where the
+    /// vector kernels run and the segment has b = 1 — the operations of
+    /// `Simulation::end_fluxes`; returns how many lanes it did. An end whose coupling steps
+    /// faster (the same in every lane: they share the plan) gets zero, its flux integrated.
+    fn vector_end_fluxes(&mut self, i: usize) -> usize {
+        let constants = self.lanes[0].constants;
+        let segment = &self.segments[i];
+        let lanes = segment.lanes;
+        if !(constants.vector_kernels && segment.exponent == TubeLawExponent::One) {
+            return 0;
+        }
+        let done = lanes - lanes % 4;
+        let n = segment.elements;
+        let slots = [(self.lanes[0].inlet_slot[i], 0, -1.0), (self.lanes[0].outlet_slot[i], n, 1.0)];
+        let mut fluxes = [[([0.0; 4], [0.0; 4]); 2]; MAX_LANES / 4];
+        for (side, &(slot, _, sign)) in slots.iter().enumerate() {
+            if self.lanes[0].exchanges[slot].multirate {
+                continue;
+            }
+            for k in (0..done).step_by(4) {
+                let state = |l: usize| self.lanes[k + l].end_states[slot];
+                let area: [f64; 4] = std::array::from_fn(|l| state(l).area);
+                let velocity: [f64; 4] = std::array::from_fn(|l| {
+                    let outward = state(l).outward_velocity;
+                    if sign < 0.0 {
+                        -outward
+                    } else {
+                        outward
+                    }
+                });
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: `vector_kernels` is only set where `kernel_avx2::available()` said so.
+                let flux = unsafe {
+                    crate::kernel_avx2::batch_end_flux(
+                        area,
+                        velocity,
+                        segment,
+                        slots[side].1 * lanes + k,
+                        constants.inverse_density,
+                    )
+                };
+                #[cfg(not(target_arch = "x86_64"))]
+                let flux: ([f64; 4], [f64; 4]) =
+                    unreachable!("vector kernels run on x86-64 only ({area:?}, {velocity:?})");
+                fluxes[k / 4][side] = flux;
+            }
+        }
+        let segment = &mut self.segments[i];
+        for (side, &(_, j, _)) in slots.iter().enumerate() {
+            for k in (0..done).step_by(4) {
+                let (mass, momentum) = fluxes[k / 4][side];
+                segment.flux_mass[j * lanes + k..j * lanes + k + 4].copy_from_slice(&mass);
+                segment.flux_momentum[j * lanes + k..j * lanes + k + 4].copy_from_slice(&momentum);
+            }
+        }
+        done
+    }
+
     /// One network step of every running lane, each of its own Δt: [`Simulation::step`] of all
     /// lanes at once. A lane that fails is marked so, with the error its simulation alone
     /// would have returned; the others go on. Parked and failed lanes are not stepped (the
@@ -197,6 +300,8 @@ impl BatchSimulation {
         let max_substeps = self.lanes[0].max_substeps;
         let starts: Vec<f64> = self.lanes.iter().map(|lane| lane.time_s()).collect();
         let mut times = vec![0.0; lanes];
+        let mut vector_lanes = Vec::new();
+        self.outgoing.resize(self.lanes[0].ends.len() * lanes, 0.0);
         let mut weights = vec![StepWeights::new(TimeScheme::AdamsBashforth2, 0.0, 0); lanes];
         // The lanes share one schedule (their structure and plan are the same).
         let schedule = std::mem::take(&mut self.schedule);
@@ -210,6 +315,12 @@ impl BatchSimulation {
                 let failed = volume_pass(&mut self.segments[i], self.lanes[0].constants);
                 self.fail_non_finite(failed, i, &times);
             }
+            // The outgoing characteristics at the ends of the segments starting a step, four
+            // lanes at a time where the vector kernels run (the lanes beyond, one by one below).
+            vector_lanes.clear();
+            for (position, &slot) in work.starting_slots.iter().enumerate() {
+                vector_lanes.push(self.vector_outgoing(position, slot));
+            }
             // Each lane's couplings, with its own clock, from the outgoing characteristics at
             // its segments' ends (read from the batch's traces).
             for k in 0..lanes {
@@ -217,13 +328,17 @@ impl BatchSimulation {
                     continue;
                 }
                 let lane = &mut self.lanes[k];
-                for &slot in &work.starting_slots {
-                    let end = lane.ends[slot];
-                    let ((inlet_area, inlet_velocity), (outlet_area, outlet_velocity)) =
-                        self.segments[end.segment.0].end_traces(k);
-                    let fresh = match end.end {
-                        End::Inlet => lane.outgoing_at(slot, inlet_area, -inlet_velocity),
-                        End::Outlet => lane.outgoing_at(slot, outlet_area, outlet_velocity),
+                for (position, &slot) in work.starting_slots.iter().enumerate() {
+                    let fresh = if k < vector_lanes[position] {
+                        self.outgoing[position * lanes + k]
+                    } else {
+                        let end = lane.ends[slot];
+                        let ((inlet_area, inlet_velocity), (outlet_area, outlet_velocity)) =
+                            self.segments[end.segment.0].end_traces(k);
+                        match end.end {
+                            End::Inlet => lane.outgoing_at(slot, inlet_area, -inlet_velocity),
+                            End::Outlet => lane.outgoing_at(slot, outlet_area, outlet_velocity),
+                        }
                     };
                     lane.take_outgoing(slot, fresh, substep);
                 }
@@ -234,7 +349,7 @@ impl BatchSimulation {
             // The upwind fluxes: each lane's end fluxes from its couplings, the interior ones
             // for all lanes at once.
             for &i in &work.starting_segments {
-                for k in 0..lanes {
+                for k in self.vector_end_fluxes(i)..lanes {
                     if self.status[k] != LaneStatus::Running {
                         continue;
                     }
