@@ -42,6 +42,9 @@ pub struct BatchSimulation {
     schedule: Vec<super::Substep>,
     /// ω of every lane at the ends starting a step, `position · lanes + k` (scratch).
     outgoing: Vec<f64>,
+    /// Per end slot, whether its coupling steps faster than its segment (the same in every
+    /// lane: they share the plan, and a lane's change of step keeps it).
+    multirate: Vec<bool>,
     /// Whether lane k's simulation holds its current state (reading it writes it back from the
     /// batch first). Always true of a lane that is not running.
     synced: Vec<bool>,
@@ -87,6 +90,7 @@ impl BatchSimulation {
         Ok(BatchSimulation {
             schedule: lanes[0].schedule.clone(),
             outgoing: Vec::new(),
+            multirate: lanes[0].exchanges.iter().map(|exchange| exchange.multirate).collect(),
             status: vec![LaneStatus::Running; count],
             synced: vec![true; count],
             lanes,
@@ -237,13 +241,16 @@ impl BatchSimulation {
         let done = lanes - lanes % 4;
         let n = segment.elements;
         let slots = [(self.lanes[0].inlet_slot[i], 0, -1.0), (self.lanes[0].outlet_slot[i], n, 1.0)];
-        let mut fluxes = [[([0.0; 4], [0.0; 4]); 2]; MAX_LANES / 4];
-        for (side, &(slot, _, sign)) in slots.iter().enumerate() {
-            if self.lanes[0].exchanges[slot].multirate {
+        let (simulations, segment) = (&self.lanes, &mut self.segments[i]);
+        for (slot, j, sign) in slots {
+            let at = j * lanes;
+            if self.multirate[slot] {
+                segment.flux_mass[at..at + done].fill(0.0);
+                segment.flux_momentum[at..at + done].fill(0.0);
                 continue;
             }
             for k in (0..done).step_by(4) {
-                let state = |l: usize| self.lanes[k + l].end_states[slot];
+                let state = |l: usize| simulations[k + l].end_states[slot];
                 let area: [f64; 4] = std::array::from_fn(|l| state(l).area);
                 let velocity: [f64; 4] = std::array::from_fn(|l| {
                     let outward = state(l).outward_velocity;
@@ -255,27 +262,14 @@ impl BatchSimulation {
                 });
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: `vector_kernels` is only set where `kernel_avx2::available()` said so.
-                let flux = unsafe {
-                    crate::kernel_avx2::batch_end_flux(
-                        area,
-                        velocity,
-                        segment,
-                        slots[side].1 * lanes + k,
-                        constants.inverse_density,
-                    )
+                let (mass, momentum) = unsafe {
+                    crate::kernel_avx2::batch_end_flux(area, velocity, segment, at + k, constants.inverse_density)
                 };
                 #[cfg(not(target_arch = "x86_64"))]
-                let flux: ([f64; 4], [f64; 4]) =
+                let (mass, momentum): ([f64; 4], [f64; 4]) =
                     unreachable!("vector kernels run on x86-64 only ({area:?}, {velocity:?})");
-                fluxes[k / 4][side] = flux;
-            }
-        }
-        let segment = &mut self.segments[i];
-        for (side, &(_, j, _)) in slots.iter().enumerate() {
-            for k in (0..done).step_by(4) {
-                let (mass, momentum) = fluxes[k / 4][side];
-                segment.flux_mass[j * lanes + k..j * lanes + k + 4].copy_from_slice(&mass);
-                segment.flux_momentum[j * lanes + k..j * lanes + k + 4].copy_from_slice(&momentum);
+                segment.flux_mass[at + k..at + k + 4].copy_from_slice(&mass);
+                segment.flux_momentum[at + k..at + k + 4].copy_from_slice(&momentum);
             }
         }
         done
@@ -340,7 +334,7 @@ impl BatchSimulation {
                             End::Outlet => lane.outgoing_at(slot, outlet_area, outlet_velocity),
                         }
                     };
-                    lane.take_outgoing(slot, fresh, substep);
+                    lane.take_outgoing(slot, fresh, substep, self.multirate[slot]);
                 }
                 if let Err(error) = lane.solve_starting_couplings(times[k], substep) {
                     self.fail(k, error);
@@ -366,6 +360,10 @@ impl BatchSimulation {
                     weights[k] = lane.ending_weights(i, substep);
                 }
                 adams_bashforth_update(&mut self.segments[i], &weights, self.lanes[0].constants);
+                let (inlet, outlet) = (self.lanes[0].inlet_slot[i], self.lanes[0].outlet_slot[i]);
+                if !(self.multirate[inlet] || self.multirate[outlet]) {
+                    continue;
+                }
                 for k in 0..lanes {
                     if self.status[k] != LaneStatus::Running {
                         continue;

@@ -250,11 +250,15 @@ impl Simulation {
         outward_velocity + self.end_traces[slot].law.characteristic_integral(area)
     }
 
-    /// Takes ω at end `slot` of a segment starting a step at `substep` (what its coupling
-    /// sees, and what a faster coupling extrapolates from).
-    fn take_outgoing(&mut self, slot: usize, fresh: f64, substep: u32) {
-        let first = self.steps == self.origin_steps && substep == 0;
-        self.exchanges[slot].record_outgoing(fresh, first);
+    /// Takes ω at end `slot` of a segment starting a step at `substep`: what its coupling sees,
+    /// and, where the coupling steps faster (`multirate`, the slot's exchange's own flag), what
+    /// it extrapolates from between the segment's steps.
+    #[inline(always)]
+    fn take_outgoing(&mut self, slot: usize, fresh: f64, substep: u32, multirate: bool) {
+        if multirate {
+            let first = self.steps == self.origin_steps && substep == 0;
+            self.exchanges[slot].record_outgoing(fresh, first);
+        }
         self.end_traces[slot].outgoing = fresh;
     }
 
@@ -264,7 +268,7 @@ impl Simulation {
         for position in 0..self.schedule[substep as usize].starting_slots.len() {
             let slot = self.schedule[substep as usize].starting_slots[position];
             let fresh = self.fresh_outgoing(slot);
-            self.take_outgoing(slot, fresh, substep);
+            self.take_outgoing(slot, fresh, substep, self.exchanges[slot].multirate);
         }
         self.solve_starting_couplings(time, substep)
     }
