@@ -386,7 +386,12 @@ fn distribute_fluxes(segment: &mut BatchSegment, constants: KernelConstants) {
 
 /// Adams–Bashforth with each lane's own weights (its own Δt and step count), then the
 /// right-hand sides move one step back: `segment::adams_bashforth_update` lane by lane.
-pub(crate) fn adams_bashforth_update(segment: &mut BatchSegment, weights: &[StepWeights], constants: KernelConstants) {
+pub(crate) fn adams_bashforth_update(
+    segment: &mut BatchSegment,
+    weights: &[StepWeights],
+    scaled: &mut [Vec<f64>; 3],
+    constants: KernelConstants,
+) {
     let lanes = segment.lanes;
     let BatchSegment {
         area,
@@ -403,7 +408,11 @@ pub(crate) fn adams_bashforth_update(segment: &mut BatchSegment, weights: &[Step
     // (AB2, or AB3's first steps), three otherwise. Where all lanes take the same form, whole
     // blocks of four lanes go in vectors.
     let two_terms = weights.iter().filter(|w| w.scaled[2] == 0.0).count();
-    let w: [Vec<f64>; 3] = std::array::from_fn(|j| weights.iter().map(|w| w.scaled[j]).collect());
+    for (j, row) in scaled.iter_mut().enumerate() {
+        row.clear();
+        row.extend(weights.iter().map(|w| w.scaled[j]));
+    }
+    let w = &*scaled;
     for (coefficients, rhs, previous, earlier) in [
         (area, &*rhs_area, &*previous_rhs_area, &*earlier_rhs_area),
         (velocity, &*rhs_velocity, &*previous_rhs_velocity, &*earlier_rhs_velocity),

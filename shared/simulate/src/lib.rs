@@ -11,12 +11,14 @@
 //!
 //! No I/O and no clock: the caller times the run and writes the records.
 
+mod lockstep;
 mod record;
 mod recording;
 mod run;
 mod settings;
 mod sites;
 
+pub use lockstep::run_subjects;
 pub use record::{BeatRecord, ChamberRecord, SiteRecord};
 pub use run::{run_subject, RunError, SubjectRun};
 pub use settings::{

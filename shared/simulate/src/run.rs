@@ -3,8 +3,8 @@
 
 use anatomy::{adult_circulation, Subject, Tables};
 use circulation::{
-    plan_time_steps, InvalidNetwork, LocalTimeStepping, Network, Simulation, SimulationError, SimulationSettings,
-    StabilityBounds, TimeScheme, TimeStepPlan,
+    plan_time_steps, time_step_for_substeps, InvalidNetwork, LocalTimeStepping, Network, Simulation, SimulationError,
+    SimulationSettings, StabilityBounds, TimeScheme, TimeStepPlan,
 };
 
 use crate::record::{BeatRecord, ChamberRecord, SiteRecord};
@@ -74,12 +74,7 @@ pub fn run_subject(
     settings: &RunSettings,
     progress: &mut dyn FnMut(f64),
 ) -> Result<SubjectRun, RunError> {
-    if subject.beats.len() < 2 {
-        return Err(RunError::Settings(format!(
-            "a run needs at least two beats, the subject has {}",
-            subject.beats.len()
-        )));
-    }
+    check_beats(subject)?;
     let tables = Tables::shared().map_err(RunError::Tables)?;
     let network = adult_circulation(tables, subject, &settings.mesh).map_err(RunError::Network)?;
     match settings.time_stepping {
@@ -121,14 +116,14 @@ pub fn run_subject(
                         at_s: previous_from,
                         time_step_s: plans[1].time_step_s,
                         scheme: previous.scheme,
-                        local,
+                        plan: SubstepPlan::Local(local),
                         network: settle.orders.is_some().then(|| network.clone()),
                     },
                     Switch {
                         at_s: last_from,
                         time_step_s: plans[2].time_step_s,
                         scheme: record.scheme,
-                        local,
+                        plan: SubstepPlan::Local(local),
                         network: None,
                     },
                 ];
@@ -142,13 +137,127 @@ pub fn run_subject(
             run.first_failure = first_failure;
             Ok(run)
         }
+        TimeStepping::Lockstep { retries, .. } => {
+            let substeps = lockstep_substeps(tables, settings)?;
+            let (mut run, attempts, first_failure) = with_retries(retries, |scale| {
+                let attempt = lockstep_attempt(tables, subject, settings, &substeps, scale)?;
+                let mut run = run_beats(attempt.simulation, subject, settings, attempt.switches, progress)
+                    .map_err(|error| RunError::Simulation(error).describe_steps(&attempt.plans))?;
+                run.element_steps_per_s = attempt.element_steps_per_s;
+                Ok(run)
+            })?;
+            run.stability_retries = attempts;
+            run.first_failure = first_failure;
+            Ok(run)
+        }
     }
+}
+
+/// The substeps every subject of a lockstep run shares: the baseline subject's cheapest plans
+/// (its element counts are every subject's), for the settling phase on its orders and for the
+/// record phase, which the beat before the last shares (a batch changes a lane's step, never its
+/// substeps, without a change of mesh).
+pub(crate) fn lockstep_substeps(tables: &Tables, settings: &RunSettings) -> Result<[Vec<u32>; 2], RunError> {
+    let TimeStepping::Lockstep { bounds, settle, record, max_substeps, .. } = settings.time_stepping else {
+        return Err(RunError::Settings(format!("{} does not run in lockstep", settings.preset)));
+    };
+    let baseline = Subject::baseline();
+    let network = adult_circulation(tables, &baseline, &settings.mesh).map_err(RunError::Network)?;
+    let settle_network = phase_network(tables, &baseline, settings, &settle, &network)?;
+    let local = LocalTimeStepping { bounds, max_substeps };
+    Ok([plan(&settle_network, &local, &settle, 1.0)?.substeps, plan(&network, &local, &record, 1.0)?.substeps])
+}
+
+/// A lockstep run's first simulation, its switches and its three phases' plans, at `scale`
+/// times each phase's step (1 the first time, halved by each retry).
+pub(crate) struct LockstepAttempt {
+    pub simulation: Simulation,
+    pub switches: Vec<Switch>,
+    pub plans: [TimeStepPlan; 3],
+    pub element_steps_per_s: f64,
+}
+
+pub(crate) fn lockstep_attempt(
+    tables: &Tables,
+    subject: &Subject,
+    settings: &RunSettings,
+    substeps: &[Vec<u32>; 2],
+    scale: f64,
+) -> Result<LockstepAttempt, RunError> {
+    check_beats(subject)?;
+    let TimeStepping::Lockstep { bounds, settle, previous, record, .. } = settings.time_stepping else {
+        return Err(RunError::Settings(format!("{} does not run in lockstep", settings.preset)));
+    };
+    let network = adult_circulation(tables, subject, &settings.mesh).map_err(RunError::Network)?;
+    let settle_network = phase_network(tables, subject, settings, &settle, &network)?;
+    let phase_plan = |network: &Network, phase: &Phase, substeps: &[u32]| {
+        let stable = time_step_for_substeps(network, &bounds, phase.scheme, substeps, phase.largest_step_s)
+            .ok_or_else(|| {
+                RunError::Settings(format!(
+                    "the lockstep plan does not fit this subject's network ({} segments, the plan {})",
+                    network.segments.len(),
+                    substeps.len()
+                ))
+            })?;
+        let time_step_s = stable * scale;
+        let work: f64 =
+            network.segments.iter().zip(substeps).map(|(s, &r)| (s.elements as u64 * r as u64) as f64).sum();
+        let segment_steps: f64 = substeps.iter().map(|&r| r as f64).sum();
+        Ok::<_, RunError>(TimeStepPlan {
+            time_step_s,
+            element_steps_per_s: work / time_step_s,
+            segment_steps_per_s: segment_steps / time_step_s,
+            substeps: substeps.to_vec(),
+        })
+    };
+    let plans = [
+        phase_plan(&settle_network, &settle, &substeps[0])?,
+        phase_plan(&network, &previous, &substeps[1])?,
+        phase_plan(&network, &record, &substeps[1])?,
+    ];
+    let mut simulation = Simulation::new(
+        &settle_network,
+        SimulationSettings::new(plans[0].time_step_s, None).with_time_scheme(settle.scheme),
+    )
+    .map_err(RunError::Simulation)?;
+    simulation
+        .change_time_step_with_substeps(plans[0].time_step_s, settle.scheme, &substeps[0])
+        .map_err(RunError::Simulation)?;
+    let [previous_from, last_from] = phase_starts(subject, &previous, &record);
+    let switches = vec![
+        Switch {
+            at_s: previous_from,
+            time_step_s: plans[1].time_step_s,
+            scheme: previous.scheme,
+            plan: SubstepPlan::Substeps(substeps[1].clone()),
+            network: settle.orders.is_some().then(|| network.clone()),
+        },
+        Switch {
+            at_s: last_from,
+            time_step_s: plans[2].time_step_s,
+            scheme: record.scheme,
+            plan: SubstepPlan::Substeps(substeps[1].clone()),
+            network: None,
+        },
+    ];
+    let element_steps_per_s = average_work(subject, &plans, [previous_from, last_from]);
+    Ok(LockstepAttempt { simulation, switches, plans, element_steps_per_s })
+}
+
+fn check_beats(subject: &Subject) -> Result<(), RunError> {
+    if subject.beats.len() < 2 {
+        return Err(RunError::Settings(format!(
+            "a run needs at least two beats, the subject has {}",
+            subject.beats.len()
+        )));
+    }
+    Ok(())
 }
 
 /// Runs `attempt(scale)` with scale 1, ½, ¼, … until it succeeds or fails for a reason that a
 /// smaller step cannot mend, at most `retries` times again: the result, the failed attempts and
 /// the first failure's message.
-fn with_retries<T>(
+pub(crate) fn with_retries<T>(
     retries: u32,
     mut attempt: impl FnMut(f64) -> Result<T, RetryableError>,
 ) -> Result<(T, u32, Option<String>), RunError> {
@@ -173,10 +282,10 @@ fn with_retries<T>(
 /// A failed attempt: whether a smaller step might mend it (a non-finite state or a coupling
 /// that did not converge), and the steps it ran at.
 #[derive(Debug)]
-struct RetryableError {
-    error: RunError,
-    retryable: bool,
-    context: String,
+pub(crate) struct RetryableError {
+    pub error: RunError,
+    pub retryable: bool,
+    pub context: String,
 }
 
 impl From<RunError> for RetryableError {
@@ -186,7 +295,7 @@ impl From<RunError> for RetryableError {
 }
 
 impl RunError {
-    fn describe_steps(self, plans: &[TimeStepPlan; 3]) -> RetryableError {
+    pub(crate) fn describe_steps(self, plans: &[TimeStepPlan; 3]) -> RetryableError {
         let retryable = matches!(
             self,
             RunError::Simulation(SimulationError::NonFinite { .. } | SimulationError::NotConverged { .. })
@@ -241,31 +350,47 @@ fn average_work(subject: &Subject, plans: &[TimeStepPlan; 3], [previous_from, la
 
 /// Where a run changes its time stepping.
 #[derive(Clone, Debug)]
-struct Switch {
+pub(crate) struct Switch {
     /// At the first network step that ends after this time.
-    at_s: f64,
-    time_step_s: f64,
-    scheme: TimeScheme,
-    local: LocalTimeStepping,
+    pub at_s: f64,
+    pub time_step_s: f64,
+    pub scheme: TimeScheme,
+    pub plan: SubstepPlan,
     /// The network to go on with, if the settling phase ran on other orders.
-    network: Option<Network>,
+    pub network: Option<Network>,
+}
+
+/// How the segments' substeps are chosen after a switch.
+#[derive(Clone, Debug)]
+pub(crate) enum SubstepPlan {
+    /// Planned from the network's own stability estimate.
+    Local(LocalTimeStepping),
+    /// Given (a lockstep run's, shared by every subject).
+    Substeps(Vec<u32>),
 }
 
 /// Goes on at the next planned step, scheme or mesh.
-fn switch(simulation: Simulation, change: &Switch) -> Result<Simulation, SimulationError> {
-    match &change.network {
-        None => {
-            let mut simulation = simulation;
-            simulation.change_time_step(change.time_step_s, change.scheme, Some(change.local))?;
-            Ok(simulation)
-        }
+pub(crate) fn switch(simulation: Simulation, change: &Switch) -> Result<Simulation, SimulationError> {
+    let mut simulation = match &change.network {
+        None => simulation,
         Some(network) => {
-            let settings = SimulationSettings::new(change.time_step_s, None)
-                .with_time_scheme(change.scheme)
-                .with_local_time_stepping(change.local);
-            simulation.remeshed(network, settings)
+            let mut settings = SimulationSettings::new(change.time_step_s, None).with_time_scheme(change.scheme);
+            if let SubstepPlan::Local(local) = change.plan {
+                settings = settings.with_local_time_stepping(local);
+            }
+            simulation.remeshed(network, settings)?
+        }
+    };
+    match &change.plan {
+        SubstepPlan::Local(local) if change.network.is_none() => {
+            simulation.change_time_step(change.time_step_s, change.scheme, Some(*local))?
+        }
+        SubstepPlan::Local(_) => {}
+        SubstepPlan::Substeps(substeps) => {
+            simulation.change_time_step_with_substeps(change.time_step_s, change.scheme, substeps)?
         }
     }
+    Ok(simulation)
 }
 
 /// Steps through every beat, recording the beat before the last (aortic pressure) and the last
@@ -278,62 +403,112 @@ fn run_beats(
     switches: Vec<Switch>,
     progress: &mut dyn FnMut(f64),
 ) -> Result<SubjectRun, SimulationError> {
-    let mut switches = switches.into_iter().peekable();
-    let onsets = subject.onsets();
-    let last = onsets.len() - 1;
-    let (previous_start, last_start) = (onsets[last - 1], onsets[last]);
-    let last_duration = subject.beats[last].duration_s;
-    let end = last_start + last_duration;
-    let initial_volume = simulation.segment_volume_m3() + simulation.lumped_volume_m3();
-    let record = BeatRecord {
-        r_wave_s: last_start,
-        duration_s: last_duration,
-        sample_interval_s: settings.sample_interval_s,
-        sites: SITES.iter().map(|s| SiteRecord { name: s.name.to_string(), ..Default::default() }).collect(),
-        chambers: CHAMBERS.iter().map(|n| ChamberRecord { name: n.to_string(), ..Default::default() }).collect(),
-        aortic_valve_flow_m3_s: Vec::new(),
-    };
-    let times = SampleTimes::new(previous_start, last_start, last_duration, settings.sample_interval_s);
-    let mut recording = Recording::new(times, record);
-    // The window recorded: from a few steps before the first sample to the end.
-    let recording_from = previous_start - 0.005;
-    let mut reported = 0.0;
-    while simulation.time_s() < end - 1e-9 * end.max(1.0) {
-        while switches.peek().is_some_and(|s| simulation.time_s() + simulation.time_step_s() > s.at_s) {
-            simulation = switch(simulation, &switches.next().expect("peeked"))?;
-            // The snapshots held stay samples of the same solution (the interpolation takes any
-            // spacing); the probes must be the new mesh's.
-            recording.forget_probes();
+    let mut beats = BeatRun::new(&simulation, subject, settings, switches);
+    while !beats.is_done(simulation.time_s()) {
+        while let Some(change) = beats.due_switch(simulation.time_s(), simulation.time_step_s()) {
+            simulation = switch(simulation, &change)?;
+            beats.switched();
         }
         simulation.step()?;
-        let now = simulation.time_s();
-        if now >= recording_from {
-            recording.take(&simulation, now);
-        }
-        let fraction = now / end;
-        if fraction >= reported + 0.005 {
-            progress(fraction.min(1.0));
-            reported = fraction;
+        beats.stepped(&simulation, progress);
+    }
+    Ok(beats.finish(&simulation, progress))
+}
+
+/// One run through a subject's beats, step by step, whoever steps its simulation (alone, or a
+/// lane of a lockstep batch): the switches due, the recording, the end.
+pub(crate) struct BeatRun {
+    switches: std::iter::Peekable<std::vec::IntoIter<Switch>>,
+    recording: Recording,
+    /// The window recorded: from a few steps before the first sample to the end.
+    recording_from: f64,
+    end: f64,
+    initial_volume: f64,
+    reported: f64,
+}
+
+impl BeatRun {
+    pub fn new(simulation: &Simulation, subject: &Subject, settings: &RunSettings, switches: Vec<Switch>) -> Self {
+        let onsets = subject.onsets();
+        let last = onsets.len() - 1;
+        let (previous_start, last_start) = (onsets[last - 1], onsets[last]);
+        let last_duration = subject.beats[last].duration_s;
+        let record = BeatRecord {
+            r_wave_s: last_start,
+            duration_s: last_duration,
+            sample_interval_s: settings.sample_interval_s,
+            sites: SITES.iter().map(|s| SiteRecord { name: s.name.to_string(), ..Default::default() }).collect(),
+            chambers: CHAMBERS.iter().map(|n| ChamberRecord { name: n.to_string(), ..Default::default() }).collect(),
+            aortic_valve_flow_m3_s: Vec::new(),
+        };
+        let times = SampleTimes::new(previous_start, last_start, last_duration, settings.sample_interval_s);
+        BeatRun {
+            switches: switches.into_iter().peekable(),
+            recording: Recording::new(times, record),
+            recording_from: previous_start - 0.005,
+            end: last_start + last_duration,
+            initial_volume: simulation.segment_volume_m3() + simulation.lumped_volume_m3(),
+            reported: 0.0,
         }
     }
-    let (last_beat, previous_beat) = recording.finish();
-    progress(1.0);
-    let final_volume = simulation.segment_volume_m3() + simulation.lumped_volume_m3();
-    Ok(SubjectRun {
-        last_beat,
-        previous_beat_aortic_pressure_pa: previous_beat,
-        blood_volume_drift_rel: (final_volume - initial_volume) / initial_volume,
-        steps: simulation.steps(),
-        elements: simulation.network().total_elements(),
-        time_step_s: simulation.time_step_s(),
-        max_substeps: (0..simulation.network().segments.len())
-            .map(|i| simulation.substeps(circulation::SegmentId(i)))
-            .max()
-            .unwrap_or(1),
-        element_steps_per_s: 0.0,
-        stability_retries: 0,
-        first_failure: None,
-    })
+
+    /// Whether the run has reached its end at `time_s`.
+    pub fn is_done(&self, time_s: f64) -> bool {
+        time_s >= self.end - 1e-9 * self.end.max(1.0)
+    }
+
+    /// The next switch, if the coming step (from `time_s`, of `time_step_s`) is to be taken
+    /// with it.
+    pub fn due_switch(&mut self, time_s: f64, time_step_s: f64) -> Option<Switch> {
+        let next = time_s + time_step_s;
+        self.switches.next_if(|s| next > s.at_s)
+    }
+
+    /// After a switch: the snapshots held stay samples of the same solution (the interpolation
+    /// takes any spacing); the probes must be the new mesh's.
+    pub fn switched(&mut self) {
+        self.recording.forget_probes();
+    }
+
+    /// Whether a step ending at `time_s` is recorded (the recording then reads the sites'
+    /// segments).
+    pub fn is_recording(&self, time_s: f64) -> bool {
+        time_s >= self.recording_from
+    }
+
+    /// After a step: the recording, and the progress reported every 0.5 %.
+    pub fn stepped(&mut self, simulation: &Simulation, progress: &mut dyn FnMut(f64)) {
+        let now = simulation.time_s();
+        if now >= self.recording_from {
+            self.recording.take(simulation, now);
+        }
+        let fraction = now / self.end;
+        if fraction >= self.reported + 0.005 {
+            progress(fraction.min(1.0));
+            self.reported = fraction;
+        }
+    }
+
+    pub fn finish(self, simulation: &Simulation, progress: &mut dyn FnMut(f64)) -> SubjectRun {
+        let (last_beat, previous_beat) = self.recording.finish();
+        progress(1.0);
+        let final_volume = simulation.segment_volume_m3() + simulation.lumped_volume_m3();
+        SubjectRun {
+            last_beat,
+            previous_beat_aortic_pressure_pa: previous_beat,
+            blood_volume_drift_rel: (final_volume - self.initial_volume) / self.initial_volume,
+            steps: simulation.steps(),
+            elements: simulation.network().total_elements(),
+            time_step_s: simulation.time_step_s(),
+            max_substeps: (0..simulation.network().segments.len())
+                .map(|i| simulation.substeps(circulation::SegmentId(i)))
+                .max()
+                .unwrap_or(1),
+            element_steps_per_s: 0.0,
+            stability_retries: 0,
+            first_failure: None,
+        }
+    }
 }
 
 #[cfg(test)]

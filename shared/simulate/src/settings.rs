@@ -14,7 +14,7 @@
 //!   the cheapest stable AB3 plan of at most the recording interval ([`FAST_RECORD`]), whose
 //!   phase error is far below the timings' tolerance.
 
-use anatomy::Mesh;
+use anatomy::{ElementLengths, Mesh};
 use circulation::{segment_stable_time_steps, Network, StabilityBounds, TimeScheme};
 
 /// The flow the stability estimate must allow for: 250 mmHg anywhere (above the 200 mmHg of the
@@ -67,10 +67,19 @@ pub enum Preset {
     PaperTest,
     FastTrain,
     FastTest,
+    LockstepTrain,
+    LockstepTest,
 }
 
 impl Preset {
-    pub const ALL: [Preset; 4] = [Preset::PaperTrain, Preset::PaperTest, Preset::FastTrain, Preset::FastTest];
+    pub const ALL: [Preset; 6] = [
+        Preset::PaperTrain,
+        Preset::PaperTest,
+        Preset::FastTrain,
+        Preset::FastTest,
+        Preset::LockstepTrain,
+        Preset::LockstepTest,
+    ];
 
     /// The preset's name in study files, job specs and on the command line.
     pub fn name(self) -> &'static str {
@@ -79,6 +88,8 @@ impl Preset {
             Preset::PaperTest => "paper-test",
             Preset::FastTrain => "fast-train",
             Preset::FastTest => "fast-test",
+            Preset::LockstepTrain => "lockstep-train",
+            Preset::LockstepTest => "lockstep-test",
         }
     }
 
@@ -97,6 +108,12 @@ impl Preset {
             Preset::FastTest => {
                 "orders 4/3, Δt per subject with local time stepping (AB2 to settle, AB3 for the last beat)"
             }
+            Preset::LockstepTrain => {
+                "fast-train on the baseline's element counts and substep plan: subjects run in lockstep batches"
+            }
+            Preset::LockstepTest => {
+                "fast-test on the baseline's element counts and substep plan: subjects run in lockstep batches"
+            }
         }
     }
 
@@ -110,11 +127,22 @@ impl Preset {
             max_substeps: FAST_MAX_SUBSTEPS,
             retries: FAST_RETRIES,
         };
+        let lockstep = TimeStepping::Lockstep {
+            bounds: FAST_BOUNDS,
+            settle: FAST_SETTLE,
+            previous: FAST_PREVIOUS,
+            record: FAST_RECORD,
+            max_substeps: FAST_MAX_SUBSTEPS,
+            retries: FAST_RETRIES,
+        };
+        let baseline_counts = |mesh: Mesh| Mesh { element_lengths: ElementLengths::Baseline, ..mesh };
         let (mesh, time_stepping) = match self {
             Preset::PaperTrain => (Mesh::PAPER_TRAIN, fixed(2.0e-6)),
             Preset::PaperTest => (Mesh::PAPER_TEST, fixed(0.5e-6)),
             Preset::FastTrain => (Mesh::PAPER_TRAIN, per_subject),
             Preset::FastTest => (Mesh::PAPER_TEST, per_subject),
+            Preset::LockstepTrain => (baseline_counts(Mesh::PAPER_TRAIN), lockstep),
+            Preset::LockstepTest => (baseline_counts(Mesh::PAPER_TEST), lockstep),
         };
         RunSettings { preset: self, mesh, time_stepping, sample_interval_s: SAMPLE_INTERVAL_S }
     }
@@ -146,6 +174,14 @@ pub enum TimeStepping {
         max_substeps: u32,
         retries: u32,
     },
+    /// As `PerSubject`, but every subject shares the baseline subject's substeps (each segment's,
+    /// per phase: the settling phase's on its orders, and the record phase's for both recorded
+    /// beats) and takes, in each phase, the largest network step at which its own segments are
+    /// stable with them ([`circulation::time_step_for_substeps`]): a function of the subject
+    /// alone, so that a subject gives the same numbers alone and in any lane of a lockstep batch
+    /// ([`crate::run_subjects`]). A run that fails is run again at half its steps (the substeps
+    /// stay), up to `retries` times.
+    Lockstep { bounds: StabilityBounds, settle: Phase, previous: Phase, record: Phase, max_substeps: u32, retries: u32 },
 }
 
 /// The time stepping of one phase of a run.
@@ -188,7 +224,7 @@ impl RunSettings {
     pub fn with_time_step(self, time_step_s: f64) -> Result<RunSettings, String> {
         match self.time_stepping {
             TimeStepping::Fixed { .. } => {}
-            TimeStepping::PerSubject { .. } => {
+            TimeStepping::PerSubject { .. } | TimeStepping::Lockstep { .. } => {
                 return Err(format!(
                     "{} chooses its time step for each subject; a fixed time step applies only to {} and {}",
                     self.preset,

@@ -18,7 +18,7 @@ use std::fmt;
 use super::{Simulation, SimulationError};
 use crate::batch_segment::{adams_bashforth_update, interface_pass, volume_pass, BatchSegment, LaneMask, MAX_LANES};
 use crate::multistep::{StepWeights, TimeScheme};
-use crate::network::End;
+use crate::network::{End, SegmentId};
 use crate::tube_law::TubeLawExponent;
 
 /// Where a lane stands.
@@ -42,12 +42,25 @@ pub struct BatchSimulation {
     schedule: Vec<super::Substep>,
     /// ω of every lane at the ends starting a step, `position · lanes + k` (scratch).
     outgoing: Vec<f64>,
+    scratch: Scratch,
     /// Per end slot, whether its coupling steps faster than its segment (the same in every
     /// lane: they share the plan, and a lane's change of step keeps it).
     multirate: Vec<bool>,
     /// Whether lane k's simulation holds its current state (reading it writes it back from the
     /// batch first). Always true of a lane that is not running.
     synced: Vec<bool>,
+}
+
+/// What a step of the batch works in, kept between steps: each lane's start time and time at
+/// the current substep, how many lanes the vector kernels took at each starting end, each lane's
+/// weights and their three factors as rows.
+#[derive(Default)]
+struct Scratch {
+    starts: Vec<f64>,
+    times: Vec<f64>,
+    vector_lanes: Vec<usize>,
+    weights: Vec<StepWeights>,
+    scaled: [Vec<f64>; 3],
 }
 
 /// Why simulations cannot share a batch.
@@ -90,6 +103,7 @@ impl BatchSimulation {
         Ok(BatchSimulation {
             schedule: lanes[0].schedule.clone(),
             outgoing: Vec::new(),
+            scratch: Scratch::default(),
             multirate: lanes[0].exchanges.iter().map(|exchange| exchange.multirate).collect(),
             status: vec![LaneStatus::Running; count],
             synced: vec![true; count],
@@ -115,6 +129,23 @@ impl BatchSimulation {
     pub fn lane(&mut self, k: usize) -> &Simulation {
         self.sync(k);
         &self.lanes[k]
+    }
+
+    /// Lane k's simulation with the states of `segments` current and the others as they were
+    /// when last read: enough to sample probes on those segments, and to read the lane's clock
+    /// and its couplings (always current), without writing back the whole network.
+    pub fn lane_with_segments(&mut self, k: usize, segments: &[SegmentId]) -> &Simulation {
+        if !self.synced[k] {
+            for &SegmentId(i) in segments {
+                self.segments[i].scatter(k, &mut self.lanes[k].states[i]);
+            }
+        }
+        &self.lanes[k]
+    }
+
+    /// Lane k's time and network step (cheap: no state is written back).
+    pub fn lane_clock(&self, k: usize) -> (f64, f64) {
+        (self.lanes[k].time_s(), self.lanes[k].time_step_s)
     }
 
     /// Stops stepping lane k (its subject is done); it can still be read or replaced.
@@ -292,11 +323,14 @@ impl BatchSimulation {
             }
         }
         let max_substeps = self.lanes[0].max_substeps;
-        let starts: Vec<f64> = self.lanes.iter().map(|lane| lane.time_s()).collect();
-        let mut times = vec![0.0; lanes];
-        let mut vector_lanes = Vec::new();
+        // Scratch kept between steps: a step allocates nothing once the batch has stepped.
+        let mut scratch = std::mem::take(&mut self.scratch);
+        let Scratch { starts, times, vector_lanes, weights, scaled } = &mut scratch;
+        starts.clear();
+        starts.extend(self.lanes.iter().map(|lane| lane.time_s()));
+        times.resize(lanes, 0.0);
+        weights.resize(lanes, StepWeights::new(TimeScheme::AdamsBashforth2, 0.0, 0));
         self.outgoing.resize(self.lanes[0].ends.len() * lanes, 0.0);
-        let mut weights = vec![StepWeights::new(TimeScheme::AdamsBashforth2, 0.0, 0); lanes];
         // The lanes share one schedule (their structure and plan are the same).
         let schedule = std::mem::take(&mut self.schedule);
         for substep in 0..max_substeps {
@@ -307,7 +341,7 @@ impl BatchSimulation {
             // The weak form on every element of every lane.
             for &i in &work.starting_segments {
                 let failed = volume_pass(&mut self.segments[i], self.lanes[0].constants);
-                self.fail_non_finite(failed, i, &times);
+                self.fail_non_finite(failed, i, times);
             }
             // The outgoing characteristics at the ends of the segments starting a step, four
             // lanes at a time where the vector kernels run (the lanes beyond, one by one below).
@@ -351,7 +385,7 @@ impl BatchSimulation {
                     self.segments[i].set_end_fluxes(k, inlet, outlet);
                 }
                 let failed = interface_pass(&mut self.segments[i], self.lanes[0].constants);
-                self.fail_non_finite(failed, i, &times);
+                self.fail_non_finite(failed, i, times);
             }
             // Adams–Bashforth with each lane's weights; the multirate ends' flux integrals;
             // then each lane's couplings' lumped states.
@@ -359,7 +393,7 @@ impl BatchSimulation {
                 for (k, lane) in self.lanes.iter().enumerate() {
                     weights[k] = lane.ending_weights(i, substep);
                 }
-                adams_bashforth_update(&mut self.segments[i], &weights, self.lanes[0].constants);
+                adams_bashforth_update(&mut self.segments[i], weights, scaled, self.lanes[0].constants);
                 let (inlet, outlet) = (self.lanes[0].inlet_slot[i], self.lanes[0].outlet_slot[i]);
                 if !(self.multirate[inlet] || self.multirate[outlet]) {
                     continue;
@@ -381,6 +415,7 @@ impl BatchSimulation {
             }
         }
         self.schedule = schedule;
+        self.scratch = scratch;
         for k in 0..lanes {
             if self.status[k] == LaneStatus::Running {
                 self.lanes[k].steps += 1;
