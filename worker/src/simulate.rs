@@ -17,14 +17,13 @@ use crate::progress::ProgressBar;
 #[derive(Clone, Copy)]
 pub struct PresetChoice(pub Preset);
 
+/// Every preset, in `Preset::ALL`'s order.
+static CHOICES: std::sync::LazyLock<Vec<PresetChoice>> =
+    std::sync::LazyLock::new(|| Preset::ALL.iter().map(|&preset| PresetChoice(preset)).collect());
+
 impl ValueEnum for PresetChoice {
     fn value_variants<'a>() -> &'a [Self] {
-        &[
-            PresetChoice(Preset::PaperTrain),
-            PresetChoice(Preset::PaperTest),
-            PresetChoice(Preset::FastTrain),
-            PresetChoice(Preset::FastTest),
-        ]
+        &CHOICES
     }
 
     fn to_possible_value(&self) -> Option<PossibleValue> {

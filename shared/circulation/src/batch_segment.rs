@@ -6,6 +6,12 @@
 //! quadrature-point constant (e, q, k) at `(e·Q + q)·L + k`; an element trace (e, k) at
 //! `e·L + k`; an interface value (j, k) at `j·L + k`, j = 0 … elements.
 //!
+//! The lanes may have different element counts (each subject keeps the paper's ⌈0.5 L⌉ of its
+//! own lengths): the batch holds the most of any lane, and a lane with fewer has padding
+//! elements beyond its last. The vector kernels compute the padding too (its numbers are never
+//! read, and count in no health check); the scalar ones skip it; a lane's outlet is at its own
+//! last element and interface.
+//!
 //! Every lane performs exactly the operations of the single-subject kernels of
 //! [`crate::segment`], in the same order (the scalar ones call the same element function, the
 //! vector ones mirror it as `kernel_avx2` does): a lane's numbers are bit-for-bit those of its
@@ -29,7 +35,10 @@ pub const MAX_LANES: usize = 64;
 #[derive(Clone, Debug)]
 pub(crate) struct BatchSegment {
     pub lanes: usize,
+    /// The most elements of any lane (the rows held).
     pub elements: usize,
+    /// Each lane's own elements.
+    pub lane_elements: Vec<usize>,
     pub exponent: TubeLawExponent,
     pub basis: BasisTables,
     // The meshes.
@@ -78,12 +87,13 @@ fn deinterleave_from(values: &[f64], lanes: usize, k: usize, lane: &mut [f64]) {
 }
 
 impl BatchSegment {
-    /// The segment's meshes side by side (they must share elements, order and exponent: the
-    /// caller checked), the states zero until [`BatchSegment::gather`].
+    /// The segment's meshes side by side (they must share order and exponent: the caller
+    /// checked), the states zero until [`BatchSegment::gather`].
     pub fn new(meshes: &[&SegmentMesh]) -> Self {
         let lanes = meshes.len();
         let first = meshes[0];
-        let (n, m, q) = (first.elements, first.modes(), first.basis.points);
+        let n = meshes.iter().map(|mesh| mesh.elements).max().unwrap_or(first.elements);
+        let (m, q) = (first.modes(), first.basis.points);
         let interleaved = |per_lane: &dyn Fn(&SegmentMesh) -> &[f64], len: usize| {
             let mut values = vec![0.0; len * lanes];
             for (k, mesh) in meshes.iter().enumerate() {
@@ -92,9 +102,10 @@ impl BatchSegment {
             values
         };
         let mut mode_scale = vec![0.0; m * lanes];
+        // A lane's padding interfaces take its outlet's law (their numbers are never read).
         let mut interface_laws = Vec::with_capacity((n + 1) * lanes);
         for j in 0..=n {
-            interface_laws.extend(meshes.iter().map(|mesh| mesh.interface_laws[j]));
+            interface_laws.extend(meshes.iter().map(|mesh| mesh.interface_laws[j.min(mesh.elements)]));
         }
         for (k, mesh) in meshes.iter().enumerate() {
             interleave_into(&mut mode_scale, lanes, k, &mesh.mode_scale[..m]);
@@ -105,6 +116,7 @@ impl BatchSegment {
         BatchSegment {
             lanes,
             elements: n,
+            lane_elements: meshes.iter().map(|mesh| mesh.elements).collect(),
             exponent: first.exponent,
             basis: first.basis.clone(),
             inverse_area0: interleaved(&|mesh| &mesh.inverse_area0, n * q),
@@ -140,17 +152,19 @@ impl BatchSegment {
         self.basis.modes
     }
 
-    /// Lane k's mesh is replaced by `mesh` (same elements, order and exponent).
+    /// Lane k's mesh is replaced by `mesh` (the same order and exponent, at most
+    /// `self.elements` elements).
     pub fn set_mesh(&mut self, k: usize, mesh: &SegmentMesh) {
         let lanes = self.lanes;
+        self.lane_elements[k] = mesh.elements;
         interleave_into(&mut self.inverse_area0, lanes, k, &mesh.inverse_area0);
         interleave_into(&mut self.stiffness, lanes, k, &mesh.stiffness);
         interleave_into(&mut self.pressure0, lanes, k, &mesh.pressure0);
         self.half_length[k] = 0.5 * mesh.element_length_m;
         let m = self.modes();
         interleave_into(&mut self.mode_scale, lanes, k, &mesh.mode_scale[..m]);
-        for (j, law) in mesh.interface_laws.iter().enumerate() {
-            self.interface_laws[j * lanes + k] = *law;
+        for j in 0..=self.elements {
+            self.interface_laws[j * lanes + k] = mesh.interface_laws[j.min(mesh.elements)];
         }
         interleave_into(&mut self.interface_area0, lanes, k, &mesh.interface_area0);
         interleave_into(&mut self.interface_inverse_area0, lanes, k, &mesh.interface_inverse_area0);
@@ -209,13 +223,13 @@ impl BatchSegment {
 
     /// Lane k's traces at the segment's two ends: (A, U) at the inlet and at the outlet.
     pub fn end_traces(&self, k: usize) -> ((f64, f64), (f64, f64)) {
-        let last = (self.elements - 1) * self.lanes + k;
+        let last = (self.lane_elements[k] - 1) * self.lanes + k;
         ((self.left_area[k], self.left_velocity[k]), (self.right_area[last], self.right_velocity[last]))
     }
 
     /// Lane k's fluxes F* at the inlet (x_0) and the outlet (x_n).
     pub fn set_end_fluxes(&mut self, k: usize, inlet: (f64, f64), outlet: (f64, f64)) {
-        let last = self.elements * self.lanes + k;
+        let last = self.lane_elements[k] * self.lanes + k;
         self.flux_mass[k] = inlet.0;
         self.flux_momentum[k] = inlet.1;
         self.flux_mass[last] = outlet.0;
@@ -228,7 +242,7 @@ impl BatchSegment {
         let (m, lanes) = (self.modes(), self.lanes);
         let (element, inlet) = match end {
             End::Inlet => (0, true),
-            End::Outlet => (self.elements - 1, false),
+            End::Outlet => (self.lane_elements[k] - 1, false),
         };
         for i in 0..m {
             let sign = if !inlet {
@@ -287,7 +301,7 @@ fn volume_lanes<const M: usize, const Q: usize, L: PowHalfB>(
     for k in first_lane..lanes {
         let half_h = segment.half_length[k];
         let scale: [f64; M] = std::array::from_fn(|i| segment.mode_scale[i * lanes + k]);
-        for e in 0..segment.elements {
+        for e in 0..segment.lane_elements[k] {
             let a: [f64; M] = std::array::from_fn(|i| segment.area[(e * M + i) * lanes + k]);
             let u: [f64; M] = std::array::from_fn(|i| segment.velocity[(e * M + i) * lanes + k]);
             let at = |values: &[f64], q: usize| values[(e * Q + q) * lanes + k];
@@ -313,16 +327,10 @@ fn volume_lanes<const M: usize, const Q: usize, L: PowHalfB>(
     failed
 }
 
-/// The interface pass of every lane (its end fluxes set before): the interior upwind fluxes,
-/// then their distribution into the right-hand sides. The lanes with an interior interface
-/// that has no state.
-pub(crate) fn interface_pass(segment: &mut BatchSegment, constants: KernelConstants) -> LaneMask {
-    let failed = interior_fluxes(segment, constants);
-    distribute_fluxes(segment, constants);
-    failed
-}
-
-fn interior_fluxes(segment: &mut BatchSegment, constants: KernelConstants) -> LaneMask {
+/// The interior upwind fluxes of every lane (the end fluxes are set after them: a shorter
+/// lane's outlet lies among the longer lanes' interior interfaces). The lanes with an interior
+/// interface that has no state.
+pub(crate) fn interior_fluxes(segment: &mut BatchSegment, constants: KernelConstants) -> LaneMask {
     let lanes = segment.lanes;
     let (mut first_lane, mut failed): (usize, LaneMask) = (0, 0);
     #[cfg(target_arch = "x86_64")]
@@ -330,8 +338,8 @@ fn interior_fluxes(segment: &mut BatchSegment, constants: KernelConstants) -> La
         // SAFETY: `vector_kernels` is only set where `kernel_avx2::available()` said so.
         (first_lane, failed) = unsafe { crate::kernel_avx2::batch_interfaces(segment, constants) };
     }
-    for j in 1..segment.elements {
-        for k in first_lane..lanes {
+    for k in first_lane..lanes {
+        for j in 1..segment.lane_elements[k] {
             let (before, here) = ((j - 1) * lanes + k, j * lanes + k);
             let left = (segment.right_area[before], segment.right_velocity[before]);
             let right = (segment.left_area[here], segment.left_velocity[here]);
@@ -347,8 +355,9 @@ fn interior_fluxes(segment: &mut BatchSegment, constants: KernelConstants) -> La
     failed
 }
 
-/// rhs_{e,i,k} += (2i+1)/h_k · ((−1)^i F*_{e,k} − F*_{e+1,k}), as the single-subject pass.
-fn distribute_fluxes(segment: &mut BatchSegment, constants: KernelConstants) {
+/// rhs_{e,i,k} += (2i+1)/h_k · ((−1)^i F*_{e,k} − F*_{e+1,k}), as the single-subject pass, once
+/// every flux is set.
+pub(crate) fn distribute_fluxes(segment: &mut BatchSegment, constants: KernelConstants) {
     let mut first_lane = 0;
     #[cfg(target_arch = "x86_64")]
     if constants.vector_kernels {

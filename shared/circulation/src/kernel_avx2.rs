@@ -225,10 +225,19 @@ pub(crate) unsafe fn batch_volume<const M: usize, const Q: usize>(
         right_velocity,
         ..
     } = segment;
+    let lane_elements = &segment.lane_elements;
     for k in (0..done).step_by(4) {
         let half_h = load(half_length, k);
-        let mut healthy = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+        // Lanes whose element e is real (not padding): only they count in the health check.
+        let counts = _mm256_set_epi64x(
+            lane_elements[k + 3] as i64,
+            lane_elements[k + 2] as i64,
+            lane_elements[k + 1] as i64,
+            lane_elements[k] as i64,
+        );
+        let mut unhealthy = zero;
         for e in 0..segment.elements {
+            let real = _mm256_castsi256_pd(_mm256_cmpgt_epi64(counts, _mm256_set1_epi64x(e as i64)));
             let mut a = [zero; M];
             let mut u = [zero; M];
             for i in 0..M {
@@ -285,14 +294,14 @@ pub(crate) unsafe fn batch_volume<const M: usize, const Q: usize>(
             let finite = _mm256_cmp_pd::<_CMP_EQ_OQ>(_mm256_sub_pd(velocity_sum, velocity_sum), zero);
             let positive =
                 _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(a_left, zero), _mm256_cmp_pd::<_CMP_GT_OQ>(a_right, zero));
-            healthy = _mm256_and_pd(healthy, _mm256_and_pd(finite, positive));
+            unhealthy = _mm256_or_pd(unhealthy, _mm256_andnot_pd(_mm256_and_pd(finite, positive), real));
             let at = e * lanes + k;
             _mm256_storeu_pd(left_area[at..at + 4].as_mut_ptr(), a_left);
             _mm256_storeu_pd(left_velocity[at..at + 4].as_mut_ptr(), u_left);
             _mm256_storeu_pd(right_area[at..at + 4].as_mut_ptr(), a_right);
             _mm256_storeu_pd(right_velocity[at..at + 4].as_mut_ptr(), u_right);
         }
-        failed |= ((!_mm256_movemask_pd(healthy) & 0b1111) as LaneMask) << k;
+        failed |= (_mm256_movemask_pd(unhealthy) as LaneMask) << k;
     }
     (done, failed)
 }
@@ -314,9 +323,18 @@ pub(crate) unsafe fn batch_interfaces(segment: &mut BatchSegment, constants: Ker
     let inverse_density = _mm256_set1_pd(constants.inverse_density);
     let load = |values: &[f64], at: usize| _mm256_loadu_pd(values[at..at + 4].as_ptr());
     let mut failed: LaneMask = 0;
+    let lane_elements = &segment.lane_elements;
     for k in (0..done).step_by(4) {
-        let mut healthy = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+        // Lanes whose interface j is interior (below their own outlet): only they count.
+        let counts = _mm256_set_epi64x(
+            lane_elements[k + 3] as i64,
+            lane_elements[k + 2] as i64,
+            lane_elements[k + 1] as i64,
+            lane_elements[k] as i64,
+        );
+        let mut unhealthy = zero;
         for j in 1..segment.elements {
+            let interior = _mm256_castsi256_pd(_mm256_cmpgt_epi64(counts, _mm256_set1_epi64x(j as i64)));
             let (at, before) = (j * lanes + k, (j - 1) * lanes + k);
             let area0 = load(&segment.interface_area0, at);
             let inverse_area0 = load(&segment.interface_inverse_area0, at);
@@ -334,7 +352,8 @@ pub(crate) unsafe fn batch_interfaces(segment: &mut BatchSegment, constants: Ker
             let backward = _mm256_sub_pd(right_velocity, psi(right_area));
             let wave_speed =
                 _mm256_add_pd(c0, _mm256_div_pd(_mm256_mul_pd(half, _mm256_sub_pd(forward, backward)), four));
-            healthy = _mm256_and_pd(healthy, _mm256_cmp_pd::<_CMP_GT_OQ>(wave_speed, zero));
+            unhealthy =
+                _mm256_or_pd(unhealthy, _mm256_andnot_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(wave_speed, zero), interior));
             let velocity = _mm256_mul_pd(half, _mm256_add_pd(forward, backward));
             let s = _mm256_mul_pd(wave_speed, inverse_c0);
             let s2 = _mm256_mul_pd(s, s);
@@ -348,7 +367,7 @@ pub(crate) unsafe fn batch_interfaces(segment: &mut BatchSegment, constants: Ker
             _mm256_storeu_pd(segment.flux_mass[at..at + 4].as_mut_ptr(), mass);
             _mm256_storeu_pd(segment.flux_momentum[at..at + 4].as_mut_ptr(), momentum);
         }
-        failed |= ((!_mm256_movemask_pd(healthy) & 0b1111) as LaneMask) << k;
+        failed |= (_mm256_movemask_pd(unhealthy) as LaneMask) << k;
     }
     (done, failed)
 }
@@ -432,23 +451,23 @@ pub(crate) unsafe fn batch_adams_bashforth(
 /// The processor must support AVX2 ([`available`]).
 #[target_feature(enable = "avx2")]
 pub(crate) unsafe fn batch_outgoing(
-    area: &[f64],
-    outward: &[f64; 4],
-    wave_speed0: &[f64],
-    inverse_area0: &[f64],
+    area: [f64; 4],
+    outward: [f64; 4],
+    wave_speed0: [f64; 4],
+    inverse_area0: [f64; 4],
 ) -> [f64; 4] {
-    let load = |values: &[f64]| _mm256_loadu_pd(values[..4].as_ptr());
-    let c0 = load(wave_speed0);
-    let c = _mm256_mul_pd(c0, _mm256_sqrt_pd(_mm256_sqrt_pd(_mm256_mul_pd(load(area), load(inverse_area0)))));
+    let load = |values: &[f64; 4]| _mm256_loadu_pd(values.as_ptr());
+    let c0 = load(&wave_speed0);
+    let c = _mm256_mul_pd(c0, _mm256_sqrt_pd(_mm256_sqrt_pd(_mm256_mul_pd(load(&area), load(&inverse_area0)))));
     let psi = _mm256_mul_pd(_mm256_set1_pd(4.0), _mm256_sub_pd(c, c0));
     let mut out = [0.0; 4];
-    _mm256_storeu_pd(out.as_mut_ptr(), _mm256_add_pd(load(outward), psi));
+    _mm256_storeu_pd(out.as_mut_ptr(), _mm256_add_pd(load(&outward), psi));
     out
 }
 
 /// F(A, U) = (AU, U²/2 + p(A)/ρ) of four lanes at one segment end (b = 1), as
-/// `segment::physical_flux` with `TubeLaw::pressure`: p = P0 + β(√(A/A0) − 1), the end's P0, β
-/// and 1/A0 at `at … at + 4`.
+/// `segment::physical_flux` with `TubeLaw::pressure`: p = P0 + β(√(A/A0) − 1), with each lane's
+/// 1/A0, P0 and β at the end.
 ///
 /// # Safety
 /// The processor must support AVX2 ([`available`]).
@@ -456,17 +475,14 @@ pub(crate) unsafe fn batch_outgoing(
 pub(crate) unsafe fn batch_end_flux(
     area: [f64; 4],
     velocity: [f64; 4],
-    segment: &BatchSegment,
-    at: usize,
+    [inverse_area0, pressure0, stiffness]: [[f64; 4]; 3],
     inverse_density: f64,
 ) -> ([f64; 4], [f64; 4]) {
-    let load = |values: &[f64]| _mm256_loadu_pd(values[at..at + 4].as_ptr());
-    let (a, u) = (_mm256_loadu_pd(area.as_ptr()), _mm256_loadu_pd(velocity.as_ptr()));
-    let root = _mm256_sqrt_pd(_mm256_mul_pd(a, load(&segment.interface_inverse_area0)));
-    let pressure = _mm256_add_pd(
-        load(&segment.interface_pressure0),
-        _mm256_mul_pd(load(&segment.interface_stiffness), _mm256_sub_pd(root, _mm256_set1_pd(1.0))),
-    );
+    let load = |values: &[f64; 4]| _mm256_loadu_pd(values.as_ptr());
+    let (a, u) = (load(&area), load(&velocity));
+    let root = _mm256_sqrt_pd(_mm256_mul_pd(a, load(&inverse_area0)));
+    let pressure =
+        _mm256_add_pd(load(&pressure0), _mm256_mul_pd(load(&stiffness), _mm256_sub_pd(root, _mm256_set1_pd(1.0))));
     let momentum = _mm256_add_pd(
         _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(0.5), u), u),
         _mm256_mul_pd(pressure, _mm256_set1_pd(inverse_density)),

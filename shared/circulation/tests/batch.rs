@@ -11,7 +11,8 @@ use circulation::{
 use common::*;
 
 /// A network with short segments that take substeps (and so multirate couplings), a junction
-/// of three, a windkessel and a reflection-free end; `variant` stretches and stiffens it.
+/// of three, a windkessel and a reflection-free end; `variant` stretches and stiffens it and
+/// changes its element counts (a batch's lanes need not share them).
 fn network(variant: usize) -> Network {
     let f = 1.0 + 0.07 * variant as f64;
     let g = 1.0 - 0.04 * variant as f64;
@@ -20,10 +21,10 @@ fn network(variant: usize) -> Network {
         s
     };
     NetworkBuilder::new("short", Fluid::blood())
-        .segment(stiff(segment("upstream", 0.12 * g, 0.006, 0.0055 * f, 3, 6)))
+        .segment(stiff(segment("upstream", 0.12 * g, 0.006, 0.0055 * f, 3, 6 - variant % 3)))
         .segment(segment("short", 0.005 * f, 0.0055, 0.0055, 3, 1))
-        .segment(segment("branch", 0.004, 0.003 * g, 0.003, 3, 1))
-        .segment(segment("downstream", 0.12 * f, 0.0055, 0.005, 3, 6))
+        .segment(segment("branch", 0.004, 0.003 * g, 0.003, 3, 1 + variant % 2))
+        .segment(segment("downstream", 0.12 * f, 0.0055, 0.005, 3, 5 + variant % 4))
         .segment(segment("side", 0.10 * g, 0.003, 0.003, 2, 5))
         .junction("in", &[("upstream", End::Outlet), ("short", End::Inlet)])
         .junction("out", &[("short", End::Outlet), ("branch", End::Inlet), ("downstream", End::Inlet)])
@@ -107,13 +108,13 @@ fn lanes_all_on_the_three_step_scheme_are_their_subjects_alone() {
     for width in [4, 6] {
         let variants: Vec<usize> = (0..width).collect();
         let lanes =
-            variants.iter().map(|&v| simulation_with(v, 0.8 * time_step(v), Kernels::Fastest, scheme)).collect();
+            variants.iter().map(|&v| simulation_with(v, 0.5 * time_step(v), Kernels::Fastest, scheme)).collect();
         let mut batch = BatchSimulation::new(lanes).unwrap();
         for _ in 0..steps {
             batch.step();
         }
         for &v in &variants {
-            let mut alone = simulation_with(v, 0.8 * time_step(v), Kernels::Fastest, scheme);
+            let mut alone = simulation_with(v, 0.5 * time_step(v), Kernels::Fastest, scheme);
             for _ in 0..steps {
                 alone.step().unwrap_or_else(|e| panic!("{e}"));
             }
@@ -191,15 +192,15 @@ fn simulations_of_another_structure_or_plan_are_refused_with_the_difference_name
     };
     let error = BatchSimulation::new(vec![simulation(0, 1e-4, Kernels::Fastest), other_plan]).err().unwrap();
     assert!(error.to_string().contains("lane 1") && error.to_string().contains("segment short"), "{error}");
-    let other_mesh = {
+    let other_order = {
         let mut n = network(0);
-        n.segments[3].elements = 7;
+        n.segments[3].order = 2;
         let mut s = Simulation::new(&n, SimulationSettings::new(1e-4, None)).unwrap();
         s.change_time_step_with_substeps(1e-4, TimeScheme::AdamsBashforth2, &SUBSTEPS).unwrap();
         s
     };
-    let error = BatchSimulation::new(vec![simulation(0, 1e-4, Kernels::Fastest), other_mesh]).err().unwrap();
-    assert!(error.to_string().contains("segment downstream has 7 elements"), "{error}");
+    let error = BatchSimulation::new(vec![simulation(0, 1e-4, Kernels::Fastest), other_order]).err().unwrap();
+    assert!(error.to_string().contains("segment downstream has order 2"), "{error}");
     let mut batch = BatchSimulation::new(vec![simulation(0, 1e-4, Kernels::Fastest)]).unwrap();
     assert!(batch.replace(0, simulation(1, 1e-4, Kernels::Scalar)).is_err(), "other kernels");
     assert!(BatchSimulation::new(Vec::new()).is_err());

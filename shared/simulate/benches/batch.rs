@@ -1,8 +1,9 @@
 //! Subjects in lockstep against the same subjects alone: ns per element-step per subject.
 //!
-//! `cargo bench -p simulate --bench batch [-- quick]`. Sampled subjects (seed 2026) on the
-//! baseline's element counts and the baseline's substep plan at the fast presets' AB2 phase
-//! (orders 3/2), each at its own stable step — the set-up of `tests/batch.rs`, whose lanes give
+//! `cargo bench -p simulate --bench batch [-- quick]`. Sampled subjects (seed 2026), each on its
+//! own mesh (the paper's element rule: their counts differ, a batch pads the shorter lanes), on
+//! the baseline's substep plan at the fast presets' AB2 phase (orders 3/2), each at its own
+//! stable step — the set-up of `tests/batch.rs`, whose lanes give
 //! bit-for-bit their runs alone. Each subject first runs alone for 0.3 s from rest (into its
 //! first systole); then the same stretch of network steps is timed alone, subject after
 //! subject, and in batches of 4 and 8 lanes, three times each, alternated (median). An
@@ -11,12 +12,12 @@
 
 use std::time::Instant;
 
-use anatomy::{adult_circulation, ElementLengths, Mesh, Subject, Tables};
+use anatomy::{adult_circulation, Mesh, Subject, Tables};
 use circulation::{plan_time_steps, time_step_for_substeps, BatchSimulation, Simulation, SimulationSettings};
 use population::{sample_subject, PopulationSpec};
 use simulate::{FAST_BOUNDS, FAST_MAX_SUBSTEPS, FAST_PREVIOUS};
 
-const MESH: Mesh = Mesh { element_lengths: ElementLengths::Baseline, ..Mesh::PAPER_TRAIN };
+const MESH: Mesh = Mesh::PAPER_TRAIN;
 
 fn median(mut values: Vec<f64>) -> f64 {
     values.sort_by(f64::total_cmp);
@@ -51,19 +52,25 @@ fn main() {
         plan_time_steps(&baseline, &FAST_BOUNDS, FAST_PREVIOUS.scheme, FAST_PREVIOUS.largest_step_s, FAST_MAX_SUBSTEPS)
             .expect("a plan");
     let substeps = plan.substeps;
-    let element_steps_per_step: u64 =
-        baseline.segments.iter().zip(&substeps).map(|(s, &r)| s.elements as u64 * r as u64).sum();
     let subjects: Vec<Subject> =
         (0..8).map(|index| sample_subject(&PopulationSpec::default(), 2026, index).expect("a subject")).collect();
+    // Each subject's own element-steps per network step (the padding of a batch is not work).
+    let element_steps_per_step: u64 = subjects
+        .iter()
+        .map(|subject| {
+            let network = adult_circulation(&tables, subject, &MESH).expect("the subject builds");
+            network.segments.iter().zip(&substeps).map(|(s, &r)| s.elements as u64 * r as u64).sum::<u64>()
+        })
+        .sum();
     let steps = if quick { 200 } else { 3000 };
     println!(
-        "{} subjects, {} elements, {} element-steps per network step, {steps} network steps timed",
+        "{} subjects, {} to {} elements, {:.0} element-steps per network step and subject, {steps} network steps timed",
         subjects.len(),
-        baseline.total_elements(),
-        element_steps_per_step
+        subjects.iter().map(|s| adult_circulation(&tables, s, &MESH).unwrap().total_elements()).min().unwrap(),
+        subjects.iter().map(|s| adult_circulation(&tables, s, &MESH).unwrap().total_elements()).max().unwrap(),
+        element_steps_per_step as f64 / subjects.len() as f64
     );
-    let per_element_step =
-        |seconds: f64, lanes: usize| 1e9 * seconds / (element_steps_per_step * steps as u64 * lanes as u64) as f64;
+    let per_element_step = |seconds: f64| 1e9 * seconds / (element_steps_per_step * steps as u64) as f64;
     let (mut alone, mut batch4, mut batch8) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..if quick { 1 } else { 3 } {
         let mut simulations = warmed_up(&tables, &subjects, &substeps);
@@ -73,7 +80,7 @@ fn main() {
                 simulation.step().expect("the subject runs");
             }
         }
-        alone.push(per_element_step(start.elapsed().as_secs_f64(), subjects.len()));
+        alone.push(per_element_step(start.elapsed().as_secs_f64()));
         for (width, results) in [(4, &mut batch4), (8, &mut batch8)] {
             let mut simulations = warmed_up(&tables, &subjects, &substeps);
             let mut batches = Vec::new();
@@ -88,7 +95,7 @@ fn main() {
                 }
                 assert!((0..batch.lane_count()).all(|k| *batch.status(k) == circulation::LaneStatus::Running));
             }
-            results.push(per_element_step(start.elapsed().as_secs_f64(), subjects.len()));
+            results.push(per_element_step(start.elapsed().as_secs_f64()));
         }
     }
     let range = |v: &Vec<f64>| {

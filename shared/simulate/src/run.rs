@@ -153,10 +153,9 @@ pub fn run_subject(
     }
 }
 
-/// The substeps every subject of a lockstep run shares: the baseline subject's cheapest plans
-/// (its element counts are every subject's), for the settling phase on its orders and for the
-/// record phase, which the beat before the last shares (a batch changes a lane's step, never its
-/// substeps, without a change of mesh).
+/// The substeps every subject of a lockstep run shares: the baseline subject's cheapest plans,
+/// for the settling phase on its orders and for the record phase, which the beat before the
+/// last shares (a batch changes a lane's step, never its substeps, without a change of mesh).
 pub(crate) fn lockstep_substeps(tables: &Tables, settings: &RunSettings) -> Result<[Vec<u32>; 2], RunError> {
     let TimeStepping::Lockstep { bounds, settle, record, max_substeps, .. } = settings.time_stepping else {
         return Err(RunError::Settings(format!("{} does not run in lockstep", settings.preset)));

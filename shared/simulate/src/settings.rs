@@ -14,7 +14,7 @@
 //!   the cheapest stable AB3 plan of at most the recording interval ([`FAST_RECORD`]), whose
 //!   phase error is far below the timings' tolerance.
 
-use anatomy::{ElementLengths, Mesh};
+use anatomy::Mesh;
 use circulation::{segment_stable_time_steps, Network, StabilityBounds, TimeScheme};
 
 /// The flow the stability estimate must allow for: 250 mmHg anywhere (above the 200 mmHg of the
@@ -109,10 +109,10 @@ impl Preset {
                 "orders 4/3, Δt per subject with local time stepping (AB2 to settle, AB3 for the last beat)"
             }
             Preset::LockstepTrain => {
-                "fast-train on the baseline's element counts and substep plan: subjects run in lockstep batches"
+                "fast-train with the baseline's substep plan for every subject: subjects can run in lockstep batches"
             }
             Preset::LockstepTest => {
-                "fast-test on the baseline's element counts and substep plan: subjects run in lockstep batches"
+                "fast-test with the baseline's substep plan for every subject: subjects can run in lockstep batches"
             }
         }
     }
@@ -135,14 +135,13 @@ impl Preset {
             max_substeps: FAST_MAX_SUBSTEPS,
             retries: FAST_RETRIES,
         };
-        let baseline_counts = |mesh: Mesh| Mesh { element_lengths: ElementLengths::Baseline, ..mesh };
         let (mesh, time_stepping) = match self {
             Preset::PaperTrain => (Mesh::PAPER_TRAIN, fixed(2.0e-6)),
             Preset::PaperTest => (Mesh::PAPER_TEST, fixed(0.5e-6)),
             Preset::FastTrain => (Mesh::PAPER_TRAIN, per_subject),
             Preset::FastTest => (Mesh::PAPER_TEST, per_subject),
-            Preset::LockstepTrain => (baseline_counts(Mesh::PAPER_TRAIN), lockstep),
-            Preset::LockstepTest => (baseline_counts(Mesh::PAPER_TEST), lockstep),
+            Preset::LockstepTrain => (Mesh::PAPER_TRAIN, lockstep),
+            Preset::LockstepTest => (Mesh::PAPER_TEST, lockstep),
         };
         RunSettings { preset: self, mesh, time_stepping, sample_interval_s: SAMPLE_INTERVAL_S }
     }
@@ -174,11 +173,12 @@ pub enum TimeStepping {
         max_substeps: u32,
         retries: u32,
     },
-    /// As `PerSubject`, but every subject shares the baseline subject's substeps (each segment's,
-    /// per phase: the settling phase's on its orders, and the record phase's for both recorded
-    /// beats) and takes, in each phase, the largest network step at which its own segments are
-    /// stable with them ([`circulation::time_step_for_substeps`]): a function of the subject
-    /// alone, so that a subject gives the same numbers alone and in any lane of a lockstep batch
+    /// As `PerSubject` (the same mesh: the paper's element rule on the subject's own lengths),
+    /// but every subject shares the baseline subject's substeps (each segment's, per phase: the
+    /// settling phase's on its orders, and the record phase's for both recorded beats) and
+    /// takes, in each phase, the largest network step at which its own segments are stable with
+    /// them ([`circulation::time_step_for_substeps`]): a function of the subject alone, so that
+    /// a subject gives the same numbers alone and in any lane of a lockstep batch
     /// ([`crate::run_subjects`]). A run that fails is run again at half its steps (the substeps
     /// stay), up to `retries` times.
     Lockstep { bounds: StabilityBounds, settle: Phase, previous: Phase, record: Phase, max_substeps: u32, retries: u32 },

@@ -1,9 +1,9 @@
-//! Subjects of the adult circulation in lockstep: sampled subjects on one mesh structure (the
-//! baseline's element counts) and one substep plan (the baseline's), each at its own stable
-//! step, give bit-for-bit in any lane of a batch what each gives alone — heart, valves, beds and
-//! junctions included — and a lane that fails does not disturb the others.
+//! Subjects of the adult circulation in lockstep: sampled subjects, each meshed by the paper's
+//! rule on its own lengths (so their element counts differ), on one substep plan (the
+//! baseline's), each at its own stable step, give bit-for-bit in any lane of a batch what each
+//! gives alone — heart, valves, beds and junctions included.
 
-use anatomy::{adult_circulation, ElementLengths, Mesh, Subject, Tables};
+use anatomy::{adult_circulation, Mesh, Subject, Tables};
 use circulation::{
     plan_time_steps, time_step_for_substeps, BatchSimulation, LaneStatus, Network, SegmentId, Simulation,
     SimulationSettings,
@@ -11,7 +11,7 @@ use circulation::{
 use population::{sample_subject, PopulationSpec};
 use simulate::{FAST_BOUNDS, FAST_MAX_SUBSTEPS, FAST_PREVIOUS};
 
-const MESH: Mesh = Mesh { element_lengths: ElementLengths::Baseline, ..Mesh::PAPER_TRAIN };
+const MESH: Mesh = Mesh::PAPER_TRAIN;
 
 fn network(tables: &Tables, subject: &Subject) -> Network {
     adult_circulation(tables, subject, &MESH).expect("the subject builds")
@@ -68,6 +68,8 @@ fn sampled_subjects_in_a_batch_are_bit_for_bit_their_runs_alone() {
         })
         .collect();
     assert!(alone.windows(2).all(|w| w[0] != w[1]), "the subjects differ");
+    let counts = |subject: &Subject| network(&tables, subject).total_elements();
+    assert!(subjects.iter().any(|s| counts(s) != counts(&subjects[0])), "their element counts differ");
     // Four lanes (one vector), in reverse order, and five (a vector and a scalar lane).
     for order in [vec![3, 2, 1, 0], vec![4, 0, 2, 1, 3]] {
         let lanes = order.iter().map(|&s| simulation(&tables, &subjects[s], &substeps)).collect();
@@ -83,14 +85,13 @@ fn sampled_subjects_in_a_batch_are_bit_for_bit_their_runs_alone() {
 }
 
 #[test]
-fn subjects_meshed_by_their_own_lengths_are_refused_a_batch_by_name() {
+fn subjects_on_other_orders_are_refused_a_batch_by_name() {
     let tables = Tables::load().expect("the tables load");
-    let own = |index| {
-        let subject = sample_subject(&PopulationSpec::default(), 7, index).unwrap();
-        let network = adult_circulation(&tables, &subject, &Mesh::PAPER_TRAIN).unwrap();
+    let subject = sample_subject(&PopulationSpec::default(), 7, 0).unwrap();
+    let at = |mesh: &Mesh| {
+        let network = adult_circulation(&tables, &subject, mesh).unwrap();
         Simulation::new(&network, SimulationSettings::new(1e-5, None)).unwrap()
     };
-    let lanes: Vec<Simulation> = (0..8).map(own).collect();
-    let error = BatchSimulation::new(lanes).err().expect("different element counts");
-    assert!(error.to_string().contains("elements"), "{error}");
+    let error = BatchSimulation::new(vec![at(&Mesh::PAPER_TRAIN), at(&Mesh::PAPER_TEST)]).err().expect("other orders");
+    assert!(error.to_string().contains("has order 4"), "{error}");
 }

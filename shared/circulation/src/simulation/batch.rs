@@ -16,7 +16,9 @@
 use std::fmt;
 
 use super::{Simulation, SimulationError};
-use crate::batch_segment::{adams_bashforth_update, interface_pass, volume_pass, BatchSegment, LaneMask, MAX_LANES};
+use crate::batch_segment::{
+    adams_bashforth_update, distribute_fluxes, interior_fluxes, volume_pass, BatchSegment, LaneMask, MAX_LANES,
+};
 use crate::multistep::{StepWeights, TimeScheme};
 use crate::network::{End, SegmentId};
 use crate::tube_law::TubeLawExponent;
@@ -89,16 +91,7 @@ impl BatchSimulation {
             structure_difference(&lanes[0], lane)
                 .map_or(Ok(()), |message| Err(BatchError { message: format!("lane {k}: {message}") }))?;
         }
-        let segments = (0..lanes[0].meshes.len())
-            .map(|i| {
-                let meshes: Vec<_> = lanes.iter().map(|lane| &lane.meshes[i]).collect();
-                let mut segment = BatchSegment::new(&meshes);
-                for (k, lane) in lanes.iter().enumerate() {
-                    segment.gather(k, &lane.states[i]);
-                }
-                segment
-            })
-            .collect();
+        let segments = (0..lanes[0].meshes.len()).map(|i| lay_out(&lanes, i)).collect();
         let count = lanes.len();
         Ok(BatchSimulation {
             schedule: lanes[0].schedule.clone(),
@@ -172,13 +165,26 @@ impl BatchSimulation {
             return Err((BatchError { message }, simulation));
         }
         self.sync(k);
-        for (i, segment) in self.segments.iter_mut().enumerate() {
-            segment.set_mesh(k, &simulation.meshes[i]);
-            segment.gather(k, &simulation.states[i]);
+        let previous = std::mem::replace(&mut self.lanes[k], simulation);
+        for i in 0..self.segments.len() {
+            let simulation = &self.lanes[k];
+            if simulation.meshes[i].elements <= self.segments[i].elements {
+                self.segments[i].set_mesh(k, &simulation.meshes[i]);
+                self.segments[i].gather(k, &simulation.states[i]);
+            } else {
+                // More elements than any lane had: the segment is laid out afresh, every other
+                // lane's state written back and taken in again (exactly).
+                for other in 0..self.lanes.len() {
+                    if other != k {
+                        self.sync_segment(other, i);
+                    }
+                }
+                self.segments[i] = lay_out(&self.lanes, i);
+            }
         }
         self.status[k] = LaneStatus::Running;
         self.synced[k] = true;
-        Ok(std::mem::replace(&mut self.lanes[k], simulation))
+        Ok(previous)
     }
 
     /// Every lane's simulation with its current state, and its status.
@@ -187,6 +193,13 @@ impl BatchSimulation {
             self.sync(k);
         }
         self.lanes.into_iter().zip(self.status).collect()
+    }
+
+    /// Writes lane k's state of segment i back into its simulation (if it is behind).
+    fn sync_segment(&mut self, k: usize, i: usize) {
+        if !self.synced[k] {
+            self.segments[i].scatter(k, &mut self.lanes[k].states[i]);
+        }
     }
 
     fn sync(&mut self, k: usize) {
@@ -228,31 +241,35 @@ impl BatchSimulation {
             return 0;
         }
         let done = lanes - lanes % 4;
-        let (trace, law) = match end.end {
-            End::Inlet => (0, 0),
-            End::Outlet => ((segment.elements - 1) * lanes, segment.elements * lanes),
+        // Each lane's end: the inlet at element and interface 0, the outlet at its own last.
+        let at = |k: usize| match end.end {
+            End::Inlet => (k, k),
+            End::Outlet => {
+                let n = segment.lane_elements[k];
+                ((n - 1) * lanes + k, n * lanes + k)
+            }
         };
         for k in (0..done).step_by(4) {
-            let (area, velocity) = match end.end {
-                End::Inlet => (&segment.left_area, &segment.left_velocity),
-                End::Outlet => (&segment.right_area, &segment.right_velocity),
+            let lane = |l: usize| at(k + l);
+            let (area, outward): ([f64; 4], [f64; 4]) = match end.end {
+                End::Inlet => (
+                    std::array::from_fn(|l| segment.left_area[lane(l).0]),
+                    std::array::from_fn(|l| -segment.left_velocity[lane(l).0]),
+                ),
+                End::Outlet => (
+                    std::array::from_fn(|l| segment.right_area[lane(l).0]),
+                    std::array::from_fn(|l| segment.right_velocity[lane(l).0]),
+                ),
             };
-            let outward: [f64; 4] = std::array::from_fn(|l| match end.end {
-                End::Inlet => -velocity[trace + k + l],
-                End::Outlet => velocity[trace + k + l],
-            });
+            let wave_speed0 = std::array::from_fn(|l| segment.interface_wave_speed0[lane(l).1]);
+            let inverse_area0 = std::array::from_fn(|l| segment.interface_inverse_area0[lane(l).1]);
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `vector_kernels` is only set where `kernel_avx2::available()` said so.
-            let omega = unsafe {
-                crate::kernel_avx2::batch_outgoing(
-                    &area[trace + k..],
-                    &outward,
-                    &segment.interface_wave_speed0[law + k..],
-                    &segment.interface_inverse_area0[law + k..],
-                )
-            };
+            let omega = unsafe { crate::kernel_avx2::batch_outgoing(area, outward, wave_speed0, inverse_area0) };
             #[cfg(not(target_arch = "x86_64"))]
-            let omega: [f64; 4] = unreachable!("vector kernels run on x86-64 only ({area:?}, {outward:?})");
+            let omega: [f64; 4] = unreachable!(
+                "vector kernels run on x86-64 only ({area:?} {outward:?} {wave_speed0:?} {inverse_area0:?})"
+            );
             self.outgoing[position * lanes + k..position * lanes + k + 4].copy_from_slice(&omega);
         }
         done
@@ -270,37 +287,43 @@ impl BatchSimulation {
             return 0;
         }
         let done = lanes - lanes % 4;
-        let n = segment.elements;
-        let slots = [(self.lanes[0].inlet_slot[i], 0, -1.0), (self.lanes[0].outlet_slot[i], n, 1.0)];
+        let slots = [(self.lanes[0].inlet_slot[i], true), (self.lanes[0].outlet_slot[i], false)];
         let (simulations, segment) = (&self.lanes, &mut self.segments[i]);
-        for (slot, j, sign) in slots {
-            let at = j * lanes;
-            if self.multirate[slot] {
-                segment.flux_mass[at..at + done].fill(0.0);
-                segment.flux_momentum[at..at + done].fill(0.0);
-                continue;
-            }
+        for (slot, inlet) in slots {
+            // Each lane's end interface: 0, or its own last.
+            let at = |k: usize| if inlet { k } else { segment.lane_elements[k] * lanes + k };
             for k in (0..done).step_by(4) {
-                let state = |l: usize| simulations[k + l].end_states[slot];
-                let area: [f64; 4] = std::array::from_fn(|l| state(l).area);
-                let velocity: [f64; 4] = std::array::from_fn(|l| {
-                    let outward = state(l).outward_velocity;
-                    if sign < 0.0 {
-                        -outward
-                    } else {
-                        outward
-                    }
-                });
-                #[cfg(target_arch = "x86_64")]
-                // SAFETY: `vector_kernels` is only set where `kernel_avx2::available()` said so.
-                let (mass, momentum) = unsafe {
-                    crate::kernel_avx2::batch_end_flux(area, velocity, segment, at + k, constants.inverse_density)
+                let (mass, momentum) = if self.multirate[slot] {
+                    ([0.0; 4], [0.0; 4])
+                } else {
+                    let state = |l: usize| simulations[k + l].end_states[slot];
+                    let area: [f64; 4] = std::array::from_fn(|l| state(l).area);
+                    let velocity: [f64; 4] = std::array::from_fn(|l| {
+                        let outward = state(l).outward_velocity;
+                        if inlet {
+                            -outward
+                        } else {
+                            outward
+                        }
+                    });
+                    let law = [
+                        std::array::from_fn(|l| segment.interface_inverse_area0[at(k + l)]),
+                        std::array::from_fn(|l| segment.interface_pressure0[at(k + l)]),
+                        std::array::from_fn(|l| segment.interface_stiffness[at(k + l)]),
+                    ];
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: `vector_kernels` is only set where `kernel_avx2::available()` said so.
+                    let flux =
+                        unsafe { crate::kernel_avx2::batch_end_flux(area, velocity, law, constants.inverse_density) };
+                    #[cfg(not(target_arch = "x86_64"))]
+                    let flux: ([f64; 4], [f64; 4]) =
+                        unreachable!("vector kernels run on x86-64 only ({area:?} {velocity:?} {law:?})");
+                    flux
                 };
-                #[cfg(not(target_arch = "x86_64"))]
-                let (mass, momentum): ([f64; 4], [f64; 4]) =
-                    unreachable!("vector kernels run on x86-64 only ({area:?}, {velocity:?})");
-                segment.flux_mass[at + k..at + k + 4].copy_from_slice(&mass);
-                segment.flux_momentum[at + k..at + k + 4].copy_from_slice(&momentum);
+                for l in 0..4 {
+                    segment.flux_mass[at(k + l)] = mass[l];
+                    segment.flux_momentum[at(k + l)] = momentum[l];
+                }
             }
         }
         done
@@ -376,7 +399,11 @@ impl BatchSimulation {
             }
             // The upwind fluxes: each lane's end fluxes from its couplings, the interior ones
             // for all lanes at once.
+            // The end fluxes come after the interior ones: a shorter lane's outlet is among a
+            // longer lane's interior interfaces.
             for &i in &work.starting_segments {
+                let failed = interior_fluxes(&mut self.segments[i], self.lanes[0].constants);
+                self.fail_non_finite(failed, i, times);
                 for k in self.vector_end_fluxes(i)..lanes {
                     if self.status[k] != LaneStatus::Running {
                         continue;
@@ -384,8 +411,7 @@ impl BatchSimulation {
                     let (inlet, outlet) = self.lanes[k].end_fluxes(i);
                     self.segments[i].set_end_fluxes(k, inlet, outlet);
                 }
-                let failed = interface_pass(&mut self.segments[i], self.lanes[0].constants);
-                self.fail_non_finite(failed, i, times);
+                distribute_fluxes(&mut self.segments[i], self.lanes[0].constants);
             }
             // Adams–Bashforth with each lane's weights; the multirate ends' flux integrals;
             // then each lane's couplings' lumped states.
@@ -424,16 +450,26 @@ impl BatchSimulation {
     }
 }
 
+/// Segment i of every lane side by side, each lane's state taken in.
+fn lay_out(lanes: &[Simulation], i: usize) -> BatchSegment {
+    let meshes: Vec<_> = lanes.iter().map(|lane| &lane.meshes[i]).collect();
+    let mut segment = BatchSegment::new(&meshes);
+    for (k, lane) in lanes.iter().enumerate() {
+        segment.gather(k, &lane.states[i]);
+    }
+    segment
+}
+
 /// How `other` differs from `reference` in what a batch shares, if it does.
 fn structure_difference(reference: &Simulation, other: &Simulation) -> Option<String> {
     if other.meshes.len() != reference.meshes.len() {
         return Some(format!("{} segments, the batch has {}", other.meshes.len(), reference.meshes.len()));
     }
     for (i, (a, b)) in reference.meshes.iter().zip(&other.meshes).enumerate() {
-        if (a.elements, a.order, a.exponent) != (b.elements, b.order, b.exponent) {
+        if (a.order, a.exponent) != (b.order, b.exponent) {
             return Some(format!(
-                "segment {} has {} elements of order {} ({:?}), the batch {} of order {} ({:?})",
-                other.network.segments[i].name, b.elements, b.order, b.exponent, a.elements, a.order, a.exponent
+                "segment {} has order {} ({:?}), the batch order {} ({:?})",
+                other.network.segments[i].name, b.order, b.exponent, a.order, a.exponent
             ));
         }
     }
