@@ -54,7 +54,7 @@ fn main() {
                 let element_steps_per_s = network.total_elements() as f64 / time_step_s;
                 (format!("{time_step_s:.1e}"), element_steps_per_s, per_step * simulated_s / time_step_s)
             }
-            TimeStepping::PerSubject { .. } => {
+            TimeStepping::PerSubject { .. } | TimeStepping::Lockstep { .. } => {
                 let mut last = None;
                 let times = (0..if quick { 1 } else { 3 })
                     .map(|_| {
