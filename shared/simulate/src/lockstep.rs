@@ -102,18 +102,11 @@ impl Lockstep<'_> {
     fn run(&mut self, progress: &mut dyn FnMut(usize, f64)) {
         let (mut settling, mut recording) = match (self.stage(false), self.stage(true)) {
             (Ok(settling), Ok(recording)) => (settling, recording),
-            (Err(error), _) | (_, Err(error)) => {
-                // The baseline does not run at these settings: then each subject runs alone,
-                // to fail (or not) with its own error.
+            // The baseline does not run at these settings (never for the shipped presets):
+            // then each subject runs alone, and gets what it gets alone.
+            _ => {
                 for i in 0..self.subjects.len() {
-                    let subject = &self.subjects[i];
-                    self.results[i] = Some(run_subject(subject, self.settings, &mut |f| progress(i, f)).map_err(|e| {
-                        if matches!(e, RunError::Settings(_)) {
-                            e
-                        } else {
-                            RunError::Settings(format!("{e} (and the baseline's lockstep plan: {error})"))
-                        }
-                    }));
+                    self.alone(i, progress);
                 }
                 return;
             }

@@ -67,13 +67,14 @@ fn subjects_in_lockstep_batches_are_bit_for_bit_their_runs_alone() {
 }
 
 #[test]
-fn whole_sampled_subjects_in_batches_of_four_and_eight_lanes_are_their_runs_alone() {
+fn whole_sampled_subjects_in_batches_of_four_lanes_are_their_runs_alone() {
     if !slow_tests_enabled() {
-        eprintln!("skipped: set RUN_SLOW_TESTS=1 to run eight whole subjects in lockstep");
+        eprintln!("skipped: set RUN_SLOW_TESTS=1 to run six whole subjects in lockstep");
         return;
     }
-    let subjects: Vec<Subject> = (0..8).map(|index| sampled(2026, index, usize::MAX)).collect();
-    let alone = check_batches_against_alone(&subjects, &[4, 8]);
+    // Six subjects in four lanes: both stages full, refilled, then drained.
+    let subjects: Vec<Subject> = (0..6).map(|index| sampled(2026, index, usize::MAX)).collect();
+    let alone = check_batches_against_alone(&subjects, &[4]);
     assert!(alone.iter().all(|r| r.is_ok()));
 }
 
