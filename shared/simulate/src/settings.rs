@@ -109,10 +109,12 @@ impl Preset {
                 "orders 4/3, Δt per subject with local time stepping (AB2 to settle, AB3 for the last beat)"
             }
             Preset::LockstepTrain => {
-                "fast-train with the baseline's substep plan for every subject: subjects can run in lockstep batches"
+                "fast-train with the baseline's substep plan for every subject, for lockstep batches (about twice \
+                 fast-train's cost today)"
             }
             Preset::LockstepTest => {
-                "fast-test with the baseline's substep plan for every subject: subjects can run in lockstep batches"
+                "fast-test with the baseline's substep plan for every subject, for lockstep batches (about twice \
+                 fast-test's cost today)"
             }
         }
     }
