@@ -245,14 +245,7 @@ impl BatchSegment {
             End::Outlet => (self.lane_elements[k] - 1, false),
         };
         for i in 0..m {
-            let sign = if !inlet {
-                -1.0
-            } else if i % 2 == 0 {
-                1.0
-            } else {
-                -1.0
-            };
-            let weight = sign * self.mode_scale[i * lanes + k];
+            let weight = crate::segment::end_flux_sign(inlet, i) * self.mode_scale[i * lanes + k];
             let at = (element * m + i) * lanes + k;
             self.area[at] += weight * integral.0;
             self.velocity[at] += weight * integral.1;

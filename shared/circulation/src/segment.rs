@@ -431,6 +431,17 @@ pub(crate) fn volume_element<const M: usize, const Q: usize, L: PowHalfB>(
     out
 }
 
+/// The sign of an end's flux in mode i of its end element's right-hand side: (−1)^i at the
+/// inlet (the left end of element 0), −1 at the outlet (the right end of the last).
+#[inline(always)]
+pub(crate) fn end_flux_sign(inlet: bool, mode: usize) -> f64 {
+    if !inlet || mode % 2 == 1 {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
 /// The physical flux F(A, U) = (AU, U²/2 + p(A)/ρ).
 #[inline(always)]
 pub(crate) fn physical_flux(law: &TubeLaw, area: f64, velocity: f64, inverse_density: f64) -> (f64, f64) {

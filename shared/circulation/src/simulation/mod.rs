@@ -426,14 +426,7 @@ fn add_end_flux_integral(mesh: &SegmentMesh, state: &mut SegmentState, end: End,
         End::Outlet => (mesh.elements - 1, false),
     };
     for i in 0..m {
-        let sign = if !inlet {
-            -1.0
-        } else if i % 2 == 0 {
-            1.0
-        } else {
-            -1.0
-        };
-        let weight = sign * mesh.mode_scale[i];
+        let weight = crate::segment::end_flux_sign(inlet, i) * mesh.mode_scale[i];
         state.area[element * m + i] += weight * integral.0;
         state.velocity[element * m + i] += weight * integral.1;
     }
