@@ -221,19 +221,35 @@ impl BatchSegment {
         }
     }
 
-    /// Lane k's traces at the segment's two ends: (A, U) at the inlet and at the outlet.
-    pub fn end_traces(&self, k: usize) -> ((f64, f64), (f64, f64)) {
-        let last = (self.lane_elements[k] - 1) * self.lanes + k;
-        ((self.left_area[k], self.left_velocity[k]), (self.right_area[last], self.right_velocity[last]))
+    /// Lane k's trace at one end of the segment: A and the outward velocity σU there (the inlet
+    /// at the left of element 0, the outlet at the right of the lane's own last element).
+    #[inline(always)]
+    pub fn end_trace(&self, k: usize, end: End) -> (f64, f64) {
+        match end {
+            End::Inlet => (self.left_area[k], -self.left_velocity[k]),
+            End::Outlet => {
+                let last = (self.lane_elements[k] - 1) * self.lanes + k;
+                (self.right_area[last], self.right_velocity[last])
+            }
+        }
     }
 
-    /// Lane k's fluxes F* at the inlet (x_0) and the outlet (x_n).
+    /// Where lane k's end interface is in the interface arrays: x_0, or its own x_n.
+    #[inline(always)]
+    pub fn end_interface(&self, k: usize, end: End) -> usize {
+        match end {
+            End::Inlet => k,
+            End::Outlet => self.lane_elements[k] * self.lanes + k,
+        }
+    }
+
+    /// Lane k's fluxes F* at the inlet (x_0) and the outlet (its own x_n).
     pub fn set_end_fluxes(&mut self, k: usize, inlet: (f64, f64), outlet: (f64, f64)) {
-        let last = self.lane_elements[k] * self.lanes + k;
-        self.flux_mass[k] = inlet.0;
-        self.flux_momentum[k] = inlet.1;
-        self.flux_mass[last] = outlet.0;
-        self.flux_momentum[last] = outlet.1;
+        for (end, (mass, momentum)) in [(End::Inlet, inlet), (End::Outlet, outlet)] {
+            let at = self.end_interface(k, end);
+            self.flux_mass[at] = mass;
+            self.flux_momentum[at] = momentum;
+        }
     }
 
     /// Adds ∫F* dt at one end of lane k to its end element, as `add_end_flux_integral` of the

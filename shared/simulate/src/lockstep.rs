@@ -17,7 +17,7 @@ use std::collections::VecDeque;
 use anatomy::{Subject, Tables};
 use circulation::{BatchSimulation, LaneStatus, SegmentId, Simulation, MAX_LANES};
 
-use crate::run::{lockstep_attempt, lockstep_substeps, switch, BeatRun, RetryableError, Switch};
+use crate::run::{lockstep_attempt, lockstep_substeps, switch, with_failures, BeatRun, RetryableError, Switch};
 use crate::settings::{RunSettings, TimeStepping};
 use crate::sites::SITES;
 use crate::{run_subject, RunError, SubjectRun};
@@ -201,11 +201,9 @@ impl Lockstep<'_> {
     fn finished(&mut self, simulation: &Simulation, occupant: Occupant, progress: &mut dyn FnMut(usize, f64)) {
         let i = occupant.subject;
         let mut run = occupant.beats.finish(simulation, &mut |f| progress(i, f));
-        let tries = &self.tries[i];
         run.element_steps_per_s = occupant.element_steps_per_s;
-        run.stability_retries = tries.failed;
-        run.first_failure = tries.first_failure.clone();
-        self.results[i] = Some(Ok(run));
+        let tries = &self.tries[i];
+        self.results[i] = Some(Ok(with_failures((run, tries.failed, tries.first_failure.clone()))));
     }
 
     /// A stage's batch with a parked placeholder in every lane.
@@ -328,21 +326,15 @@ impl Lockstep<'_> {
         }
     }
 
-    /// A settled subject's change of mesh — with any switch due right after — then it waits
-    /// for the recording stage.
+    /// A settled subject's change of mesh, then it waits for the recording stage.
     fn settled(&mut self, simulation: Simulation, change: Switch, mut occupant: Occupant) {
-        let mut simulation = match switch(simulation, &change) {
+        let simulation = match switch(simulation, &change) {
             Ok(simulation) => simulation,
             Err(error) => return self.retry(occupant, error),
         };
         occupant.beats.switched();
-        while let Some(change) = occupant.beats.due_switch(simulation.time_s(), simulation.time_step_s()) {
-            simulation = match switch(simulation, &change) {
-                Ok(simulation) => simulation,
-                Err(error) => return self.retry(occupant, error),
-            };
-            occupant.beats.switched();
-        }
+        // A switch due right after (the last beat's, where the beat before the last is short)
+        // is taken before the next step, in the recording stage or alone.
         self.ready.push_back((simulation, occupant));
     }
 

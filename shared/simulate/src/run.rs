@@ -110,47 +110,58 @@ pub fn run_subject(
                         .with_local_time_stepping(local),
                 )
                 .map_err(RunError::Simulation)?;
-                let [previous_from, last_from] = phase_starts(subject, &previous, &record);
-                let switches = vec![
-                    Switch {
-                        at_s: previous_from,
-                        time_step_s: plans[1].time_step_s,
-                        scheme: previous.scheme,
-                        plan: SubstepPlan::Local(local),
-                        network: settle.orders.is_some().then(|| network.clone()),
-                    },
-                    Switch {
-                        at_s: last_from,
-                        time_step_s: plans[2].time_step_s,
-                        scheme: record.scheme,
-                        plan: SubstepPlan::Local(local),
-                        network: None,
-                    },
-                ];
+                let (switches, starts) =
+                    phase_switches(subject, [&settle, &previous, &record], &plans, SubstepPlan::Local(local), &network);
                 let mut run = run_beats(simulation, subject, settings, switches, progress)
                     .map_err(|error| RunError::Simulation(error).describe_steps(&plans))?;
-                run.element_steps_per_s = average_work(subject, &plans, [previous_from, last_from]);
+                run.element_steps_per_s = average_work(subject, &plans, starts);
                 Ok(run)
             })?;
-            let (mut run, attempts, first_failure) = outcome;
-            run.stability_retries = attempts;
-            run.first_failure = first_failure;
-            Ok(run)
+            Ok(with_failures(outcome))
         }
         TimeStepping::Lockstep { retries, .. } => {
             let substeps = lockstep_substeps(tables, settings)?;
-            let (mut run, attempts, first_failure) = with_retries(retries, |scale| {
+            let outcome = with_retries(retries, |scale| {
                 let attempt = lockstep_attempt(tables, subject, settings, &substeps, scale)?;
                 let mut run = run_beats(attempt.simulation, subject, settings, attempt.switches, progress)
                     .map_err(|error| RunError::Simulation(error).describe_steps(&attempt.plans))?;
                 run.element_steps_per_s = attempt.element_steps_per_s;
                 Ok(run)
             })?;
-            run.stability_retries = attempts;
-            run.first_failure = first_failure;
-            Ok(run)
+            Ok(with_failures(outcome))
         }
     }
+}
+
+/// The run that finished, with the runs that failed before it and the first one's failure.
+pub(crate) fn with_failures((mut run, failed, first_failure): (SubjectRun, u32, Option<String>)) -> SubjectRun {
+    run.stability_retries = failed;
+    run.first_failure = first_failure;
+    run
+}
+
+/// The changes of a fast run's time stepping: to the beat before the last (onto the preset's
+/// mesh if the settling phase ran on other orders) and to the last, each at its phase's planned
+/// step, with `plan`'s substeps; and when they happen.
+fn phase_switches(
+    subject: &Subject,
+    [settle, previous, record]: [&Phase; 3],
+    plans: &[TimeStepPlan; 3],
+    plan: SubstepPlan,
+    network: &Network,
+) -> (Vec<Switch>, [f64; 2]) {
+    let [previous_from, last_from] = phase_starts(subject, previous, record);
+    let switches = vec![
+        Switch {
+            at_s: previous_from,
+            time_step_s: plans[1].time_step_s,
+            scheme: previous.scheme,
+            plan: plan.clone(),
+            network: settle.orders.is_some().then(|| network.clone()),
+        },
+        Switch { at_s: last_from, time_step_s: plans[2].time_step_s, scheme: record.scheme, plan, network: None },
+    ];
+    (switches, [previous_from, last_from])
 }
 
 /// The substeps every subject of a lockstep run shares: the baseline subject's cheapest plans,
@@ -222,24 +233,14 @@ pub(crate) fn lockstep_attempt(
     simulation
         .change_time_step_with_substeps(plans[0].time_step_s, settle.scheme, &substeps[0])
         .map_err(RunError::Simulation)?;
-    let [previous_from, last_from] = phase_starts(subject, &previous, &record);
-    let switches = vec![
-        Switch {
-            at_s: previous_from,
-            time_step_s: plans[1].time_step_s,
-            scheme: previous.scheme,
-            plan: SubstepPlan::Substeps(substeps[1].clone()),
-            network: settle.orders.is_some().then(|| network.clone()),
-        },
-        Switch {
-            at_s: last_from,
-            time_step_s: plans[2].time_step_s,
-            scheme: record.scheme,
-            plan: SubstepPlan::Substeps(substeps[1].clone()),
-            network: None,
-        },
-    ];
-    let element_steps_per_s = average_work(subject, &plans, [previous_from, last_from]);
+    let (switches, starts) = phase_switches(
+        subject,
+        [&settle, &previous, &record],
+        &plans,
+        SubstepPlan::Substeps(substeps[1].clone()),
+        &network,
+    );
+    let element_steps_per_s = average_work(subject, &plans, starts);
     Ok(LockstepAttempt { simulation, switches, plans, element_steps_per_s })
 }
 

@@ -128,10 +128,8 @@ impl BatchSimulation {
     /// when last read: enough to sample probes on those segments, and to read the lane's clock
     /// and its couplings (always current), without writing back the whole network.
     pub fn lane_with_segments(&mut self, k: usize, segments: &[SegmentId]) -> &Simulation {
-        if !self.synced[k] {
-            for &SegmentId(i) in segments {
-                self.segments[i].scatter(k, &mut self.lanes[k].states[i]);
-            }
+        for &SegmentId(i) in segments {
+            self.sync_segment(k, i);
         }
         &self.lanes[k]
     }
@@ -222,6 +220,9 @@ impl BatchSimulation {
 
     /// Marks the running lanes of `failed` as failed with a non-finite state in segment `i`.
     fn fail_non_finite(&mut self, failed: LaneMask, i: usize, times: &[f64]) {
+        if failed == 0 {
+            return;
+        }
         for k in 0..self.lanes.len() {
             if failed & (1 << k) != 0 {
                 let segment = self.lanes[k].network.segments[i].name.clone();
@@ -241,28 +242,12 @@ impl BatchSimulation {
             return 0;
         }
         let done = lanes - lanes % 4;
-        // Each lane's end: the inlet at element and interface 0, the outlet at its own last.
-        let at = |k: usize| match end.end {
-            End::Inlet => (k, k),
-            End::Outlet => {
-                let n = segment.lane_elements[k];
-                ((n - 1) * lanes + k, n * lanes + k)
-            }
-        };
         for k in (0..done).step_by(4) {
-            let lane = |l: usize| at(k + l);
-            let (area, outward): ([f64; 4], [f64; 4]) = match end.end {
-                End::Inlet => (
-                    std::array::from_fn(|l| segment.left_area[lane(l).0]),
-                    std::array::from_fn(|l| -segment.left_velocity[lane(l).0]),
-                ),
-                End::Outlet => (
-                    std::array::from_fn(|l| segment.right_area[lane(l).0]),
-                    std::array::from_fn(|l| segment.right_velocity[lane(l).0]),
-                ),
-            };
-            let wave_speed0 = std::array::from_fn(|l| segment.interface_wave_speed0[lane(l).1]);
-            let inverse_area0 = std::array::from_fn(|l| segment.interface_inverse_area0[lane(l).1]);
+            let traces: [(f64, f64); 4] = std::array::from_fn(|l| segment.end_trace(k + l, end.end));
+            let law = |values: &[f64]| std::array::from_fn(|l| values[segment.end_interface(k + l, end.end)]);
+            let (area, outward) = (traces.map(|t| t.0), traces.map(|t| t.1));
+            let (wave_speed0, inverse_area0) =
+                (law(&segment.interface_wave_speed0), law(&segment.interface_inverse_area0));
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `vector_kernels` is only set where `kernel_avx2::available()` said so.
             let omega = unsafe { crate::kernel_avx2::batch_outgoing(area, outward, wave_speed0, inverse_area0) };
@@ -287,29 +272,24 @@ impl BatchSimulation {
             return 0;
         }
         let done = lanes - lanes % 4;
-        let slots = [(self.lanes[0].inlet_slot[i], true), (self.lanes[0].outlet_slot[i], false)];
+        let slots = [(self.lanes[0].inlet_slot[i], End::Inlet), (self.lanes[0].outlet_slot[i], End::Outlet)];
         let (simulations, segment) = (&self.lanes, &mut self.segments[i]);
-        for (slot, inlet) in slots {
-            // Each lane's end interface: 0, or its own last.
-            let at = |k: usize| if inlet { k } else { segment.lane_elements[k] * lanes + k };
+        for (slot, end) in slots {
             for k in (0..done).step_by(4) {
+                let at: [usize; 4] = std::array::from_fn(|l| segment.end_interface(k + l, end));
                 let (mass, momentum) = if self.multirate[slot] {
                     ([0.0; 4], [0.0; 4])
                 } else {
                     let state = |l: usize| simulations[k + l].end_states[slot];
                     let area: [f64; 4] = std::array::from_fn(|l| state(l).area);
-                    let velocity: [f64; 4] = std::array::from_fn(|l| {
-                        let outward = state(l).outward_velocity;
-                        if inlet {
-                            -outward
-                        } else {
-                            outward
-                        }
+                    let velocity: [f64; 4] = std::array::from_fn(|l| match end {
+                        End::Inlet => -state(l).outward_velocity,
+                        End::Outlet => state(l).outward_velocity,
                     });
                     let law = [
-                        std::array::from_fn(|l| segment.interface_inverse_area0[at(k + l)]),
-                        std::array::from_fn(|l| segment.interface_pressure0[at(k + l)]),
-                        std::array::from_fn(|l| segment.interface_stiffness[at(k + l)]),
+                        at.map(|j| segment.interface_inverse_area0[j]),
+                        at.map(|j| segment.interface_pressure0[j]),
+                        at.map(|j| segment.interface_stiffness[j]),
                     ];
                     #[cfg(target_arch = "x86_64")]
                     // SAFETY: `vector_kernels` is only set where `kernel_avx2::available()` said so.
@@ -321,8 +301,8 @@ impl BatchSimulation {
                     flux
                 };
                 for l in 0..4 {
-                    segment.flux_mass[at(k + l)] = mass[l];
-                    segment.flux_momentum[at(k + l)] = momentum[l];
+                    segment.flux_mass[at[l]] = mass[l];
+                    segment.flux_momentum[at[l]] = momentum[l];
                 }
             }
         }
@@ -384,12 +364,8 @@ impl BatchSimulation {
                         self.outgoing[position * lanes + k]
                     } else {
                         let end = lane.ends[slot];
-                        let ((inlet_area, inlet_velocity), (outlet_area, outlet_velocity)) =
-                            self.segments[end.segment.0].end_traces(k);
-                        match end.end {
-                            End::Inlet => lane.outgoing_at(slot, inlet_area, -inlet_velocity),
-                            End::Outlet => lane.outgoing_at(slot, outlet_area, outlet_velocity),
-                        }
+                        let (area, outward_velocity) = self.segments[end.segment.0].end_trace(k, end.end);
+                        lane.outgoing_at(slot, area, outward_velocity)
                     };
                     lane.take_outgoing(slot, fresh, substep, self.multirate[slot]);
                 }
@@ -397,10 +373,9 @@ impl BatchSimulation {
                     self.fail(k, error);
                 }
             }
-            // The upwind fluxes: each lane's end fluxes from its couplings, the interior ones
-            // for all lanes at once.
-            // The end fluxes come after the interior ones: a shorter lane's outlet is among a
-            // longer lane's interior interfaces.
+            // The upwind fluxes: the interior ones for all lanes at once, then each lane's end
+            // fluxes from its couplings (after: a shorter lane's outlet is among a longer
+            // lane's interior interfaces).
             for &i in &work.starting_segments {
                 let failed = interior_fluxes(&mut self.segments[i], self.lanes[0].constants);
                 self.fail_non_finite(failed, i, times);
