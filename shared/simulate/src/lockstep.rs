@@ -32,15 +32,52 @@ pub fn run_subjects(
     lanes: usize,
     progress: &mut dyn FnMut(usize, f64),
 ) -> Vec<Result<SubjectRun, RunError>> {
+    let mut results: Vec<Option<Result<SubjectRun, RunError>>> = (0..subjects.len()).map(|_| None).collect();
+    let mut ended = |i: usize, result| results[i] = Some(result);
+    run_subjects_as_they_end(
+        subjects,
+        settings,
+        lanes,
+        SubjectEvents { wanted: &|_| true, progress, ended: &mut ended },
+    );
+    results.into_iter().map(|r| r.expect("every wanted subject ends with a result")).collect()
+}
+
+/// What [`run_subjects_as_they_end`] asks and tells of each subject (by its index in the slice).
+pub struct SubjectEvents<'a> {
+    /// Whether subject i is still wanted, asked before each of its network steps: once not,
+    /// the subject is dropped where it is (its lane freed, its retries not run) and ends without
+    /// a result. The other lanes go on as before: a lane's numbers never depend on another's.
+    pub wanted: &'a dyn Fn(usize) -> bool,
+    /// Subject i's progress, a fraction of its beats.
+    pub progress: &'a mut dyn FnMut(usize, f64),
+    /// Subject i's result, once, as soon as it has one (lanes end at their own times).
+    pub ended: &'a mut dyn FnMut(usize, Result<SubjectRun, RunError>),
+}
+
+/// [`run_subjects`], each result handed over as soon as its subject ends, and subjects dropped
+/// once no longer wanted: a farm worker's batch of jobs, each job with its own lease.
+pub fn run_subjects_as_they_end(subjects: &[Subject], settings: &RunSettings, lanes: usize, events: SubjectEvents) {
+    let SubjectEvents { wanted, progress, ended } = events;
     let TimeStepping::Lockstep { retries, .. } = settings.time_stepping else {
-        return subjects.iter().enumerate().map(|(i, s)| run_subject(s, settings, &mut |f| progress(i, f))).collect();
+        for (i, subject) in subjects.iter().enumerate() {
+            if wanted(i) {
+                ended(i, run_subject(subject, settings, &mut |f| progress(i, f)));
+            }
+        }
+        return;
     };
     let prepared = Tables::shared()
         .map_err(RunError::Tables)
         .and_then(|tables| Ok((tables, lockstep_substeps(tables, settings)?)));
     let (tables, substeps) = match prepared {
         Ok(prepared) => prepared,
-        Err(error) => return subjects.iter().map(|_| Err(error.clone())).collect(),
+        Err(error) => {
+            for i in (0..subjects.len()).filter(|&i| wanted(i)) {
+                ended(i, Err(error.clone()));
+            }
+            return;
+        }
     };
     let mut farm = Lockstep {
         tables,
@@ -53,10 +90,9 @@ pub fn run_subjects(
         queue: (0..subjects.len()).collect(),
         ready: VecDeque::new(),
         lanes: lanes.clamp(1, MAX_LANES),
+        wanted,
     };
-    farm.run(progress);
-    let Lockstep { results, .. } = farm;
-    results.into_iter().map(|r| r.expect("every subject ends with a result")).collect()
+    farm.run(progress, ended);
 }
 
 /// A subject's attempts so far: the scale of its steps, the failed runs and the first failure.
@@ -96,10 +132,15 @@ struct Lockstep<'a> {
     /// Subjects whose settling is done, remeshed, waiting for a lane of the recording stage.
     ready: VecDeque<(Simulation, Occupant)>,
     lanes: usize,
+    wanted: &'a dyn Fn(usize) -> bool,
 }
 
 impl Lockstep<'_> {
-    fn run(&mut self, progress: &mut dyn FnMut(usize, f64)) {
+    fn run(
+        &mut self,
+        progress: &mut dyn FnMut(usize, f64),
+        ended: &mut dyn FnMut(usize, Result<SubjectRun, RunError>),
+    ) {
         let (mut settling, mut recording) = match (self.stage(false), self.stage(true)) {
             (Ok(settling), Ok(recording)) => (settling, recording),
             // The baseline does not run at these settings (never for the shipped presets):
@@ -107,6 +148,7 @@ impl Lockstep<'_> {
             _ => {
                 for i in 0..self.subjects.len() {
                     self.alone(i, progress);
+                    self.hand_over(ended);
                 }
                 return;
             }
@@ -118,8 +160,11 @@ impl Lockstep<'_> {
         let busy = |stage: &Stage| stage.occupants.iter().any(Option::is_some);
         let full = |stage: &Stage| stage.occupants.iter().all(Option::is_some);
         loop {
+            self.drop_unwanted(&mut settling);
+            self.drop_unwanted(&mut recording);
             self.fill_settling(&mut settling, progress);
             self.fill_recording(&mut recording, progress);
+            self.hand_over(ended);
             if !busy(&settling) && !busy(&recording) && self.queue.is_empty() && self.ready.is_empty() {
                 break;
             }
@@ -139,7 +184,31 @@ impl Lockstep<'_> {
             if full(&recording) {
                 self.advance(&mut recording, &probes, progress);
             }
+            self.hand_over(ended);
         }
+    }
+
+    /// The results found since the last call, to their listener.
+    fn hand_over(&mut self, ended: &mut dyn FnMut(usize, Result<SubjectRun, RunError>)) {
+        for (i, result) in self.results.iter_mut().enumerate() {
+            if let Some(result) = result.take() {
+                ended(i, result);
+            }
+        }
+    }
+
+    /// Frees the lanes of subjects no longer wanted (parked, as a failed lane is) and drops
+    /// them, and those waiting, without a result.
+    fn drop_unwanted(&mut self, stage: &mut Stage) {
+        for k in 0..self.lanes {
+            if stage.occupants[k].as_ref().is_some_and(|occupant| !(self.wanted)(occupant.subject)) {
+                stage.occupants[k] = None;
+                stage.batch.park(k);
+            }
+        }
+        let wanted = self.wanted;
+        self.queue.retain(|&i| wanted(i));
+        self.ready.retain(|(_, occupant)| wanted(occupant.subject));
     }
 
     /// Takes every subject out of a stage and runs it alone: to its change of mesh (then it
@@ -177,6 +246,9 @@ impl Lockstep<'_> {
     ) {
         let i = occupant.subject;
         loop {
+            if !(self.wanted)(i) {
+                return;
+            }
             if occupant.beats.is_done(simulation.time_s()) {
                 return self.finished(&simulation, occupant, progress);
             }
@@ -367,6 +439,9 @@ impl Lockstep<'_> {
     }
 
     fn alone(&mut self, i: usize, progress: &mut dyn FnMut(usize, f64)) {
+        if !(self.wanted)(i) {
+            return;
+        }
         self.results[i] = Some(run_subject(&self.subjects[i], self.settings, &mut |f| progress(i, f)));
     }
 }

@@ -4,7 +4,9 @@
 
 use anatomy::Subject;
 use population::{sample_subject, PopulationSpec};
-use simulate::{run_subject, run_subjects, Preset, RunError, SubjectRun};
+use std::cell::Cell;
+
+use simulate::{run_subject, run_subjects, run_subjects_as_they_end, Preset, RunError, SubjectEvents, SubjectRun};
 
 /// A sampled subject cut to its first `beats` beats (a short run, the same physics).
 fn sampled(seed: u64, index: u64, beats: usize) -> Subject {
@@ -84,4 +86,39 @@ fn presets_that_do_not_run_in_lockstep_run_one_after_the_other() {
     let settings = Preset::FastTrain.settings();
     let batched = run_subjects(&subjects, &settings, 4, &mut |_, _| {});
     assert!(same(&batched[0], &run_subject(&subjects[0], &settings, &mut |_| {})));
+}
+
+#[test]
+fn a_subject_no_longer_wanted_leaves_its_lane_without_a_result_and_the_others_run_on() {
+    // A farm worker's batch whose middle job is cancelled a third of the way through its beats:
+    // the other two end with their runs alone, each handed over once, the cancelled one never.
+    let subjects = vec![sampled(2026, 0, 3), sampled(2026, 1, 3), sampled(2026, 2, 3)];
+    let settings = Preset::LockstepTrain.settings();
+    let cancelled = Cell::new(false);
+    let mut last_progress = [0.0f64; 3];
+    let mut ended = Vec::new();
+    run_subjects_as_they_end(
+        &subjects,
+        &settings,
+        2,
+        SubjectEvents {
+            wanted: &|i| !(i == 1 && cancelled.get()),
+            progress: &mut |i, f| {
+                last_progress[i] = f;
+                if i == 1 && f > 0.33 {
+                    cancelled.set(true);
+                }
+            },
+            ended: &mut |i, result| ended.push((i, result)),
+        },
+    );
+    assert!(cancelled.get(), "subject 1 got a third of the way");
+    assert!(last_progress[1] < 0.5, "subject 1 stopped soon after: {}", last_progress[1]);
+    let mut indices: Vec<usize> = ended.iter().map(|(i, _)| *i).collect();
+    indices.sort_unstable();
+    assert_eq!(indices, [0, 2], "each wanted subject ends once, the dropped one never");
+    for (i, result) in &ended {
+        let alone = run_subject(&subjects[*i], &settings, &mut |_| {});
+        assert!(same(result, &alone), "subject {i} differs from its run alone");
+    }
 }
