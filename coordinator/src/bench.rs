@@ -66,8 +66,13 @@ struct Shared {
 async fn client(shared: Arc<Shared>, index: u32) -> Result<(), String> {
     let http = reqwest::Client::builder().pool_max_idle_per_host(1).build().map_err(|e| e.to_string())?;
     let worker_id = format!("bench-{index}");
-    let request =
-        LeaseRequest { worker_id: worker_id.clone(), host: "loopback".into(), version: "bench".into(), slots: 1 };
+    let request = LeaseRequest {
+        worker_id: worker_id.clone(),
+        host: "loopback".into(),
+        version: "bench".into(),
+        slots: 1,
+        jobs: 1,
+    };
     let result = noop_result(&worker_id, shared.payload_bytes);
     let auth = format!("Bearer {}", shared.token);
     loop {
@@ -94,6 +99,7 @@ async fn client(shared: Arc<Shared>, index: u32) -> Result<(), String> {
             }
             LeaseResponse::Wait { .. } => tokio::time::sleep(Duration::from_millis(50)).await,
             LeaseResponse::Done => return Ok(()),
+            LeaseResponse::LeasedBatch { .. } => return Err("a batch answered a one-job lease request".into()),
         }
     }
 }

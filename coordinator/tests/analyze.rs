@@ -260,7 +260,7 @@ async fn analyze_reads_the_farm_database_through_the_export() {
     let db = dir.path().join("farm.sqlite");
     let store = Store::open(&db, QueueSettings::default()).await.unwrap();
     create_study(&store, &StudyFile::from_toml(STUDY).unwrap(), &Millis(0)).await.unwrap();
-    let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1 };
+    let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1, jobs: 1 };
     let LeaseResponse::Leased(protocol::farm::Lease { job_id, lease_token, .. }) =
         lease(&store, &request, &Millis(1)).await.unwrap()
     else {

@@ -396,3 +396,25 @@ async fn control_characters_are_refused_in_identifiers_and_escaped_in_stored_err
     let (_, failures) = farm.get("/api/v1/failures").await;
     assert_eq!(failures[0]["error"], "\\u{1b}[2J\\u{202e}diverged at t = 1 s\\u{0}");
 }
+
+/// A lease request's `jobs` is 1 … the widest lockstep batch; outside that it is refused,
+/// naming the field, and nothing is leased.
+#[tokio::test]
+async fn a_lease_request_for_no_jobs_or_more_than_a_batch_holds_is_refused_by_field() {
+    let farm = Farm::noop(2).await;
+    for jobs in [0, protocol::farm::MAX_JOBS_PER_LEASE + 1] {
+        let lease = json!({"worker_id": "w", "host": "h", "version": "0", "slots": 1, "jobs": jobs});
+        let (status, body) = farm.post("/api/v1/lease", lease).await;
+        assert_eq!(status, StatusCode::BAD_REQUEST, "{body}");
+        let message = body["message"].as_str().unwrap();
+        let bounds = format!("jobs: 1 to {}", protocol::farm::MAX_JOBS_PER_LEASE);
+        assert!(message.starts_with(&bounds) && message.ends_with(&format!("got {jobs}")), "{message}");
+    }
+    let (_, status) = farm.get("/api/v1/status").await;
+    assert_eq!(status["counts"]["leased"], 0, "{status}");
+    // Noop jobs do not step in lockstep: a slot asking for two gets one.
+    let lease = json!({"worker_id": "w", "host": "h", "version": "0", "slots": 1, "jobs": 2});
+    let (status, body) = farm.post("/api/v1/lease", lease).await;
+    assert_eq!(status, StatusCode::OK, "{body}");
+    assert_eq!(body["status"], "leased", "{body}");
+}

@@ -24,7 +24,7 @@ async fn exported_chunk(work: &std::path::Path, study: &str, results: usize, int
     let store = Store::open(&work.join("farm.sqlite"), QueueSettings::default()).await.unwrap();
     create_study(&store, &StudyFile::from_toml(study).unwrap(), &Millis(0)).await.unwrap();
     for k in 0..results {
-        let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1 };
+        let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1, jobs: 1 };
         let LeaseResponse::Leased(protocol::farm::Lease { job_id, lease_token, .. }) =
             lease(&store, &request, &Millis(1 + k as i64)).await.unwrap()
         else {

@@ -22,7 +22,7 @@ test_discretization = "paper-test"
 async fn database_with_result(dir: &std::path::Path, result: &JobResult) -> Store {
     let store = Store::open(&dir.join("farm.sqlite"), QueueSettings::default()).await.unwrap();
     create_study(&store, &StudyFile::from_toml(STUDY).unwrap(), &Millis(0)).await.unwrap();
-    let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1 };
+    let request = LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0".into(), slots: 1, jobs: 1 };
     let LeaseResponse::Leased(protocol::farm::Lease { job_id, lease_token, .. }) =
         lease(&store, &request, &Millis(1)).await.unwrap()
     else {

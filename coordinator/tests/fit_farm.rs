@@ -48,7 +48,8 @@ fn stand_in_worker(worker: StandIn, name: String) {
     let mut datasets: HashMap<String, Dataset> = HashMap::new();
     let mut first = true;
     loop {
-        let request = LeaseRequest { worker_id: name.clone(), host: "h".into(), version: "test".into(), slots: 1 };
+        let request =
+            LeaseRequest { worker_id: name.clone(), host: "h".into(), version: "test".into(), slots: 1, jobs: 1 };
         let response =
             client.post(format!("{}/api/v1/lease", worker.url)).header("Authorization", &auth).json(&request).send();
         let Ok(response) = response else { return };
@@ -58,6 +59,7 @@ fn stand_in_worker(worker: StandIn, name: String) {
                 (job_id, lease_token, spec)
             }
             LeaseResponse::Leased(protocol::farm::Lease { spec, .. }) => panic!("a fit study leased {spec:?}"),
+            LeaseResponse::LeasedBatch { leases } => panic!("a one-job request was answered with a batch: {leases:?}"),
             LeaseResponse::Wait { retry_after_s } => {
                 std::thread::sleep(Duration::from_secs_f64(retry_after_s.min(0.2)));
                 continue;

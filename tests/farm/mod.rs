@@ -11,6 +11,7 @@ mod fit_jobs;
 mod harness;
 mod http;
 mod lifecycle;
+mod lockstep_batch;
 mod raw_api;
 mod real_jobs;
 mod recovery;

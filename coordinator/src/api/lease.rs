@@ -5,7 +5,7 @@ use axum::extract::rejection::BytesRejection;
 use axum::extract::State;
 use axum::routing::post;
 use axum::{Json, Router};
-use protocol::farm::{text, LeaseRequest, LeaseResponse, MAX_IDENTIFIER_CHARS};
+use protocol::farm::{text, Lease, LeaseRequest, LeaseResponse, MAX_IDENTIFIER_CHARS, MAX_JOBS_PER_LEASE};
 
 use super::{body, ApiError, AppState};
 use crate::queue;
@@ -24,6 +24,9 @@ fn check(request: &LeaseRequest) -> Result<(), ApiError> {
     if request.slots == 0 {
         problems.push("slots: at least 1".to_string());
     }
+    if !(1..=MAX_JOBS_PER_LEASE).contains(&request.jobs) {
+        problems.push(format!("jobs: 1 to {MAX_JOBS_PER_LEASE} (a lockstep batch's lanes), got {}", request.jobs));
+    }
     if problems.is_empty() {
         Ok(())
     } else {
@@ -40,22 +43,27 @@ async fn lease(
     let worker = request.worker_id.clone();
     let response =
         state.write(move |store, clock| async move { queue::lease(&store, &request, clock.as_ref()).await }).await;
-    let label = match &response {
-        Ok(LeaseResponse::Leased(protocol::farm::Lease { .. })) => "leased",
-        Ok(LeaseResponse::Wait { .. }) => "wait",
-        Ok(LeaseResponse::Done) => "done",
-        Err(queue::QueueError::WorkerQuarantined { .. }) => "quarantined",
-        Err(_) => "error",
+    let leases: &[Lease] = match &response {
+        Ok(LeaseResponse::Leased(lease)) => std::slice::from_ref(lease),
+        Ok(LeaseResponse::LeasedBatch { leases }) => leases,
+        _ => &[],
     };
-    state.metrics.count("pulsefarm_leases_total", label);
-    match &response {
-        Ok(LeaseResponse::Leased(protocol::farm::Lease { job_id, attempt, .. })) => {
-            tracing::info!(job = *job_id, worker = %worker, attempt = *attempt, "leased")
-        }
+    for Lease { job_id, attempt, .. } in leases {
+        state.metrics.count("pulsefarm_leases_total", "leased");
+        tracing::info!(job = *job_id, worker = %worker, attempt = *attempt, batch = leases.len(), "leased");
+    }
+    let label = match &response {
+        Ok(LeaseResponse::Leased(_) | LeaseResponse::LeasedBatch { .. }) => None,
+        Ok(LeaseResponse::Wait { .. }) => Some("wait"),
+        Ok(LeaseResponse::Done) => Some("done"),
         Err(queue::QueueError::WorkerQuarantined { .. }) => {
-            tracing::warn!(worker = %worker, "lease refused: quarantined")
+            tracing::warn!(worker = %worker, "lease refused: quarantined");
+            Some("quarantined")
         }
-        Ok(_) | Err(_) => {}
+        Err(_) => Some("error"),
+    };
+    if let Some(label) = label {
+        state.metrics.count("pulsefarm_leases_total", label);
     }
     Ok(Json(response?))
 }

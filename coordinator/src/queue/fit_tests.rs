@@ -11,7 +11,7 @@ use sqlx::Connection;
 use super::*;
 
 fn request() -> LeaseRequest {
-    LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0.1.0".into(), slots: 1 }
+    LeaseRequest { worker_id: "w".into(), host: "h".into(), version: "0.1.0".into(), slots: 1, jobs: 1 }
 }
 
 fn spec(reps: std::ops::Range<u64>) -> FitSpec {

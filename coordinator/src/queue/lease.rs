@@ -1,8 +1,11 @@
 //! Leasing: one atomic claim per free worker slot (`UPDATE … WHERE id = (SELECT … LIMIT 1)
 //! RETURNING …`, since SQLite is built without `UPDATE … LIMIT`), a fresh 128-bit token, the
-//! attempt counted and recorded as `running`.
+//! attempt counted and recorded as `running`. A slot that asks for several jobs (`jobs` > 1)
+//! and whose first job is a lockstep preset's simulation gets, in the same transaction, the next
+//! runnable jobs that can share its batch ([`SimulateSpec::runs_in_lockstep_with`]), each claimed
+//! and recorded exactly as a job leased alone, with its own token.
 
-use protocol::farm::{JobSpec, LeaseRequest, LeaseResponse};
+use protocol::farm::{JobSpec, Lease, LeaseRequest, LeaseResponse, SimulateSpec};
 use sqlx::{Sqlite, Transaction};
 
 use super::{new_token, Clock, Fault, Millis, QueueError, Store};
@@ -41,7 +44,18 @@ pub async fn lease(store: &Store, request: &LeaseRequest, clock: &dyn Clock) -> 
     let response = match claimed {
         Some((job_id, attempt, spec)) => {
             record_attempt(&mut tx, job_id, attempt, &token, &request.worker_id, now).await?;
-            leased(store, job_id, attempt, token, &spec)?
+            let first = leased(store, job_id, attempt, token, &spec)?;
+            let mates = match &first.spec {
+                JobSpec::Simulate(first_spec) if request.jobs > 1 && first_spec.discretization.steps_in_lockstep() => {
+                    claim_batch_mates(store, &mut tx, request, first_spec, now).await?
+                }
+                _ => Vec::new(),
+            };
+            if mates.is_empty() {
+                LeaseResponse::Leased(first)
+            } else {
+                LeaseResponse::LeasedBatch { leases: std::iter::once(first).chain(mates).collect() }
+            }
         }
         None => nothing_runnable(&mut tx, now).await?,
     };
@@ -49,17 +63,74 @@ pub async fn lease(store: &Store, request: &LeaseRequest, clock: &dyn Clock) -> 
     Ok(response)
 }
 
-fn leased(store: &Store, job_id: i64, attempt: i64, token: String, spec: &str) -> Result<LeaseResponse, QueueError> {
-    let spec: JobSpec =
-        serde_json::from_str(spec).map_err(|e| QueueError::Corrupt(format!("the spec of job {job_id}: {e}")))?;
-    Ok(LeaseResponse::Leased(protocol::farm::Lease {
+/// How far past the first job a batch looks for jobs that can share it, per job asked for: a
+/// study's jobs of one preset are consecutive (training, then test), so the window is seldom
+/// more than the batch.
+const BATCH_WINDOW_PER_JOB: i64 = 4;
+
+/// Up to `request.jobs − 1` more runnable jobs, in the queue's order, that can run in one
+/// lockstep batch with `first`, each claimed and recorded as a lease of its own.
+async fn claim_batch_mates(
+    store: &Store,
+    tx: &mut Transaction<'static, Sqlite>,
+    request: &LeaseRequest,
+    first: &SimulateSpec,
+    now: Millis,
+) -> Result<Vec<Lease>, QueueError> {
+    let wanted = i64::from(request.jobs) - 1;
+    let candidates: Vec<(i64, String)> = sqlx::query_as(
+        "SELECT id, spec_json FROM jobs INDEXED BY jobs_queued_ready WHERE state = 'queued' AND not_before_ms <= ?1 \
+         AND attempts < max_attempts ORDER BY id LIMIT ?2",
+    )
+    .bind(now.0)
+    .bind(wanted * BATCH_WINDOW_PER_JOB)
+    .fetch_all(&mut **tx)
+    .await?;
+    let expires = now.plus_seconds(store.settings.lease_ttl_s);
+    let mut mates = Vec::new();
+    for (job_id, spec_json) in candidates {
+        if mates.len() as i64 == wanted {
+            break;
+        }
+        let spec = parse_spec(job_id, &spec_json)?;
+        if !matches!(&spec, JobSpec::Simulate(spec) if spec.runs_in_lockstep_with(first)) {
+            continue;
+        }
+        let token = new_token();
+        let attempt: i64 = sqlx::query_scalar(
+            "UPDATE jobs SET state = 'leased', attempts = attempts + 1, lease_token = ?1, lease_expires_ms = ?2, \
+             lease_worker = ?3, updated_ms = ?4 WHERE id = ?5 AND state = 'queued' RETURNING attempts",
+        )
+        .bind(&token)
+        .bind(expires.0)
+        .bind(&request.worker_id)
+        .bind(now.0)
+        .bind(job_id)
+        .fetch_one(&mut **tx)
+        .await?;
+        record_attempt(tx, job_id, attempt, &token, &request.worker_id, now).await?;
+        mates.push(lease_of(store, job_id, attempt, token, spec));
+    }
+    Ok(mates)
+}
+
+fn parse_spec(job_id: i64, spec: &str) -> Result<JobSpec, QueueError> {
+    serde_json::from_str(spec).map_err(|e| QueueError::Corrupt(format!("the spec of job {job_id}: {e}")))
+}
+
+fn leased(store: &Store, job_id: i64, attempt: i64, token: String, spec: &str) -> Result<Lease, QueueError> {
+    Ok(lease_of(store, job_id, attempt, token, parse_spec(job_id, spec)?))
+}
+
+fn lease_of(store: &Store, job_id: i64, attempt: i64, token: String, spec: JobSpec) -> Lease {
+    Lease {
         job_id,
         lease_token: token,
         lease_expires_in_s: store.settings.lease_ttl_s,
         heartbeat_interval_s: store.settings.heartbeat_interval_s,
         attempt: attempt as u32,
         spec,
-    }))
+    }
 }
 
 /// Registers or refreshes the worker; true when it is quarantined.
@@ -127,7 +198,7 @@ async fn nothing_runnable(tx: &mut Transaction<'static, Sqlite>, now: Millis) ->
 
 /// The deliberately broken claim of `--test-fault racy-claim`: the next job is read in one
 /// transaction and leased in another, without checking it is still queued, so two workers can
-/// hold the same job at once.
+/// hold the same job at once. One job, whatever `jobs` asks for.
 async fn racy_lease(store: &Store, request: &LeaseRequest, clock: &dyn Clock) -> Result<LeaseResponse, QueueError> {
     let now = clock.now();
     let mut tx = store.begin_write().await?;
@@ -165,5 +236,5 @@ async fn racy_lease(store: &Store, request: &LeaseRequest, clock: &dyn Clock) ->
     .await?;
     record_attempt(&mut tx, job_id, attempt, &token, &request.worker_id, now).await?;
     tx.commit().await?;
-    leased(store, job_id, attempt, token, &spec)
+    Ok(LeaseResponse::Leased(leased(store, job_id, attempt, token, &spec)?))
 }

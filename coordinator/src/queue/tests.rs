@@ -21,7 +21,7 @@ pub(crate) async fn noop_queue(jobs: u64, settings: QueueSettings, failures: Vec
 }
 
 fn request(worker: &str) -> LeaseRequest {
-    LeaseRequest { worker_id: worker.into(), host: "h".into(), version: "0.1.0".into(), slots: 1 }
+    LeaseRequest { worker_id: worker.into(), host: "h".into(), version: "0.1.0".into(), slots: 1, jobs: 1 }
 }
 
 pub(crate) fn noop_result(worker: &str) -> JobResult {
@@ -425,4 +425,76 @@ async fn throughput_counts_successes_since_the_work_resumed_and_no_eta_without_w
     let status = views::status(&q.store, Millis(resumed + 60_000 + 1)).await.unwrap();
     assert_eq!(status.workers.active, 0);
     assert_eq!(status.eta_s, None);
+}
+
+/// A study of `train` lockstep-train and `test` lockstep-test subjects.
+async fn lockstep_queue(train: u64, test: u64) -> (Store, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("farm.sqlite"), QueueSettings::default()).await.unwrap();
+    let text = format!(
+        "name = \"lockstep\"\nseed = 3\ntrain_subjects = {train}\ntest_subjects = {test}\nbeats = 3\n\
+         train_discretization = \"lockstep-train\"\ntest_discretization = \"lockstep-test\"\n"
+    );
+    let study = protocol::farm::StudyFile::from_toml(&text).unwrap();
+    create_study(&store, &study, &Millis(0)).await.unwrap();
+    (store, dir)
+}
+
+fn leases_of(response: LeaseResponse) -> Vec<protocol::farm::Lease> {
+    match response {
+        LeaseResponse::Leased(lease) => vec![lease],
+        LeaseResponse::LeasedBatch { leases } => leases,
+        other => panic!("expected leases, got {other:?}"),
+    }
+}
+
+#[tokio::test]
+async fn a_slot_asking_for_a_batch_gets_lockstep_jobs_of_one_preset_each_with_its_own_lease() {
+    let (store, _dir) = lockstep_queue(3, 3).await;
+    let batch = LeaseRequest { jobs: 4, ..request("w") };
+    // Three training jobs, not the test job behind them (another preset).
+    let response = lease(&store, &batch, &Millis(10)).await.unwrap();
+    assert!(matches!(response, LeaseResponse::LeasedBatch { .. }), "{response:?}");
+    let first = leases_of(response);
+    let ids: Vec<i64> = first.iter().map(|l| l.job_id).collect();
+    assert_eq!(ids, [1, 2, 3]);
+    let tokens: std::collections::BTreeSet<&str> = first.iter().map(|l| l.lease_token.as_str()).collect();
+    assert_eq!(tokens.len(), 3, "a token per job");
+    assert!(first
+        .iter()
+        .all(|l| l.attempt == 1 && matches!(&l.spec, JobSpec::Simulate(s) if s.split == protocol::farm::Split::Train)));
+    // Then the test jobs, two at most as asked.
+    let second = leases_of(lease(&store, &LeaseRequest { jobs: 2, ..request("w") }, &Millis(20)).await.unwrap());
+    assert_eq!(second.iter().map(|l| l.job_id).collect::<Vec<_>>(), [4, 5]);
+    // One left: a batch of one is a plain lease.
+    let last = lease(&store, &batch, &Millis(30)).await.unwrap();
+    assert!(matches!(&last, LeaseResponse::Leased(l) if l.job_id == 6), "{last:?}");
+    // Each lease lives alone: one fails, one is released, one completes — the others are untouched.
+    let fail = failure(&first[1].lease_token, true);
+    assert!(matches!(super::fail(&store, 2, &fail, &Millis(40)).await.unwrap(), FailOutcome::Failed));
+    release(&store, 3, &first[2].lease_token, &Millis(41)).await.unwrap();
+    heartbeat(&store, 1, &first[0].lease_token, None, &Millis(42)).await.unwrap();
+    let again = leases_of(lease(&store, &batch, &Millis(50)).await.unwrap());
+    assert_eq!(
+        again.iter().map(|l| (l.job_id, l.attempt)).collect::<Vec<_>>(),
+        [(3, 1)],
+        "the released job alone, its attempt given back"
+    );
+    assert!(violations(&store, false).await.is_empty(), "{:?}", violations(&store, false).await);
+}
+
+#[tokio::test]
+async fn jobs_that_do_not_step_in_lockstep_come_alone_whatever_the_slot_asks() {
+    let q = noop_queue(3, QueueSettings::default(), vec![]).await;
+    let response = lease(&q.store, &LeaseRequest { jobs: 8, ..request("w") }, &Millis(0)).await.unwrap();
+    assert!(matches!(response, LeaseResponse::Leased(_)), "{response:?}");
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("farm.sqlite"), QueueSettings::default()).await.unwrap();
+    let study = protocol::farm::StudyFile::from_toml(
+        "name = \"f\"\nseed = 1\ntrain_subjects = 3\ntest_subjects = 0\nbeats = 2\ntrain_discretization = \"fast-train\"\ntest_discretization = \"fast-test\"\n",
+    )
+    .unwrap();
+    create_study(&store, &study, &Millis(0)).await.unwrap();
+    let response = lease(&store, &LeaseRequest { jobs: 8, ..request("w") }, &Millis(1)).await.unwrap();
+    assert!(matches!(response, LeaseResponse::Leased(_)), "fast-train subjects run alone: {response:?}");
 }

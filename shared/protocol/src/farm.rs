@@ -32,6 +32,9 @@ pub use analysis::Split;
 /// The longest `worker_id`, `host` or `version` a worker may send (characters).
 pub const MAX_IDENTIFIER_CHARS: usize = 200;
 
+/// The most jobs one lease request may ask for: a lockstep batch's widest ([`simulate::MAX_LANES`]).
+pub const MAX_JOBS_PER_LEASE: u32 = simulate::MAX_LANES as u32;
+
 /// `POST /api/v1/lease`: one call per free worker slot.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -40,6 +43,19 @@ pub struct LeaseRequest {
     pub host: String,
     pub version: String,
     pub slots: u32,
+    /// How many jobs this slot takes at once (1 … [`MAX_JOBS_PER_LEASE`]; 1 when absent):
+    /// simulations of a lockstep preset come up to this many in one answer, to run as one batch
+    /// ([`LeaseResponse::LeasedBatch`]); every other job comes alone.
+    #[serde(default = "one_job", skip_serializing_if = "is_one_job")]
+    pub jobs: u32,
+}
+
+fn one_job() -> u32 {
+    1
+}
+
+fn is_one_job(jobs: &u32) -> bool {
+    *jobs == 1
 }
 
 /// A granted lease: the job, the token its later requests carry, the lease's terms and what to do.
@@ -59,6 +75,12 @@ pub struct Lease {
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum LeaseResponse {
     Leased(Lease),
+    /// Two or more jobs for one slot (asked for with `jobs` > 1): simulations of one lockstep
+    /// preset, in the queue's order, to run as one batch. Each is its own lease, exactly as if
+    /// leased alone: its token, heartbeats, cancellation, result or failure.
+    LeasedBatch {
+        leases: Vec<Lease>,
+    },
     /// Nothing runnable now (queue empty or every queued job backing off).
     Wait {
         retry_after_s: f64,
@@ -91,6 +113,17 @@ pub struct SimulateSpec {
     pub time_step_s: Option<f64>,
     /// The subject file (format `pulsefarm-subject/1`), read with [`crate::subject_from_json`].
     pub subject: serde_json::Value,
+}
+
+impl SimulateSpec {
+    /// Whether this job and `other` may run in one lockstep batch: one lockstep preset, no Δt
+    /// override (the lockstep presets take none).
+    pub fn runs_in_lockstep_with(&self, other: &SimulateSpec) -> bool {
+        self.discretization.steps_in_lockstep()
+            && self.discretization == other.discretization
+            && self.time_step_s.is_none()
+            && other.time_step_s.is_none()
+    }
 }
 
 /// The test-only job kind: no physics, for load and reliability tests.

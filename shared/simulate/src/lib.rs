@@ -18,6 +18,7 @@ mod run;
 mod settings;
 mod sites;
 
+pub use circulation::MAX_LANES;
 pub use lockstep::{run_subjects, run_subjects_as_they_end, SubjectEvents};
 pub use record::{BeatRecord, ChamberRecord, SiteRecord};
 pub use run::{run_subject, RunError, SubjectRun};

@@ -86,13 +86,13 @@ pub fn run_subjects_as_they_end(subjects: &[Subject], settings: &RunSettings, la
         retries,
         subjects,
         tries: vec![Tries { scale: 1.0, failed: 0, first_failure: None }; subjects.len()],
-        results: (0..subjects.len()).map(|_| None).collect(),
         queue: (0..subjects.len()).collect(),
         ready: VecDeque::new(),
         lanes: lanes.clamp(1, MAX_LANES),
         wanted,
+        ended,
     };
-    farm.run(progress, ended);
+    farm.run(progress);
 }
 
 /// A subject's attempts so far: the scale of its steps, the failed runs and the first failure.
@@ -126,21 +126,18 @@ struct Lockstep<'a> {
     retries: u32,
     subjects: &'a [Subject],
     tries: Vec<Tries>,
-    results: Vec<Option<Result<SubjectRun, RunError>>>,
     /// Subjects waiting for a lane of the settling stage (a retry goes first).
     queue: VecDeque<usize>,
     /// Subjects whose settling is done, remeshed, waiting for a lane of the recording stage.
     ready: VecDeque<(Simulation, Occupant)>,
     lanes: usize,
     wanted: &'a dyn Fn(usize) -> bool,
+    /// Hears each subject's result as soon as it has one.
+    ended: &'a mut dyn FnMut(usize, Result<SubjectRun, RunError>),
 }
 
 impl Lockstep<'_> {
-    fn run(
-        &mut self,
-        progress: &mut dyn FnMut(usize, f64),
-        ended: &mut dyn FnMut(usize, Result<SubjectRun, RunError>),
-    ) {
+    fn run(&mut self, progress: &mut dyn FnMut(usize, f64)) {
         let (mut settling, mut recording) = match (self.stage(false), self.stage(true)) {
             (Ok(settling), Ok(recording)) => (settling, recording),
             // The baseline does not run at these settings (never for the shipped presets):
@@ -148,7 +145,6 @@ impl Lockstep<'_> {
             _ => {
                 for i in 0..self.subjects.len() {
                     self.alone(i, progress);
-                    self.hand_over(ended);
                 }
                 return;
             }
@@ -164,7 +160,6 @@ impl Lockstep<'_> {
             self.drop_unwanted(&mut recording);
             self.fill_settling(&mut settling, progress);
             self.fill_recording(&mut recording, progress);
-            self.hand_over(ended);
             if !busy(&settling) && !busy(&recording) && self.queue.is_empty() && self.ready.is_empty() {
                 break;
             }
@@ -183,16 +178,6 @@ impl Lockstep<'_> {
             }
             if full(&recording) {
                 self.advance(&mut recording, &probes, progress);
-            }
-            self.hand_over(ended);
-        }
-    }
-
-    /// The results found since the last call, to their listener.
-    fn hand_over(&mut self, ended: &mut dyn FnMut(usize, Result<SubjectRun, RunError>)) {
-        for (i, result) in self.results.iter_mut().enumerate() {
-            if let Some(result) = result.take() {
-                ended(i, result);
             }
         }
     }
@@ -275,7 +260,8 @@ impl Lockstep<'_> {
         let mut run = occupant.beats.finish(simulation, &mut |f| progress(i, f));
         run.element_steps_per_s = occupant.element_steps_per_s;
         let tries = &self.tries[i];
-        self.results[i] = Some(Ok(with_failures((run, tries.failed, tries.first_failure.clone()))));
+        let result = Ok(with_failures((run, tries.failed, tries.first_failure.clone())));
+        (self.ended)(i, result);
     }
 
     /// A stage's batch with a parked placeholder in every lane.
@@ -432,9 +418,9 @@ impl Lockstep<'_> {
             tries.failed += 1;
             self.queue.push_front(i);
         } else if context.is_empty() {
-            self.results[i] = Some(Err(error));
+            (self.ended)(i, Err(error));
         } else {
-            self.results[i] = Some(Err(RunError::Retried { error: Box::new(error), runs: tries.failed + 1, context }));
+            (self.ended)(i, Err(RunError::Retried { error: Box::new(error), runs: tries.failed + 1, context }));
         }
     }
 
@@ -442,6 +428,7 @@ impl Lockstep<'_> {
         if !(self.wanted)(i) {
             return;
         }
-        self.results[i] = Some(run_subject(&self.subjects[i], self.settings, &mut |f| progress(i, f)));
+        let result = run_subject(&self.subjects[i], self.settings, &mut |f| progress(i, f));
+        (self.ended)(i, result);
     }
 }

@@ -82,6 +82,12 @@ impl Preset {
         Preset::LockstepTest,
     ];
 
+    /// Whether the preset's subjects can run in lockstep batches ([`crate::run_subjects`]): the
+    /// lockstep presets, whose subjects share one mesh and substep plan.
+    pub fn steps_in_lockstep(self) -> bool {
+        matches!(self.settings().time_stepping, TimeStepping::Lockstep { .. })
+    }
+
     /// The preset's name in study files, job specs and on the command line.
     pub fn name(self) -> &'static str {
         match self {

@@ -52,8 +52,19 @@ pub async fn run_lease(farm: Arc<JobContext>, lease: Lease, slot: OwnedSemaphore
             None => return,
         },
     };
-    // The slot is free again once the outcome is safe: a result on disk in the spool, a failure
-    // reported. Uploading a spooled result does not hold it.
+    deliver(&farm, &lease, outcome, Some(slot), &log).await;
+}
+
+/// A job's outcome to the coordinator: a result spooled to disk, then uploaded until
+/// acknowledged; a failure reported. `slot`, where the job holds one alone, is freed once the
+/// outcome is safe (the result on disk, the failure reported): uploading does not hold it.
+pub async fn deliver(
+    farm: &JobContext,
+    lease: &Lease,
+    outcome: WorkOutcome,
+    slot: Option<OwnedSemaphorePermit>,
+    log: &JobLog,
+) {
     match outcome {
         WorkOutcome::Finished(result) => {
             let value = serde_json::to_value(&*result).expect("a job result serialises");
@@ -69,7 +80,7 @@ pub async fn run_lease(farm: Arc<JobContext>, lease: Lease, slot: OwnedSemaphore
                 }
             };
             drop(slot);
-            upload_result(&farm, lease.job_id, &lease.lease_token, &value, entry.as_ref(), &log).await;
+            upload_result(farm, lease.job_id, &lease.lease_token, &value, entry.as_ref(), log).await;
         }
         WorkOutcome::Failed { permanent, error } => {
             log.line(&format!(
@@ -77,7 +88,7 @@ pub async fn run_lease(farm: Arc<JobContext>, lease: Lease, slot: OwnedSemaphore
                 lease.job_id,
                 if permanent { "permanent" } else { "retryable" }
             ));
-            report_failure(&farm, &lease, permanent, &error, &log).await;
+            report_failure(farm, lease, permanent, &error, log).await;
             drop(slot);
         }
     }
@@ -138,7 +149,7 @@ async fn compute_with_heartbeats(farm: &Arc<JobContext>, lease: &Lease, log: &Jo
 /// its output; `None` when the job was stopped meanwhile (`cancel` is then set, and a cancelled
 /// or drained job released). `work` is not awaited after a stop: the caller decides whether to
 /// wait for it.
-async fn keep_alive<W: Future + Unpin>(
+pub async fn keep_alive<W: Future + Unpin>(
     farm: &Arc<JobContext>,
     lease: &Lease,
     log: &JobLog,
@@ -326,7 +337,7 @@ async fn send_failure(farm: &JobContext, job_id: i64, request: &FailRequest, log
 }
 
 /// Hands the job back without using an attempt; a few quick tries, then the lease expires.
-async fn release(farm: &JobContext, lease: &Lease, log: &JobLog) {
+pub async fn release(farm: &JobContext, lease: &Lease, log: &JobLog) {
     let id = lease.job_id;
     let mut backoff = Backoff::new(Duration::from_millis(100), Duration::from_secs(1));
     for _ in 0..3 {

@@ -18,6 +18,7 @@
 
 mod allocation;
 mod backoff;
+mod batch;
 mod client;
 mod compute;
 #[cfg(test)]
@@ -34,6 +35,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Args;
+use protocol::farm::MAX_JOBS_PER_LEASE;
 
 pub use session::ExitReason;
 
@@ -48,6 +50,11 @@ pub struct FarmArgs {
     /// Simulations at once; default: the allocation (Slurm, cgroup CPU quota, then the CPUs)
     #[arg(long, env = "PULSEFARM_SLOTS")]
     pub slots: Option<usize>,
+    /// Jobs a slot takes at once where they can step in lockstep (a lockstep preset's
+    /// simulations, run as one batch on the slot's thread; every other job comes alone);
+    /// default 8 where the processor has AVX-512, else 4 (one AVX2 vector)
+    #[arg(long, env = "PULSEFARM_LANES")]
+    pub lanes: Option<u32>,
     /// Directory of results waiting for their acknowledgement (kept across restarts)
     #[arg(long, env = "PULSEFARM_SPOOL", default_value = "pulsefarm-spool")]
     pub spool: PathBuf,
@@ -68,6 +75,8 @@ pub struct FarmConfig {
     pub url: String,
     pub token: String,
     pub slots_flag: Option<usize>,
+    /// Jobs per lease request (`--lanes`).
+    pub lanes: u32,
     pub spool: PathBuf,
     pub worker_id: Option<String>,
     pub unreachable_budget: Duration,
@@ -113,6 +122,10 @@ impl FarmArgs {
         if self.slots == Some(0) {
             problems.push("--slots must be at least 1".to_string());
         }
+        let lanes = self.lanes.unwrap_or_else(default_lanes);
+        if !(1..=MAX_JOBS_PER_LEASE).contains(&lanes) {
+            problems.push(format!("--lanes must be 1 to {MAX_JOBS_PER_LEASE}, got {lanes}"));
+        }
         let seconds = |name: &str, value: f64, problems: &mut Vec<String>| {
             if !(value.is_finite() && value >= 0.0) {
                 problems.push(format!("{name} must be a non-negative number of seconds, got {value}"));
@@ -134,12 +147,23 @@ impl FarmArgs {
             url,
             token,
             slots_flag: self.slots,
+            lanes,
             spool: self.spool.clone(),
             worker_id: self.worker_id.clone(),
             unreachable_budget,
             drain_grace,
         })
     }
+}
+
+/// Lanes of a lockstep batch on this processor: two AVX-512 vectors' worth where it has them
+/// (`circulation`'s batch kernels fill 4 lanes per AVX2 vector), else one AVX2 vector.
+fn default_lanes() -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        return 8;
+    }
+    4
 }
 
 /// Runs the worker until the study is done, it is told to stop, or it cannot go on.
@@ -173,6 +197,7 @@ mod tests {
             url: Some("http://127.0.0.1:8080".into()),
             token_file: None,
             slots: None,
+            lanes: None,
             spool: PathBuf::from("spool"),
             worker_id: None,
             unreachable_budget_s: 300.0,
@@ -185,13 +210,18 @@ mod tests {
         let given = FarmArgs {
             url: Some("https://farm.example:8443".into()),
             slots: Some(0),
+            lanes: Some(0),
             drain_grace_s: f64::NAN,
             ..args()
         };
         let problems = given.check().unwrap_err();
-        for part in
-            ["plain HTTP only", "--token-file (or PULSEFARM_TOKEN_FILE) is required", "--slots", "--drain-grace-s"]
-        {
+        for part in [
+            "plain HTTP only",
+            "--token-file (or PULSEFARM_TOKEN_FILE) is required",
+            "--slots",
+            "--lanes must be 1 to",
+            "--drain-grace-s",
+        ] {
             assert!(problems.contains(part), "{part}: {problems}");
         }
         let problems = FarmArgs { url: Some("127.0.0.1:8080".into()), ..args() }.check().unwrap_err();

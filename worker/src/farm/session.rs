@@ -10,6 +10,7 @@ use tokio::task::JoinSet;
 
 use super::allocation::{detect_allocation, AllocationInputs};
 use super::backoff::Backoff;
+use super::batch::run_batch;
 use super::client::{Coordinator, RequestError};
 use super::compute::ComputePool;
 use super::fit::DatasetCache;
@@ -139,11 +140,12 @@ pub async fn run_session(config: FarmConfig) -> ExitReason {
         }
     };
     log_line(&format!(
-        "{} ({}) starting: {} slot(s) from {}, coordinator {}, spool {}",
+        "{} ({}) starting: {} slot(s) from {}, {} lane(s) per slot for lockstep jobs, coordinator {}, spool {}",
         identity.worker_id,
         identity.code_version,
         allocation.slots,
         allocation.source,
+        config.lanes,
         config.url,
         spool.dir().display()
     ));
@@ -162,7 +164,7 @@ pub async fn run_session(config: FarmConfig) -> ExitReason {
     resend_spool(&farm).await;
     let mut tasks = JoinSet::new();
     if farm.stopping() == Stop::Running {
-        lease_loop(&farm, allocation.slots, &mut tasks).await;
+        lease_loop(&farm, allocation.slots, config.lanes, &mut tasks).await;
     }
     finish(&farm, tasks, config.drain_grace).await
 }
@@ -196,7 +198,7 @@ async fn resend_spool(farm: &JobContext) {
     }
 }
 
-async fn lease_loop(farm: &Arc<JobContext>, slots: usize, tasks: &mut JoinSet<()>) {
+async fn lease_loop(farm: &Arc<JobContext>, slots: usize, lanes: u32, tasks: &mut JoinSet<()>) {
     let free_slots = Arc::new(Semaphore::new(slots));
     let mut backoff = Backoff::for_coordinator();
     let mut stop = farm.subscribe();
@@ -205,6 +207,7 @@ async fn lease_loop(farm: &Arc<JobContext>, slots: usize, tasks: &mut JoinSet<()
         host: farm.identity.host.clone(),
         version: env!("CARGO_PKG_VERSION").to_string(),
         slots: slots as u32,
+        jobs: lanes,
     };
     while farm.stopping() == Stop::Running {
         let permit = tokio::select! {
@@ -222,6 +225,10 @@ async fn lease_loop(farm: &Arc<JobContext>, slots: usize, tasks: &mut JoinSet<()
             Ok(LeaseResponse::Leased(lease)) => {
                 backoff.reset();
                 tasks.spawn(run_lease(Arc::clone(farm), lease, permit));
+            }
+            Ok(LeaseResponse::LeasedBatch { leases }) => {
+                backoff.reset();
+                tasks.spawn(run_batch(Arc::clone(farm), leases, permit));
             }
             Ok(LeaseResponse::Wait { retry_after_s }) => {
                 backoff.reset();

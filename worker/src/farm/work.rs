@@ -38,7 +38,7 @@ pub enum WorkOutcome {
 }
 
 impl WorkOutcome {
-    fn permanent(error: String) -> WorkOutcome {
+    pub fn permanent(error: String) -> WorkOutcome {
         WorkOutcome::Failed { permanent: true, error }
     }
 }
@@ -52,35 +52,70 @@ pub fn simulate_job(
     cancel: &CancelFlag,
     beat: &BeatCounter,
 ) -> WorkOutcome {
-    let prepared = protocol::subject_from_value(&spec.subject)
-        .map_err(|e| format!("the job's subject file is invalid: {e}"))
-        .and_then(|subject| crate::simulate::with_beats(subject, spec.beats as usize))
-        .and_then(|subject| {
-            let settings = crate::simulate::run_settings(spec.discretization, spec.time_step_s)
-                .map_err(|e| format!("the job's time_step_s: {e}"))?;
-            Ok((subject, settings))
-        });
-    let (subject, settings) = match prepared {
+    let (subject, settings) = match prepare_simulation(spec) {
         Ok(prepared) => prepared,
         Err(error) => return WorkOutcome::permanent(error),
     };
     let started = Instant::now();
-    let mut next_report = 0.25;
-    let durations: Vec<f64> = subject.beats.iter().map(|b| b.duration_s).collect();
-    let total_s: f64 = durations.iter().sum();
+    let mut progress = ProgressReport::new(spec, &subject, started);
     let run = run_subject(&subject, &settings, &mut |fraction| {
         cancel.stop_if_cancelled();
-        beat.set(crate::simulate::beat_at(&durations, fraction * total_s));
-        if fraction >= next_report && fraction < 1.0 {
+        progress.report(fraction, beat, log);
+    });
+    simulation_outcome(run, spec, &subject, &settings, identity, started)
+}
+
+/// A simulation job's subject, cut to its beats, and its settings; the job's own fault if not.
+pub fn prepare_simulation(spec: &SimulateSpec) -> Result<(anatomy::Subject, RunSettings), String> {
+    let subject = protocol::subject_from_value(&spec.subject)
+        .map_err(|e| format!("the job's subject file is invalid: {e}"))
+        .and_then(|subject| crate::simulate::with_beats(subject, spec.beats as usize))?;
+    let settings = crate::simulate::run_settings(spec.discretization, spec.time_step_s)
+        .map_err(|e| format!("the job's time_step_s: {e}"))?;
+    Ok((subject, settings))
+}
+
+/// What a running simulation reports: the beat it is in (for the heartbeats) and, every quarter
+/// of its beats, a log line.
+pub struct ProgressReport {
+    subject_index: u64,
+    durations: Vec<f64>,
+    total_s: f64,
+    started: Instant,
+    next_report: f64,
+}
+
+impl ProgressReport {
+    pub fn new(spec: &SimulateSpec, subject: &anatomy::Subject, started: Instant) -> ProgressReport {
+        let durations: Vec<f64> = subject.beats.iter().map(|b| b.duration_s).collect();
+        let total_s = durations.iter().sum();
+        ProgressReport { subject_index: spec.subject_index, durations, total_s, started, next_report: 0.25 }
+    }
+
+    pub fn report(&mut self, fraction: f64, beat: &BeatCounter, log: &JobLog) {
+        beat.set(crate::simulate::beat_at(&self.durations, fraction * self.total_s));
+        if fraction >= self.next_report && fraction < 1.0 {
             log.line(&format!(
                 "subject {} {:.0} % after {:.0} s",
-                spec.subject_index,
+                self.subject_index,
                 fraction * 100.0,
-                started.elapsed().as_secs_f64()
+                self.started.elapsed().as_secs_f64()
             ));
-            next_report += 0.25;
+            self.next_report += 0.25;
         }
-    });
+    }
+}
+
+/// A simulation's end as the job's outcome: its stored result, or a failure that says whether
+/// another worker could do better. `started`: when the job's computation began (its wall time).
+pub fn simulation_outcome(
+    run: Result<SubjectRun, RunError>,
+    spec: &SimulateSpec,
+    subject: &anatomy::Subject,
+    settings: &RunSettings,
+    identity: &Identity,
+    started: Instant,
+) -> WorkOutcome {
     let run = match run {
         Ok(run) => run,
         // The tables are compiled into the binary; failing to read them is this installation's
@@ -101,7 +136,7 @@ pub fn simulate_job(
         elements: run.elements as u64,
         stability_retries: run.stability_retries,
     };
-    match simulate_result(&run, &subject, &settings, provenance) {
+    match simulate_result(&run, subject, settings, provenance) {
         Ok(result) => WorkOutcome::Finished(Box::new(JobResult::Simulate(result))),
         Err(error) => WorkOutcome::permanent(error),
     }

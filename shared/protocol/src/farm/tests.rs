@@ -102,6 +102,13 @@ fn lifecycle_messages_round_trip_in_the_documented_shapes() {
     assert_eq!(json["spec"]["fail"], "crash");
     assert_eq!(serde_json::to_value(LeaseResponse::Done).unwrap(), serde_json::json!({"status": "done"}));
     round_trip(&LeaseResponse::Wait { retry_after_s: 5.0 });
+    let LeaseResponse::Leased(one) = leased else { unreachable!() };
+    let batch = LeaseResponse::LeasedBatch { leases: vec![one.clone(), Lease { job_id: 18, ..one }] };
+    round_trip(&batch);
+    let json = serde_json::to_value(&batch).unwrap();
+    assert_eq!(json["status"], "leased_batch");
+    assert_eq!(json["leases"][1]["job_id"], 18);
+    assert_eq!(json["leases"][0]["spec"]["kind"], "noop");
     let dup = CompleteOutcome::Duplicate { checksum_matches: true };
     assert_eq!(
         serde_json::to_value(&dup).unwrap(),
@@ -358,4 +365,35 @@ fn a_chunk_places_its_subjects_in_the_seeds_sequence() {
     let past = DEMO.replace("seed = 2019", "seed = 2019\nfirst_index = 999999999999");
     let Err(StudyFileError::Invalid(problems)) = StudyFile::from_toml(&past) else { panic!() };
     assert!(problems[0].starts_with("first_index: 999999999999"), "{problems:?}");
+}
+
+#[test]
+fn a_lease_request_asks_for_one_job_unless_it_says_how_many() {
+    let old: LeaseRequest =
+        serde_json::from_str(r#"{"worker_id": "w", "host": "h", "version": "0.1.0", "slots": 2}"#).unwrap();
+    assert_eq!(old.jobs, 1);
+    assert_eq!(serde_json::to_value(&old).unwrap().get("jobs"), None, "one job is the default, not written");
+    let batch = LeaseRequest { jobs: 4, ..old };
+    assert_eq!(serde_json::to_value(&batch).unwrap()["jobs"], 4);
+    round_trip(&batch);
+    assert_eq!(MAX_JOBS_PER_LEASE as usize, simulate::MAX_LANES);
+}
+
+#[test]
+fn only_simulations_of_one_lockstep_preset_without_a_step_override_run_in_one_batch() {
+    let spec = |discretization, time_step_s| SimulateSpec {
+        study: "s".into(),
+        subject_index: 0,
+        split: Split::Train,
+        discretization,
+        beats: 11,
+        time_step_s,
+        subject: serde_json::json!({}),
+    };
+    let lockstep = spec(Discretization::LockstepTrain, None);
+    assert!(lockstep.runs_in_lockstep_with(&spec(Discretization::LockstepTrain, None)));
+    assert!(!lockstep.runs_in_lockstep_with(&spec(Discretization::LockstepTest, None)));
+    assert!(!lockstep.runs_in_lockstep_with(&spec(Discretization::LockstepTrain, Some(1e-5))));
+    let fast = spec(Discretization::FastTrain, None);
+    assert!(!fast.runs_in_lockstep_with(&fast.clone()), "fast-train chooses each subject's own plan");
 }

@@ -1,0 +1,173 @@
+//! A lockstep batch: several leases on one slot, computed as one `simulate::run_subjects_as_they_end`
+//! on one compute thread, and everything else per job.
+//!
+//! The coordinator hands a slot that asked for `--lanes` jobs a batch of simulations of one
+//! lockstep preset (docs/farm-api.md). Each job keeps what a job leased alone has: its own
+//! heartbeats (with the beat its lane is in), cancellation, lease loss, drain and release, its
+//! result spooled and uploaded as soon as its lane ends, its failure reported with its own error
+//! and log. A job that stops (cancelled, lease lost, drained) drops its lane where it is; the
+//! other lanes run on, with the numbers they have alone. The slot stays taken until the batch's
+//! computation has ended.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use protocol::farm::{JobSpec, SimulateSpec};
+use simulate::{run_subjects_as_they_end, SubjectEvents};
+use tokio::sync::{oneshot, watch, OwnedSemaphorePermit};
+use tokio::task::JoinSet;
+
+use super::compute::{BeatCounter, CancelFlag, TaskEnd};
+use super::job::{deliver, keep_alive, release, Lease};
+use super::log::JobLog;
+use super::session::JobContext;
+use super::work::{prepare_simulation, simulation_outcome, ProgressReport, WorkOutcome};
+
+/// One job of a batch, as the async side holds it.
+struct Member {
+    lease: Lease,
+    log: JobLog,
+    cancel: CancelFlag,
+    beat: BeatCounter,
+}
+
+/// One job of a batch, as the computation holds it.
+struct Lane {
+    spec: SimulateSpec,
+    log: JobLog,
+    cancel: CancelFlag,
+    beat: BeatCounter,
+    outcome: Option<oneshot::Sender<WorkOutcome>>,
+}
+
+pub async fn run_batch(farm: Arc<JobContext>, leases: Vec<Lease>, slot: OwnedSemaphorePermit) {
+    let count = leases.len();
+    let ids: Vec<String> = leases.iter().map(|lease| lease.job_id.to_string()).collect();
+    let mut members = Vec::new();
+    let mut lanes = Vec::new();
+    let mut outcomes = Vec::new();
+    for lease in leases {
+        let log = JobLog::for_job(lease.job_id, &farm.identity.worker_id);
+        let spec = match &lease.spec {
+            JobSpec::Simulate(spec)
+                if lanes.first().is_none_or(|first: &Lane| spec.runs_in_lockstep_with(&first.spec)) =>
+            {
+                spec.clone()
+            }
+            // Not the coordinator's contract (docs/farm-api.md): handed back unrun.
+            other => {
+                let kind = match other {
+                    JobSpec::Simulate(spec) => format!("a {} simulation", spec.discretization),
+                    JobSpec::Fit(_) => "a fit job".to_string(),
+                    JobSpec::Noop(_) => "a noop job".to_string(),
+                };
+                log.line(&format!("job {}: {kind} cannot run in this batch; releasing", lease.job_id));
+                release(&farm, &lease, &log).await;
+                continue;
+            }
+        };
+        log.line(&format!(
+            "leased job {} attempt {}: simulate subject {} ({}) in a lockstep batch of {count} (jobs {}); lease {:.1} s, heartbeat every {:.1} s",
+            lease.job_id,
+            lease.attempt,
+            spec.subject_index,
+            spec.split.label(),
+            ids.join(", "),
+            lease.lease_expires_in_s,
+            lease.heartbeat_interval_s
+        ));
+        let (cancel, beat) = (CancelFlag::default(), BeatCounter::default());
+        let (sender, receiver) = oneshot::channel();
+        lanes.push(Lane { spec, log: log.clone(), cancel: cancel.clone(), beat: beat.clone(), outcome: Some(sender) });
+        members.push(Member { lease, log, cancel, beat });
+        outcomes.push(receiver);
+    }
+    if lanes.is_empty() {
+        return;
+    }
+    // How the batch's computation ended, for the jobs it ended without an outcome for.
+    let (ended, batch_end) = watch::channel(None::<String>);
+    let identity = farm.identity.clone();
+    let computation = farm.pool.submit(move || compute_batch(lanes, &identity));
+    let mut jobs = JoinSet::new();
+    for (member, outcome) in members.into_iter().zip(outcomes) {
+        jobs.spawn(follow_job(Arc::clone(&farm), member, outcome, batch_end.clone()));
+    }
+    let end = match computation.await {
+        Ok(TaskEnd::Finished(())) => "ended without this job's outcome".to_string(),
+        Ok(TaskEnd::Panicked(message)) => format!("panicked: {message}"),
+        Ok(TaskEnd::Cancelled) | Err(_) => "vanished".to_string(),
+    };
+    let _ = ended.send(Some(end));
+    // The slot is free once the computation is: uploads go on without it.
+    drop(slot);
+    while jobs.join_next().await.is_some() {}
+}
+
+/// One job of the batch: heartbeats until its lane's outcome comes, then delivers it; or stops
+/// its lane (cancelled, lease lost, drained: released as a job alone is).
+async fn follow_job(
+    farm: Arc<JobContext>,
+    member: Member,
+    mut outcome: oneshot::Receiver<WorkOutcome>,
+    mut batch_end: watch::Receiver<Option<String>>,
+) {
+    let Member { lease, log, cancel, beat } = member;
+    let interval = Duration::from_secs_f64(lease.heartbeat_interval_s.clamp(0.05, 3600.0));
+    let mut heartbeat = tokio::time::interval_at(tokio::time::Instant::now() + interval, interval);
+    let outcome = match keep_alive(&farm, &lease, &log, (&cancel, &beat), &mut heartbeat, &mut outcome).await {
+        Some(Ok(outcome)) => outcome,
+        Some(Err(_)) => {
+            let end = batch_end.wait_for(Option::is_some).await.map(|end| end.clone().unwrap_or_default());
+            let how = end.unwrap_or_else(|_| "vanished".to_string());
+            WorkOutcome::Failed { permanent: false, error: format!("the lockstep batch's computation {how}") }
+        }
+        None => return,
+    };
+    deliver(&farm, &lease, outcome, None, &log).await;
+}
+
+/// The batch on this compute thread: each job's subject prepared (a job whose subject cannot
+/// run fails alone, at once), then every subject in lockstep, each outcome sent as its lane
+/// ends. A job whose flag is set is no longer wanted: its lane is dropped.
+fn compute_batch(mut lanes: Vec<Lane>, identity: &super::work::Identity) {
+    let started = Instant::now();
+    let mut prepared = Vec::new();
+    for (index, lane) in lanes.iter_mut().enumerate() {
+        match prepare_simulation(&lane.spec) {
+            Ok((subject, settings)) => prepared.push((index, subject, settings)),
+            Err(error) => send(lane, WorkOutcome::permanent(error)),
+        }
+    }
+    let Some((_, _, settings)) = prepared.first() else { return };
+    let settings = settings.clone();
+    let subjects: Vec<anatomy::Subject> = prepared.iter().map(|(_, subject, _)| subject.clone()).collect();
+    let lane_of: Vec<usize> = prepared.iter().map(|(index, _, _)| *index).collect();
+    let mut reports: Vec<ProgressReport> =
+        prepared.iter().map(|(index, subject, _)| ProgressReport::new(&lanes[*index].spec, subject, started)).collect();
+    let cancels: Vec<CancelFlag> = lane_of.iter().map(|&index| lanes[index].cancel.clone()).collect();
+    let wanted = |i: usize| !cancels[i].is_cancelled();
+    let lanes_ref = &mut lanes;
+    let (beats, logs): (Vec<BeatCounter>, Vec<JobLog>) =
+        lane_of.iter().map(|&index| (lanes_ref[index].beat.clone(), lanes_ref[index].log.clone())).unzip();
+    let mut progress = |i: usize, fraction: f64| reports[i].report(fraction, &beats[i], &logs[i]);
+    let mut ended = |i: usize, run| {
+        let (index, subject, _) = &prepared[i];
+        let lane = &mut lanes_ref[*index];
+        let outcome = simulation_outcome(run, &lane.spec, subject, &settings, identity, started);
+        send(lane, outcome);
+    };
+    run_subjects_as_they_end(
+        &subjects,
+        &settings,
+        subjects.len(),
+        SubjectEvents { wanted: &wanted, progress: &mut progress, ended: &mut ended },
+    );
+}
+
+fn send(lane: &mut Lane, outcome: WorkOutcome) {
+    if let Some(sender) = lane.outcome.take() {
+        // The job may have stopped meanwhile (its task is gone): nothing to tell.
+        let _ = sender.send(outcome);
+    }
+}
