@@ -132,28 +132,38 @@ async fn follow_job(
 /// ends. A job whose flag is set is no longer wanted: its lane is dropped.
 fn compute_batch(mut lanes: Vec<Lane>, identity: &super::work::Identity) {
     let started = Instant::now();
+    // The prepared jobs: (their lane, subject); the batch's subjects are these, in this order.
     let mut prepared = Vec::new();
+    let mut settings = None;
     for (index, lane) in lanes.iter_mut().enumerate() {
         match prepare_simulation(&lane.spec) {
-            Ok((subject, settings)) => prepared.push((index, subject, settings)),
+            Ok((subject, lane_settings)) => {
+                settings.get_or_insert(lane_settings);
+                prepared.push((index, subject));
+            }
             Err(error) => send(lane, WorkOutcome::permanent(error)),
         }
     }
-    let Some((_, _, settings)) = prepared.first() else { return };
-    let settings = settings.clone();
-    let subjects: Vec<anatomy::Subject> = prepared.iter().map(|(_, subject, _)| subject.clone()).collect();
-    let lane_of: Vec<usize> = prepared.iter().map(|(index, _, _)| *index).collect();
+    // One preset for all (the coordinator's contract, checked when the batch was formed).
+    let Some(settings) = settings else { return };
+    let subjects: Vec<anatomy::Subject> = prepared.iter().map(|(_, subject)| subject.clone()).collect();
     let mut reports: Vec<ProgressReport> =
-        prepared.iter().map(|(index, subject, _)| ProgressReport::new(&lanes[*index].spec, subject, started)).collect();
-    let cancels: Vec<CancelFlag> = lane_of.iter().map(|&index| lanes[index].cancel.clone()).collect();
+        prepared.iter().map(|(index, subject)| ProgressReport::new(&lanes[*index].spec, subject, started)).collect();
+    let (cancels, beats_and_logs): (Vec<CancelFlag>, Vec<(BeatCounter, JobLog)>) = prepared
+        .iter()
+        .map(|(index, _)| {
+            let lane = &lanes[*index];
+            (lane.cancel.clone(), (lane.beat.clone(), lane.log.clone()))
+        })
+        .unzip();
     let wanted = |i: usize| !cancels[i].is_cancelled();
-    let lanes_ref = &mut lanes;
-    let (beats, logs): (Vec<BeatCounter>, Vec<JobLog>) =
-        lane_of.iter().map(|&index| (lanes_ref[index].beat.clone(), lanes_ref[index].log.clone())).unzip();
-    let mut progress = |i: usize, fraction: f64| reports[i].report(fraction, &beats[i], &logs[i]);
+    let mut progress = |i: usize, fraction: f64| {
+        let (beat, log) = &beats_and_logs[i];
+        reports[i].report(fraction, beat, log);
+    };
     let mut ended = |i: usize, run| {
-        let (index, subject, _) = &prepared[i];
-        let lane = &mut lanes_ref[*index];
+        let (index, subject) = &prepared[i];
+        let lane = &mut lanes[*index];
         let outcome = simulation_outcome(run, &lane.spec, subject, &settings, identity, started);
         send(lane, outcome);
     };
