@@ -9,6 +9,7 @@
 //! other lanes run on, with the numbers they have alone. The slot stays taken until the batch's
 //! computation has ended.
 
+use std::cell::RefCell;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -156,7 +157,14 @@ fn compute_batch(mut lanes: Vec<Lane>, identity: &super::work::Identity) {
             (lane.cancel.clone(), (lane.beat.clone(), lane.log.clone()))
         })
         .unzip();
-    let wanted = |i: usize| !cancels[i].is_cancelled();
+    let shares = RefCell::new(Shares::new(started, subjects.len()));
+    let wanted = |i: usize| {
+        let wanted = !cancels[i].is_cancelled();
+        if !wanted {
+            shares.borrow_mut().stop(i);
+        }
+        wanted
+    };
     let mut progress = |i: usize, fraction: f64| {
         let (beat, log) = &beats_and_logs[i];
         reports[i].report(fraction, beat, log);
@@ -164,7 +172,8 @@ fn compute_batch(mut lanes: Vec<Lane>, identity: &super::work::Identity) {
     let mut ended = |i: usize, run| {
         let (index, subject) = &prepared[i];
         let lane = &mut lanes[*index];
-        let outcome = simulation_outcome(run, &lane.spec, subject, &settings, identity, started);
+        let wall_time_s = shares.borrow_mut().stop(i);
+        let outcome = simulation_outcome(run, &lane.spec, subject, &settings, identity, wall_time_s);
         send(lane, outcome);
     };
     run_subjects_as_they_end(
@@ -175,9 +184,61 @@ fn compute_batch(mut lanes: Vec<Lane>, identity: &super::work::Identity) {
     );
 }
 
+/// What each subject of a batch cost: the batch's time shared out, every interval divided equally
+/// among the subjects still running in it, so that the batch's results' `wall_time_s` add up to
+/// the batch's time (the run's cost, as a job alone records it).
+struct Shares {
+    last: Instant,
+    running: Vec<bool>,
+    seconds: Vec<f64>,
+}
+
+impl Shares {
+    fn new(started: Instant, subjects: usize) -> Shares {
+        Shares { last: started, running: vec![true; subjects], seconds: vec![0.0; subjects] }
+    }
+
+    /// Subject i stops (it ended, or is no longer wanted); its share so far.
+    fn stop(&mut self, i: usize) -> f64 {
+        self.stop_at(i, Instant::now())
+    }
+
+    fn stop_at(&mut self, i: usize, now: Instant) -> f64 {
+        let interval = now.duration_since(self.last).as_secs_f64();
+        self.last = now;
+        let running = self.running.iter().filter(|&&r| r).count();
+        if running > 0 {
+            for (seconds, _) in self.seconds.iter_mut().zip(&self.running).filter(|(_, &r)| r) {
+                *seconds += interval / running as f64;
+            }
+        }
+        self.running[i] = false;
+        self.seconds[i]
+    }
+}
+
 fn send(lane: &mut Lane, outcome: WorkOutcome) {
     if let Some(sender) = lane.outcome.take() {
         // The job may have stopped meanwhile (its task is gone): nothing to tell.
         let _ = sender.send(outcome);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_batch_s_time_is_shared_among_the_subjects_running_and_adds_up_to_it() {
+        let start = Instant::now();
+        let at = |s: u64| start + Duration::from_secs(s);
+        let mut shares = Shares::new(start, 3);
+        // 0–3 s three running (1 s each), 3–5 s two (1 s each), 5–9 s one.
+        assert_eq!(shares.stop_at(0, at(3)), 1.0);
+        assert_eq!(shares.stop_at(1, at(5)), 2.0);
+        // A subject stopped again (dropped after its end) takes nothing more.
+        assert_eq!(shares.stop_at(0, at(6)), 1.0);
+        assert_eq!(shares.stop_at(2, at(9)), 6.0);
+        assert_eq!(shares.seconds.iter().sum::<f64>(), 9.0, "the batch's 9 s, shared out");
     }
 }

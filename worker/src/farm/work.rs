@@ -62,7 +62,7 @@ pub fn simulate_job(
         cancel.stop_if_cancelled();
         progress.report(fraction, beat, log);
     });
-    simulation_outcome(run, spec, &subject, &settings, identity, started)
+    simulation_outcome(run, spec, &subject, &settings, identity, started.elapsed().as_secs_f64())
 }
 
 /// A simulation job's subject, cut to its beats, and its settings; the job's own fault if not.
@@ -107,14 +107,14 @@ impl ProgressReport {
 }
 
 /// A simulation's end as the job's outcome: its stored result, or a failure that says whether
-/// another worker could do better. `started`: when the job's computation began (its wall time).
+/// another worker could do better. `wall_time_s`: what the run cost (its provenance's).
 pub fn simulation_outcome(
     run: Result<SubjectRun, RunError>,
     spec: &SimulateSpec,
     subject: &anatomy::Subject,
     settings: &RunSettings,
     identity: &Identity,
-    started: Instant,
+    wall_time_s: f64,
 ) -> WorkOutcome {
     let run = match run {
         Ok(run) => run,
@@ -129,7 +129,7 @@ pub fn simulation_outcome(
         code_version: identity.code_version.clone(),
         host: identity.host.clone(),
         worker_id: identity.worker_id.clone(),
-        wall_time_s: started.elapsed().as_secs_f64(),
+        wall_time_s,
         discretization: spec.discretization.name().to_string(),
         time_step_s: run.time_step_s,
         beats: spec.beats,
