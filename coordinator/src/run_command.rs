@@ -33,7 +33,7 @@ pub struct RunArgs {
     /// Local worker processes, one simulation slot each (default: the machine's cores)
     #[arg(long)]
     local_workers: Option<usize>,
-    /// Simulation slots of each local worker (one subject each at a time)
+    /// Simulation slots of each local worker (one subject each at a time, or one lockstep batch)
     #[arg(long, default_value_t = 1)]
     slots_per_worker: usize,
     /// Output folder (default: out/<study name>); a rerun with the same folder resumes the study

@@ -68,8 +68,9 @@ pub async fn lease(store: &Store, request: &LeaseRequest, clock: &dyn Clock) -> 
 /// more than the batch.
 const BATCH_WINDOW_PER_JOB: i64 = 4;
 
-/// Up to `request.jobs − 1` more runnable jobs, in the queue's order, that can run in one
-/// lockstep batch with `first`, each claimed and recorded as a lease of its own.
+/// Up to `request.jobs − 1` more runnable jobs, in the queue's order among the next
+/// `BATCH_WINDOW_PER_JOB · (jobs − 1)` runnable simulations of `first`'s split, that can run in
+/// one lockstep batch with `first`, each claimed and recorded as a lease of its own.
 async fn claim_batch_mates(
     store: &Store,
     tx: &mut Transaction<'static, Sqlite>,
@@ -78,12 +79,15 @@ async fn claim_batch_mates(
     now: Millis,
 ) -> Result<Vec<Lease>, QueueError> {
     let wanted = i64::from(request.jobs) - 1;
+    // Within a study the split fixes the preset: only those specs are read (each holds its
+    // subject file) and checked.
     let candidates: Vec<(i64, String)> = sqlx::query_as(
         "SELECT id, spec_json FROM jobs INDEXED BY jobs_queued_ready WHERE state = 'queued' AND not_before_ms <= ?1 \
-         AND attempts < max_attempts ORDER BY id LIMIT ?2",
+         AND attempts < max_attempts AND kind = 'simulate' AND split = ?3 ORDER BY id LIMIT ?2",
     )
     .bind(now.0)
     .bind(wanted * BATCH_WINDOW_PER_JOB)
+    .bind(first.split.label())
     .fetch_all(&mut **tx)
     .await?;
     let expires = now.plus_seconds(store.settings.lease_ttl_s);

@@ -45,9 +45,13 @@ pub fn run_subjects(
 
 /// What [`run_subjects_as_they_end`] asks and tells of each subject (by its index in the slice).
 pub struct SubjectEvents<'a> {
-    /// Whether subject i is still wanted, asked before each of its network steps: once not,
-    /// the subject is dropped where it is (its lane freed, its retries not run) and ends without
-    /// a result. The other lanes go on as before: a lane's numbers never depend on another's.
+    /// Whether subject i is still wanted, asked before each network step of a batch (and each
+    /// step of a subject going on alone after its batch): once not, the subject is dropped
+    /// where it is (its lane freed, its retries not run) and ends without a result. The other
+    /// lanes go on as before: a lane's numbers never depend on another's. A subject that runs
+    /// whole by `run_subject` (a preset that does not step in lockstep, or a subject that does
+    /// not fit the batch's structure, which never happens with the lockstep presets) is asked
+    /// only before it starts.
     pub wanted: &'a dyn Fn(usize) -> bool,
     /// Subject i's progress, a fraction of its beats.
     pub progress: &'a mut dyn FnMut(usize, f64),

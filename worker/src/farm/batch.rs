@@ -19,7 +19,7 @@ use tokio::sync::{oneshot, watch, OwnedSemaphorePermit};
 use tokio::task::JoinSet;
 
 use super::compute::{BeatCounter, CancelFlag, TaskEnd};
-use super::job::{deliver, keep_alive, release, Lease};
+use super::job::{compute_with_heartbeats, deliver, keep_alive, release, Lease};
 use super::log::JobLog;
 use super::session::JobContext;
 use super::work::{prepare_simulation, simulation_outcome, ProgressReport, WorkOutcome};
@@ -47,11 +47,12 @@ pub async fn run_batch(farm: Arc<JobContext>, leases: Vec<Lease>, slot: OwnedSem
     let mut members = Vec::new();
     let mut lanes = Vec::new();
     let mut outcomes = Vec::new();
+    let mut jobs = JoinSet::new();
     for lease in leases {
         let log = JobLog::for_job(lease.job_id, &farm.identity.worker_id);
         let spec = match &lease.spec {
             JobSpec::Simulate(spec)
-                if lanes.first().is_none_or(|first: &Lane| spec.runs_in_lockstep_with(&first.spec)) =>
+                if spec.runs_in_lockstep_with(lanes.first().map_or(spec, |first: &Lane| &first.spec)) =>
             {
                 spec.clone()
             }
@@ -63,7 +64,9 @@ pub async fn run_batch(farm: Arc<JobContext>, leases: Vec<Lease>, slot: OwnedSem
                     JobSpec::Noop(_) => "a noop job".to_string(),
                 };
                 log.line(&format!("job {}: {kind} cannot run in this batch; releasing", lease.job_id));
-                release(&farm, &lease, &log).await;
+                // Beside the batch's start, so that the others' heartbeats do not wait for it.
+                let farm = Arc::clone(&farm);
+                jobs.spawn(async move { release(&farm, &lease, &log).await });
                 continue;
             }
         };
@@ -84,25 +87,40 @@ pub async fn run_batch(farm: Arc<JobContext>, leases: Vec<Lease>, slot: OwnedSem
         outcomes.push(receiver);
     }
     if lanes.is_empty() {
+        while jobs.join_next().await.is_some() {}
         return;
     }
     // How the batch's computation ended, for the jobs it ended without an outcome for.
-    let (ended, batch_end) = watch::channel(None::<String>);
+    let (ended, batch_end) = watch::channel(None::<BatchEnd>);
     let identity = farm.identity.clone();
     let computation = farm.pool.submit(move || compute_batch(lanes, &identity));
-    let mut jobs = JoinSet::new();
     for (member, outcome) in members.into_iter().zip(outcomes) {
         jobs.spawn(follow_job(Arc::clone(&farm), member, outcome, batch_end.clone()));
     }
     let end = match computation.await {
-        Ok(TaskEnd::Finished(())) => "ended without this job's outcome".to_string(),
-        Ok(TaskEnd::Panicked(message)) => format!("panicked: {message}"),
-        Ok(TaskEnd::Cancelled) | Err(_) => "vanished".to_string(),
+        Ok(TaskEnd::Finished(())) => BatchEnd::Ended,
+        Ok(TaskEnd::Panicked(message)) => BatchEnd::Panicked(message),
+        Ok(TaskEnd::Cancelled) | Err(_) => BatchEnd::Vanished,
     };
+    let panicked = matches!(end, BatchEnd::Panicked(_));
     let _ = ended.send(Some(end));
+    if panicked {
+        // Its unfinished jobs now run alone, each on this slot in turn.
+        while jobs.join_next().await.is_some() {}
+        return;
+    }
     // The slot is free once the computation is: uploads go on without it.
     drop(slot);
     while jobs.join_next().await.is_some() {}
+}
+
+/// How a batch's computation ended.
+#[derive(Clone, Debug)]
+enum BatchEnd {
+    Ended,
+    /// A bug in one of its subjects' runs or in the batch: which one is not known.
+    Panicked(String),
+    Vanished,
 }
 
 /// One job of the batch: heartbeats until its lane's outcome comes, then delivers it; or stops
@@ -111,7 +129,7 @@ async fn follow_job(
     farm: Arc<JobContext>,
     member: Member,
     mut outcome: oneshot::Receiver<WorkOutcome>,
-    mut batch_end: watch::Receiver<Option<String>>,
+    mut batch_end: watch::Receiver<Option<BatchEnd>>,
 ) {
     let Member { lease, log, cancel, beat } = member;
     let interval = Duration::from_secs_f64(lease.heartbeat_interval_s.clamp(0.05, 3600.0));
@@ -119,9 +137,25 @@ async fn follow_job(
     let outcome = match keep_alive(&farm, &lease, &log, (&cancel, &beat), &mut heartbeat, &mut outcome).await {
         Some(Ok(outcome)) => outcome,
         Some(Err(_)) => {
-            let end = batch_end.wait_for(Option::is_some).await.map(|end| end.clone().unwrap_or_default());
-            let how = end.unwrap_or_else(|_| "vanished".to_string());
-            WorkOutcome::Failed { permanent: false, error: format!("the lockstep batch's computation {how}") }
+            let end = batch_end.wait_for(Option::is_some).await.map(|end| end.clone());
+            match end.ok().flatten() {
+                // Which lane panicked is not known: each unfinished job runs again alone (the
+                // same numbers), so that a panic is charged to its own job only.
+                Some(BatchEnd::Panicked(message)) => {
+                    log.line(&format!(
+                        "job {}: the lockstep batch's computation panicked ({message}); running it alone",
+                        lease.job_id
+                    ));
+                    match compute_with_heartbeats(&farm, &lease, &log).await {
+                        Some(outcome) => outcome,
+                        None => return,
+                    }
+                }
+                _ => WorkOutcome::Failed {
+                    permanent: false,
+                    error: "the lockstep batch's computation ended without this job's outcome".into(),
+                },
+            }
         }
         None => return,
     };
@@ -184,9 +218,10 @@ fn compute_batch(mut lanes: Vec<Lane>, identity: &super::work::Identity) {
     );
 }
 
-/// What each subject of a batch cost: the batch's time shared out, every interval divided equally
-/// among the subjects still running in it, so that the batch's results' `wall_time_s` add up to
-/// the batch's time (the run's cost, as a job alone records it).
+/// What each subject of a batch cost, as nearly as one thread's time can say: every interval
+/// divided equally among the subjects not yet ended (stepping, or waiting for a stage or for a
+/// lane running on alone), so that a batch's shares add up to its time (the cost a job alone
+/// records), the shares of cancelled lanes included.
 struct Shares {
     last: Instant,
     running: Vec<bool>,

@@ -97,7 +97,7 @@ pub async fn deliver(
 /// Runs the job's computation on the pool (a fit job first gets its dataset) and heartbeats
 /// until it ends. `None`: the job was stopped (lease lost, cancelled, drain) and there is nothing
 /// to report.
-async fn compute_with_heartbeats(farm: &Arc<JobContext>, lease: &Lease, log: &JobLog) -> Option<WorkOutcome> {
+pub async fn compute_with_heartbeats(farm: &Arc<JobContext>, lease: &Lease, log: &JobLog) -> Option<WorkOutcome> {
     let cancel = CancelFlag::default();
     let beat = BeatCounter::default();
     let interval = Duration::from_secs_f64(lease.heartbeat_interval_s.clamp(0.05, 3600.0));

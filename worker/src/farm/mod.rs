@@ -156,8 +156,8 @@ impl FarmArgs {
     }
 }
 
-/// Lanes of a lockstep batch on this processor: two AVX-512 vectors' worth where it has them
-/// (`circulation`'s batch kernels fill 4 lanes per AVX2 vector), else one AVX2 vector.
+/// Lanes of a lockstep batch on this processor: one AVX-512 vector of f64 (8) where it has
+/// them, else one AVX2 vector (4: `circulation`'s batch kernels fill 4 lanes per 256-bit vector).
 fn default_lanes() -> u32 {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") {
