@@ -262,6 +262,90 @@ fn send(lane: &mut Lane, outcome: WorkOutcome) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::farm::client::Coordinator;
+    use crate::farm::fake_coordinator::{Answer, FakeCoordinator};
+    use crate::farm::spool::Spool;
+    use crate::farm::work::Identity;
+    use protocol::farm::{Discretization, Split};
+    use serde_json::json;
+
+    fn fake() -> FakeCoordinator {
+        FakeCoordinator::start(|request| match request.path.rsplit('/').next().unwrap_or_default() {
+            "heartbeat" => Answer::json(200, json!({ "lease_expires_in_s": 60.0, "cancel": false })),
+            "fail" => Answer::json(200, json!({ "outcome": "failed" })),
+            "release" => Answer::json(200, json!({ "outcome": "released" })),
+            _ => Answer::json(404, json!({ "code": "not_found", "message": "no such thing" })),
+        })
+    }
+
+    fn farm(fake: &FakeCoordinator, test: &str) -> Arc<JobContext> {
+        let dir = std::env::temp_dir().join(format!("pulsefarm-batch-{test}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let identity = Identity { worker_id: "w-1".into(), host: "h".into(), code_version: "0.1.0".into() };
+        JobContext::for_tests(Coordinator::new(&fake.url, "secret").unwrap(), Spool::open(&dir).unwrap(), 1, identity)
+    }
+
+    /// A simulation job whose subject file is not one: it fails as soon as it is prepared.
+    fn lease(job_id: i64, discretization: Discretization) -> Lease {
+        let spec = SimulateSpec {
+            study: "unit".into(),
+            subject_index: job_id as u64,
+            split: Split::Train,
+            discretization,
+            beats: 11,
+            time_step_s: None,
+            subject: json!({ "format": "not a subject" }),
+        };
+        Lease {
+            job_id,
+            lease_token: format!("{job_id:032x}"),
+            lease_expires_in_s: 60.0,
+            heartbeat_interval_s: 5.0,
+            attempt: 1,
+            spec: JobSpec::Simulate(spec),
+        }
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_job_that_cannot_join_the_batch_is_released_and_one_that_cannot_run_fails_alone() {
+        let fake = fake();
+        let farm = farm(&fake, "mixed");
+        let slot = Arc::new(tokio::sync::Semaphore::new(1)).acquire_owned().await.unwrap();
+        run_batch(
+            Arc::clone(&farm),
+            vec![lease(1, Discretization::LockstepTrain), lease(2, Discretization::FastTrain)],
+            slot,
+        )
+        .await;
+        assert_eq!(fake.requests_to("POST", "/api/v1/jobs/2/release").len(), 1, "the fast-train job is handed back");
+        assert!(fake.requests_to("POST", "/api/v1/jobs/2/fail").is_empty());
+        let failed = fake.requests_to("POST", "/api/v1/jobs/1/fail");
+        assert_eq!(failed.len(), 1);
+        let report = failed[0].json();
+        assert_eq!(report["permanent"], true, "{report}");
+        assert!(report["error"].as_str().unwrap().contains("subject file is invalid"), "{report}");
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn after_a_batch_panicked_its_unfinished_job_runs_alone_and_reports_its_own_end() {
+        let fake = fake();
+        let farm = farm(&fake, "panicked");
+        let lease = lease(7, Discretization::LockstepTrain);
+        let log = JobLog::for_job(lease.job_id, "w-1");
+        let member = Member { lease, log, cancel: CancelFlag::default(), beat: BeatCounter::default() };
+        // The lane's outcome never comes (its sender went with the panicking computation).
+        let (sender, outcome) = oneshot::channel();
+        drop(sender);
+        let (_ended, batch_end) = watch::channel(Some(BatchEnd::Panicked("index out of bounds".into())));
+        follow_job(Arc::clone(&farm), member, outcome, batch_end).await;
+        let failed = fake.requests_to("POST", "/api/v1/jobs/7/fail");
+        assert_eq!(failed.len(), 1);
+        let report = failed[0].json();
+        // Its own failure (run alone), not the batch's panic.
+        assert_eq!(report["permanent"], true, "{report}");
+        assert!(report["error"].as_str().unwrap().contains("subject file is invalid"), "{report}");
+        assert!(report["log_tail"].as_str().unwrap().contains("panicked (index out of bounds); running it alone"));
+    }
 
     #[test]
     fn a_batch_s_time_is_shared_among_the_subjects_running_and_adds_up_to_it() {
