@@ -91,8 +91,9 @@ fn presets_that_do_not_run_in_lockstep_run_one_after_the_other() {
 #[test]
 fn a_subject_no_longer_wanted_leaves_its_lane_without_a_result_and_the_others_run_on() {
     // A farm worker's batch whose middle job is cancelled a third of the way through its beats:
-    // the other two end with their runs alone, each handed over once, the cancelled one never.
-    let subjects = vec![sampled(2026, 0, 3), sampled(2026, 1, 3), sampled(2026, 2, 3)];
+    // the other two end with their runs alone, each handed over once, the cancelled one never
+    // (its lane freed for the third). Two beats each: a short run, the same physics.
+    let subjects = vec![sampled(2026, 0, 2), sampled(2026, 1, 2), sampled(2026, 2, 2)];
     let settings = Preset::LockstepTrain.settings();
     let cancelled = Cell::new(false);
     let mut last_progress = [0.0f64; 3];
