@@ -98,29 +98,24 @@ pub async fn run_batch(farm: Arc<JobContext>, leases: Vec<Lease>, slot: OwnedSem
         jobs.spawn(follow_job(Arc::clone(&farm), member, outcome, batch_end.clone()));
     }
     let end = match computation.await {
-        Ok(TaskEnd::Finished(())) => BatchEnd::Ended,
         Ok(TaskEnd::Panicked(message)) => BatchEnd::Panicked(message),
-        Ok(TaskEnd::Cancelled) | Err(_) => BatchEnd::Vanished,
+        Ok(TaskEnd::Finished(()) | TaskEnd::Cancelled) | Err(_) => BatchEnd::Ended,
     };
-    let panicked = matches!(end, BatchEnd::Panicked(_));
+    // The slot is free once the computation is (uploads go on without it), unless its
+    // unfinished jobs now run alone, each on this slot in turn.
+    let held = matches!(end, BatchEnd::Panicked(_)).then_some(slot);
     let _ = ended.send(Some(end));
-    if panicked {
-        // Its unfinished jobs now run alone, each on this slot in turn.
-        while jobs.join_next().await.is_some() {}
-        return;
-    }
-    // The slot is free once the computation is: uploads go on without it.
-    drop(slot);
     while jobs.join_next().await.is_some() {}
+    drop(held);
 }
 
 /// How a batch's computation ended.
 #[derive(Clone, Debug)]
 enum BatchEnd {
+    /// Finished (or gone without a panic).
     Ended,
     /// A bug in one of its subjects' runs or in the batch: which one is not known.
     Panicked(String),
-    Vanished,
 }
 
 /// One job of the batch: heartbeats until its lane's outcome comes, then delivers it; or stops
