@@ -21,20 +21,35 @@ pub struct Criterion {
     /// The key in [`AcceptanceCounts::counts`].
     pub key: &'static str,
     pub label: &'static str,
-    /// The paper's count among its 9986 training subjects.
-    pub paper: u64,
+    /// The paper's count among its 9986 training subjects, where its text states or implies one.
+    pub paper: Option<u64>,
     /// The band (percent) a calibrated population must fall in.
     pub band_percent: (f64, f64),
 }
 
 /// The report's lines, in order: accepted, then each filter (a subject rejected by several
-/// filters counts under each, as in the paper).
-pub const CRITERIA: [Criterion; 5] = [
-    Criterion { key: "accepted", label: "accepted", paper: 5222, band_percent: (47.0, 57.0) },
-    Criterion { key: "reflection", label: "rejected: R_f beyond ±0.3", paper: 4543, band_percent: (40.0, 50.0) },
-    Criterion { key: "pp", label: "rejected: brachial PP outside 25–100", paper: 1115, band_percent: (8.0, 14.0) },
-    Criterion { key: "sbp", label: "rejected: brachial SBP ≥ 200", paper: 9, band_percent: (0.0, 1.0) },
-    Criterion { key: "dbp", label: "rejected: brachial DBP ≤ 40", paper: 70, band_percent: (0.0, 2.0) },
+/// filters counts under each, as in the paper), then the two counts the population's history
+/// matching (issue 29) adds: PP below 25 alone (the paper reports PP only as "too large") and the
+/// subjects rejected although their R_f passes — 9986 − 5222 − 4543 = 221 in the paper, so that
+/// in the paper PP, SBP and DBP failures almost always come with an abnormal R_f.
+pub const CRITERIA: [Criterion; 7] = [
+    Criterion { key: "accepted", label: "accepted", paper: Some(5222), band_percent: (47.0, 57.0) },
+    Criterion { key: "reflection", label: "rejected: R_f beyond ±0.3", paper: Some(4543), band_percent: (40.0, 50.0) },
+    Criterion {
+        key: "pp",
+        label: "rejected: brachial PP outside 25–100",
+        paper: Some(1115),
+        band_percent: (8.0, 14.0),
+    },
+    Criterion { key: "sbp", label: "rejected: brachial SBP ≥ 200", paper: Some(9), band_percent: (0.0, 1.0) },
+    Criterion { key: "dbp", label: "rejected: brachial DBP ≤ 40", paper: Some(70), band_percent: (0.0, 2.0) },
+    Criterion { key: "pp_below_25", label: "rejected: brachial PP below 25", paper: None, band_percent: (0.0, 1.0) },
+    Criterion {
+        key: "rejected_passing_reflection",
+        label: "rejected although |R_f| ≤ 0.3",
+        paper: Some(221),
+        band_percent: (0.0, 4.0),
+    },
 ];
 
 /// The brachial criteria had the probe been at one position.
@@ -58,7 +73,7 @@ pub struct AcceptanceCounts {
     pub subjects: u64,
     /// Jobs that failed permanently (no result: not in `subjects`).
     pub failed: u64,
-    /// By [`Criterion::key`], and `pp_above_100`, `pp_below_25`.
+    /// By [`Criterion::key`], and `pp_above_100`.
     pub counts: BTreeMap<String, u64>,
     /// One per recorded probe position (results of workers before 2026-12-17 have none).
     pub probes: Vec<ProbeCounts>,
@@ -101,6 +116,7 @@ fn add_verdict(counts: &mut AcceptanceCounts, acceptance: &Acceptance) {
     add("sbp", has(&|c| c == "brachial_sbp_above_200"));
     add("dbp", has(&|c| c == "brachial_dbp_below_40"));
     let reflection_fails = has(&|c| c == "reflection_coefficient_above_0_3");
+    add("rejected_passing_reflection", !acceptance.accepted && !reflection_fails);
     for probe in &acceptance.brachial_probes {
         let reasons = pulse::acceptance::brachial_rejections(probe);
         let criteria: Vec<&str> = reasons.iter().map(|r| r.criterion()).collect();
@@ -125,7 +141,7 @@ fn add_verdict(counts: &mut AcceptanceCounts, acceptance: &Acceptance) {
 /// The acceptance statistics of every result in the database.
 pub async fn acceptance_counts(store: &Store) -> Result<AcceptanceCounts, QueueError> {
     let mut counts = AcceptanceCounts::default();
-    for key in CRITERIA.iter().map(|c| c.key).chain(["pp_above_100", "pp_below_25"]) {
+    for key in CRITERIA.iter().map(|c| c.key).chain(["pp_above_100"]) {
         counts.counts.insert(key.to_string(), 0);
     }
     let rows = sqlx::query("SELECT job_id, result_json FROM results ORDER BY job_id").fetch_all(&store.reader).await?;
@@ -172,10 +188,13 @@ impl AcceptanceCounts {
             let k = self.count(c.key);
             let (lo, hi) = wilson_percent(k, n);
             let ours = 100.0 * k as f64 / n.max(1) as f64;
-            let paper = 100.0 * c.paper as f64 / PAPER_SUBJECTS as f64;
+            let paper = match c.paper {
+                Some(count) => format!("{count} ({:.2} %)", 100.0 * count as f64 / PAPER_SUBJECTS as f64),
+                None => "not stated".to_string(),
+            };
             text.push_str(&format!(
-                "| {} | {k} ({ours:.1} %) | {lo:.1}–{hi:.1} % | {} ({paper:.2} %) | {}–{} % |\n",
-                c.label, c.paper, c.band_percent.0, c.band_percent.1
+                "| {} | {k} ({ours:.1} %) | {lo:.1}–{hi:.1} % | {paper} | {}–{} % |\n",
+                c.label, c.band_percent.0, c.band_percent.1
             ));
         }
         if self.count("pp_above_100") + self.count("pp_below_25") > 0 {
@@ -258,6 +277,8 @@ mod tests {
         );
         assert_eq!((counts.count("pp"), counts.count("pp_above_100"), counts.count("reflection")), (2, 1, 1));
         assert_eq!(counts.count("accepted"), 0);
+        // The first is rejected although its R_f passes; the second fails R_f.
+        assert_eq!(counts.count("rejected_passing_reflection"), 1);
         let positions: Vec<f64> = counts.probes.iter().map(|p| p.position).collect();
         assert_eq!(positions, [0.25, 0.5, 0.75]);
         let at = |x: f64| counts.probes.iter().find(|p| p.position == x).unwrap();

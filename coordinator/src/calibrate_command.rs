@@ -150,7 +150,7 @@ fn log_row(study: &StudyFile, counts: &AcceptanceCounts, baseline_misses: usize,
         let mut columns: Vec<String> =
             ["evaluation", "code", "seed", "subjects", "failed", "knobs", "baseline_misses"].map(String::from).to_vec();
         columns.extend(CRITERIA.iter().map(|c| c.key.to_string()));
-        columns.extend(["pp_above_100", "pp_below_25"].map(String::from));
+        columns.push("pp_above_100".to_string());
         for position in positions {
             columns.push(format!("pp_at_{position:.2}"));
             columns.push(format!("accepted_at_{position:.2}"));
@@ -168,7 +168,7 @@ fn log_row(study: &StudyFile, counts: &AcceptanceCounts, baseline_misses: usize,
         baseline_misses.to_string(),
     ];
     row.extend(CRITERIA.iter().map(|c| counts.count(c.key).to_string()));
-    row.extend(["pp_above_100", "pp_below_25"].map(|k| counts.count(k).to_string()));
+    row.push(counts.count("pp_above_100").to_string());
     for position in positions {
         match counts.probes.iter().find(|p| p.position == position) {
             Some(p) => row.extend([p.pp.to_string(), p.accepted.to_string()]),

@@ -13,7 +13,8 @@
 //!   half, Rm one quarter at reference volumes, R2 one quarter); a fifth of the arterial
 //!   compliance behind Z_art, the rest in the layers (C1 a quarter, C2 three quarters);
 //!   reference volumes 1.5 and 3.5 mL per layer; intramyocardial pressure 5/6, 1/2 and 1/6 of
-//!   the ventricle's (subendocardial, midwall, subepicardial), no contraction term yet;
+//!   the ventricle's (subendocardial, midwall, subepicardial); the layers identical and no
+//!   contraction term at baseline (the subject's [`crate::NetworkConstants`] can set both);
 //! - the hepatic bed's portal compartment: the liver's own portal compliance plus the venous
 //!   compliance of the splanchnic beds that drain into it.
 
@@ -130,19 +131,23 @@ fn reference_pressure(kind: VesselKind, subject: &Subject) -> f64 {
 
 fn segment_spec(row: &SegmentRow, subject: &Subject, mesh: &Mesh) -> SegmentSpec {
     let scaling = subject.segment_scaling(&row.name);
+    let constants = &subject.network;
+    // The group's constants (1 at baseline) under the subject's own scalings.
+    let (k1, k2, k3) = match row.kind {
+        VesselKind::SystemicVein => (constants.venous_k1_scale, constants.venous_k2_scale, constants.venous_k3_scale),
+        _ => (1.0, 1.0, 1.0),
+    };
+    let radius = match row.kind {
+        VesselKind::Aorta | VesselKind::SystemicArtery => constants.systemic_arterial_radius_scale,
+        _ => 1.0,
+    } * scaling.radius;
     let wall = WallLaw::Olufsen {
-        k1_pa: row.k1_pa * scaling.stiffness,
-        k2_per_m: row.k2_per_m * scaling.k2,
-        k3_pa: row.k3_pa * scaling.stiffness,
+        k1_pa: row.k1_pa * k1 * scaling.stiffness,
+        k2_per_m: row.k2_per_m * k2 * scaling.k2,
+        k3_pa: row.k3_pa * k3 * scaling.stiffness,
     };
     let length = row.length_m * scaling.length;
-    let mut spec = SegmentSpec::new(
-        &row.name,
-        length,
-        row.inlet_radius_m * scaling.radius,
-        row.outlet_radius_m * scaling.radius,
-        wall,
-    );
+    let mut spec = SegmentSpec::new(&row.name, length, row.inlet_radius_m * radius, row.outlet_radius_m * radius, wall);
     spec.order = if row.kind.is_vein() { mesh.vein_order } else { mesh.artery_order };
     let counted = match mesh.element_lengths {
         ElementLengths::Subject => length,
@@ -368,6 +373,16 @@ fn add_hepatic_bed(
     builder.hepatic_bed("bed_liver", spec, &arteries, &liver.drains_to)
 }
 
+/// The subendocardial, midwall and subepicardial layers' multipliers of resistance and of
+/// compliance: in the ratios 1 : midwall : epicardial, normalised so that the three layers in
+/// parallel keep the bed's conductance and its compliance (all 1 for identical layers).
+fn coronary_layer_shares(constants: &crate::NetworkConstants) -> ([f64; 3], [f64; 3]) {
+    let ratios = [1.0, constants.coronary_midwall_ratio, constants.coronary_epicardial_ratio];
+    let conductance: f64 = ratios.iter().map(|r| 1.0 / r).sum::<f64>() / 3.0;
+    let compliance: f64 = ratios.iter().sum::<f64>() / 3.0;
+    (ratios.map(|r| r * conductance), ratios.map(|r| r / compliance))
+}
+
 /// A coronary bed between its artery and its vein, in three intramyocardial layers.
 fn add_coronary_bed(
     builder: NetworkBuilder,
@@ -382,23 +397,24 @@ fn add_coronary_bed(
     // take their layer's own factors (the paper: R_0,m 𝒩(1.2 R̄_0,m, 20 %), R1 and R2 10 %).
     let r_layer = 3.0 * bed.r0_pa_s_m3 * subject.resistance_scale;
     let c = bed.c_art_m3_pa * scaling.arterial_compliance;
-    let layer = |cavity_fraction: f64, s: &CoronaryLayerScaling| CoronaryLayerSpec {
-        r1_pa_s_m3: 0.5 * r_layer * s.r1,
-        rm_pa_s_m3: 0.125 * r_layer * scaling.resistance,
-        r2_pa_s_m3: 0.25 * r_layer * s.r2,
-        c1_m3_pa: 0.8 * c / 3.0 * 0.25,
-        c2_m3_pa: 0.8 * c / 3.0 * 0.75,
+    let (resistance_share, compliance_share) = coronary_layer_shares(&subject.network);
+    let layer = |i: usize, cavity_fraction: f64, s: &CoronaryLayerScaling| CoronaryLayerSpec {
+        r1_pa_s_m3: 0.5 * r_layer * resistance_share[i] * s.r1,
+        rm_pa_s_m3: 0.125 * r_layer * resistance_share[i] * scaling.resistance,
+        r2_pa_s_m3: 0.25 * r_layer * resistance_share[i] * s.r2,
+        c1_m3_pa: 0.8 * c / 3.0 * compliance_share[i] * 0.25,
+        c2_m3_pa: 0.8 * c / 3.0 * compliance_share[i] * 0.75,
         v01_m3: 1.5 * ML * s.v01,
         v02_m3: 3.5 * ML * s.v02,
         cavity_fraction,
-        contraction_volume_m3: 0.0,
+        contraction_volume_m3: subject.network.coronary_contraction_volume_m3,
     };
     let [endo, mid, epi] = &scaling.coronary_layers;
     let spec = CoronaryBedSpec {
         arterial_impedance_pa_s_m3: context.impedance(artery, End::Outlet),
         arterial_compliance_m3_pa: 0.2 * c,
         arterial_initial_pressure_pa: p.initial_systemic_arterial_bed_pa,
-        layers: [layer(5.0 / 6.0, endo), layer(0.5, mid), layer(1.0 / 6.0, epi)],
+        layers: [layer(0, 5.0 / 6.0, endo), layer(1, 0.5, mid), layer(2, 1.0 / 6.0, epi)],
         venous_compliance_m3_pa: bed.c_ven_m3_pa * scaling.venous_compliance,
         venous_impedance_pa_s_m3: context.impedance(vein, End::Inlet),
         venous_initial_pressure_pa: p.initial_systemic_venous_bed_pa,

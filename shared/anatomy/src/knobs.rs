@@ -11,12 +11,14 @@ use crate::{Subject, Tables};
 const MMHG: f64 = 133.322_387_415;
 const ML: f64 = 1.0e-6;
 
-/// The two ventricles and the two atria in [`crate::HeartParameters::chambers`].
+/// The chambers in [`crate::HeartParameters::chambers`].
+const LA: usize = 0;
 const LV: usize = 1;
+const RA: usize = 2;
 const RV: usize = 3;
-const ATRIA: [usize; 2] = [0, 2];
 
 /// One knob: a constant of the baseline subject.
+#[derive(Clone, Copy)]
 pub struct Knob {
     /// Its key in a study's `[model]` table, with its unit.
     pub name: &'static str,
@@ -25,14 +27,14 @@ pub struct Knob {
     /// The physical range a value must lie in (inclusive).
     pub low: f64,
     pub high: f64,
-    get: fn(&Subject) -> f64,
+    get: fn(&Subject, &Tables) -> f64,
     set: fn(&mut Subject, &Tables, f64),
 }
 
 impl Knob {
     /// The knob's value in `subject`, in its unit.
-    pub fn value(&self, subject: &Subject) -> f64 {
-        (self.get)(subject)
+    pub fn value(&self, subject: &Subject, tables: &Tables) -> f64 {
+        (self.get)(subject, tables)
     }
 }
 
@@ -50,58 +52,116 @@ fn pa_per_m3(mmhg_per_ml: f64) -> f64 {
     mmhg_per_ml * MMHG / ML
 }
 
-/// Every knob, in the order docs/model.md's calibration table lists them.
+/// The forearm beds of each arm: the radial, ulnar and interosseous terminals (the hand's arteries
+/// are not in the network, so the three share the forearm's and the hand's flow).
+const FOREARM_BEDS: [[&str; 3]; 2] =
+    [["left_radial", "left_ulnar_2", "left_interosseous"], ["right_radial", "right_ulnar_2", "right_interosseous"]];
+
+/// The conductances 1/R0 of one arm's forearm beds with the subject's bed factors (the common
+/// resistance scale left out: it scales all three alike).
+fn forearm_conductances(subject: &Subject, tables: &Tables, arm: usize) -> [f64; 3] {
+    FOREARM_BEDS[arm].map(|terminal| {
+        let r0 = tables.beds.iter().find(|b| b.terminal == terminal).map_or(f64::INFINITY, |b| b.r0_pa_s_m3);
+        1.0 / (r0 * subject.bed_scaling(terminal).resistance)
+    })
+}
+
+/// Multiplies the three forearm beds' resistance factors of every arm by `factors(arm)`.
+fn scale_forearm_resistances(subject: &mut Subject, factors: impl Fn(usize) -> [f64; 3]) {
+    for (arm, beds) in FOREARM_BEDS.iter().enumerate() {
+        for (terminal, factor) in beds.iter().zip(factors(arm)) {
+            subject.beds.entry(terminal.to_string()).or_default().resistance *= factor;
+        }
+    }
+}
+
+/// The radial bed's share of the left forearm's conductance (the arms are kept alike).
+fn radial_share(subject: &Subject, tables: &Tables) -> f64 {
+    let g = forearm_conductances(subject, tables, 0);
+    g[0] / g.iter().sum::<f64>()
+}
+
+/// The left forearm's conductance relative to the tables'.
+fn forearm_conductance_scale(subject: &Subject, tables: &Tables) -> f64 {
+    let now: f64 = forearm_conductances(subject, tables, 0).iter().sum();
+    let tables_own: f64 =
+        forearm_conductances(&Subject { beds: BTreeMap::new(), ..subject.clone() }, tables, 0).iter().sum();
+    now / tables_own
+}
+
+/// A knob on one constant of one chamber.
+macro_rules! chamber_knob {
+    ($name:literal, $description:literal, $chamber:expr, $low:literal, $high:literal, elastance $field:ident) => {
+        Knob {
+            name: $name,
+            description: $description,
+            low: $low,
+            high: $high,
+            get: |s, _| mmhg_per_ml(s.heart.chambers[$chamber].$field),
+            set: |s, _, v| s.heart.chambers[$chamber].$field = pa_per_m3(v),
+        }
+    };
+    ($name:literal, $description:literal, $chamber:expr, $low:literal, $high:literal, volume) => {
+        Knob {
+            name: $name,
+            description: $description,
+            low: $low,
+            high: $high,
+            get: |s, _| s.heart.chambers[$chamber].unstressed_volume_m3 / ML,
+            set: |s, _, v| s.heart.chambers[$chamber].unstressed_volume_m3 = v * ML,
+        }
+    };
+}
+
+/// The two knobs of one valve: its open area A_eff,max (cm²) and its effective length l_eff (cm).
+macro_rules! valve_knobs {
+    ($area:literal, $length:literal, $valve:ident) => {
+        [
+            Knob {
+                name: $area,
+                description: concat!("A_eff,max of the ", stringify!($valve), " valve"),
+                low: 1.0,
+                high: 15.0,
+                get: |s, _| s.heart.valves.$valve.max_area_m2 * 1e4,
+                set: |s, _, v| s.heart.valves.$valve.max_area_m2 = v * 1e-4,
+            },
+            Knob {
+                name: $length,
+                description: concat!("l_eff of the ", stringify!($valve), " valve (its inertance ρ l_eff / A_eff)"),
+                low: 0.1,
+                high: 5.0,
+                get: |s, _| s.heart.valves.$valve.effective_length_m * 1e2,
+                set: |s, _, v| s.heart.valves.$valve.effective_length_m = v * 1e-2,
+            },
+        ]
+    };
+}
+
+const MITRAL: [Knob; 2] = valve_knobs!("mitral_valve_area_cm2", "mitral_valve_length_cm", mitral);
+const AORTIC: [Knob; 2] = valve_knobs!("aortic_valve_area_cm2", "aortic_valve_length_cm", aortic);
+const TRICUSPID: [Knob; 2] = valve_knobs!("tricuspid_valve_area_cm2", "tricuspid_valve_length_cm", tricuspid);
+const PULMONARY: [Knob; 2] = valve_knobs!("pulmonary_valve_area_cm2", "pulmonary_valve_length_cm", pulmonary);
+
+/// Every knob: the heart's chambers, the valves, the beds, the walls and the coronary layers.
 pub const KNOBS: &[Knob] = &[
-    Knob {
-        name: "lv_max_elastance_mmhg_per_ml",
-        description: "LV free-wall E_max",
-        low: 0.5,
-        high: 10.0,
-        get: |s| mmhg_per_ml(s.heart.chambers[LV].max_elastance_pa_m3),
-        set: |s, _, v| s.heart.chambers[LV].max_elastance_pa_m3 = pa_per_m3(v),
-    },
-    Knob {
-        name: "lv_min_elastance_mmhg_per_ml",
-        description: "LV free-wall E_min",
-        low: 0.01,
-        high: 1.0,
-        get: |s| mmhg_per_ml(s.heart.chambers[LV].min_elastance_pa_m3),
-        set: |s, _, v| s.heart.chambers[LV].min_elastance_pa_m3 = pa_per_m3(v),
-    },
-    Knob {
-        name: "lv_unstressed_volume_ml",
-        description: "LV V0 (volume at zero pressure)",
-        low: 0.0,
-        high: 100.0,
-        get: |s| s.heart.chambers[LV].unstressed_volume_m3 / ML,
-        set: |s, _, v| s.heart.chambers[LV].unstressed_volume_m3 = v * ML,
-    },
-    Knob {
-        name: "rv_max_elastance_mmhg_per_ml",
-        description: "RV free-wall E_max",
-        low: 0.1,
-        high: 5.0,
-        get: |s| mmhg_per_ml(s.heart.chambers[RV].max_elastance_pa_m3),
-        set: |s, _, v| s.heart.chambers[RV].max_elastance_pa_m3 = pa_per_m3(v),
-    },
-    Knob {
-        name: "atrial_max_elastance_mmhg_per_ml",
-        description: "E_max of both atria",
-        low: 0.05,
-        high: 2.0,
-        get: |s| mmhg_per_ml(s.heart.chambers[ATRIA[0]].max_elastance_pa_m3),
-        set: |s, _, v| {
-            for a in ATRIA {
-                s.heart.chambers[a].max_elastance_pa_m3 = pa_per_m3(v);
-            }
-        },
-    },
+    chamber_knob!("lv_max_elastance_mmhg_per_ml", "LV free-wall E_max", LV, 0.5, 10.0, elastance max_elastance_pa_m3),
+    chamber_knob!("lv_min_elastance_mmhg_per_ml", "LV free-wall E_min", LV, 0.01, 1.0, elastance min_elastance_pa_m3),
+    chamber_knob!("lv_unstressed_volume_ml", "LV V0 (volume at zero pressure)", LV, 0.0, 100.0, volume),
+    chamber_knob!("rv_max_elastance_mmhg_per_ml", "RV free-wall E_max", RV, 0.1, 5.0, elastance max_elastance_pa_m3),
+    chamber_knob!("rv_min_elastance_mmhg_per_ml", "RV free-wall E_min", RV, 0.005, 1.0, elastance min_elastance_pa_m3),
+    chamber_knob!("rv_unstressed_volume_ml", "RV V0 (volume at zero pressure)", RV, 0.0, 100.0, volume),
+    chamber_knob!("la_max_elastance_mmhg_per_ml", "LA free-wall E_max", LA, 0.05, 2.0, elastance max_elastance_pa_m3),
+    chamber_knob!("la_min_elastance_mmhg_per_ml", "LA free-wall E_min", LA, 0.01, 1.0, elastance min_elastance_pa_m3),
+    chamber_knob!("la_unstressed_volume_ml", "LA V0 (volume at zero pressure)", LA, 0.0, 50.0, volume),
+    chamber_knob!("ra_max_elastance_mmhg_per_ml", "RA free-wall E_max", RA, 0.05, 2.0, elastance max_elastance_pa_m3),
+    chamber_knob!("ra_min_elastance_mmhg_per_ml", "RA free-wall E_min", RA, 0.01, 1.0, elastance min_elastance_pa_m3),
+    chamber_knob!("ra_unstressed_volume_ml", "RA V0 (volume at zero pressure)", RA, 0.0, 50.0, volume),
     Knob {
         name: "source_resistance_s_per_ml",
         description: "K_s of both ventricles (p ∝ 1 − K_s q)",
         low: 0.0,
         high: 0.01,
-        get: |s| s.heart.chambers[LV].source_resistance_s_m3 * ML,
+        get: |s, _| s.heart.chambers[LV].source_resistance_s_m3 * ML,
         set: |s, _, v| {
             for c in [LV, RV] {
                 s.heart.chambers[c].source_resistance_s_m3 = v / ML;
@@ -113,15 +173,23 @@ pub const KNOBS: &[Knob] = &[
         description: "μ_AV, the AV-plane piston (E_nat − μ_AV q)",
         low: 0.0,
         high: 0.05,
-        get: |s| s.heart.av_piston_pa_s_m6 * ML * ML / MMHG,
+        get: |s, _| s.heart.av_piston_pa_s_m6 * ML * ML / MMHG,
         set: |s, _, v| s.heart.av_piston_pa_s_m6 = v * MMHG / (ML * ML),
     },
+    MITRAL[0],
+    MITRAL[1],
+    AORTIC[0],
+    AORTIC[1],
+    TRICUSPID[0],
+    TRICUSPID[1],
+    PULMONARY[0],
+    PULMONARY[1],
     Knob {
         name: "resistance_scale",
         description: "every bed's R0 relative to the tables' (the population's mean, 1.2 R̄0)",
         low: 0.2,
         high: 3.0,
-        get: |s| s.resistance_scale,
+        get: |s, _| s.resistance_scale,
         set: |s, _, v| s.resistance_scale = v,
     },
     Knob {
@@ -129,7 +197,7 @@ pub const KNOBS: &[Knob] = &[
         description: "every bed's arterial compliance C_art relative to the tables'",
         low: 0.1,
         high: 10.0,
-        get: |s| s.beds.values().next().map_or(1.0, |b| b.arterial_compliance),
+        get: |s, _| s.beds.values().next().map_or(1.0, |b| b.arterial_compliance),
         set: |s, tables, v| {
             for bed in &tables.beds {
                 s.beds.entry(bed.terminal.clone()).or_default().arterial_compliance = v;
@@ -137,19 +205,76 @@ pub const KNOBS: &[Knob] = &[
         },
     },
     Knob {
+        name: "forearm_bed_conductance_scale",
+        description: "both forearms' bed conductance (radial, ulnar, interosseous) relative to the tables'",
+        low: 0.1,
+        high: 3.0,
+        get: forearm_conductance_scale,
+        set: |s, tables, v| {
+            let factor = forearm_conductance_scale(s, tables) / v;
+            scale_forearm_resistances(s, |_| [factor; 3]);
+        },
+    },
+    Knob {
+        name: "radial_share_of_forearm_flow",
+        description: "the radial bed's share of its forearm's bed conductance, the forearm's total kept \
+                      (the tables split by outlet area: 0.215)",
+        low: 0.02,
+        high: 0.8,
+        get: radial_share,
+        set: |s, tables, v| {
+            let share = radial_share(s, tables);
+            // Conductances g_r → v G, the others × (1 − v)/(1 − share): the total G stays.
+            let (radial, others) = (share / v, (1.0 - share) / (1.0 - v));
+            scale_forearm_resistances(s, |_| [radial, others, others]);
+        },
+    },
+    Knob {
         name: "systemic_arterial_reference_mmhg",
         description: "P0 of the systemic arteries' tube law (the pressure at the tables' radii)",
-        low: 20.0,
+        low: 0.0,
         high: 150.0,
-        get: |s| s.pressures.systemic_arterial_reference_pa / MMHG,
+        get: |s, _| s.pressures.systemic_arterial_reference_pa / MMHG,
         set: |s, _, v| s.pressures.systemic_arterial_reference_pa = v * MMHG,
+    },
+    Knob {
+        name: "systemic_arterial_radius_scale",
+        description: "the aorta's and systemic arteries' radii relative to the tables' (PWDB's network: √1.5)",
+        low: 0.7,
+        high: 1.5,
+        get: |s, _| s.network.systemic_arterial_radius_scale,
+        set: |s, _, v| s.network.systemic_arterial_radius_scale = v,
+    },
+    Knob {
+        name: "venous_k1_scale",
+        description: "the systemic veins' Olufsen k1 relative to the tables' (1.9e4 Pa)",
+        low: 0.1,
+        high: 10.0,
+        get: |s, _| s.network.venous_k1_scale,
+        set: |s, _, v| s.network.venous_k1_scale = v,
+    },
+    Knob {
+        name: "venous_k2_scale",
+        description: "the systemic veins' Olufsen k2 relative to the tables' (−900 m⁻¹)",
+        low: 0.1,
+        high: 3.0,
+        get: |s, _| s.network.venous_k2_scale,
+        set: |s, _, v| s.network.venous_k2_scale = v,
+    },
+    Knob {
+        name: "venous_k3_scale",
+        description: "the systemic veins' Olufsen k3 relative to the tables' (2.1e3 Pa)",
+        low: 0.1,
+        high: 10.0,
+        get: |s, _| s.network.venous_k3_scale,
+        set: |s, _, v| s.network.venous_k3_scale = v,
     },
     Knob {
         name: "systemic_bed_reference_mmhg",
         description: "p_tm0 of the systemic beds' R_vb",
         low: 10.0,
         high: 200.0,
-        get: |s| s.pressures.systemic_bed_reference_pa / MMHG,
+        get: |s, _| s.pressures.systemic_bed_reference_pa / MMHG,
         set: |s, _, v| s.pressures.systemic_bed_reference_pa = v * MMHG,
     },
     Knob {
@@ -157,8 +282,32 @@ pub const KNOBS: &[Knob] = &[
         description: "P_zf of the beds' R_vb (below the pulmonary beds' 12 mmHg p_tm0)",
         low: 0.0,
         high: 10.0,
-        get: |s| s.pressures.zero_flow_pa / MMHG,
+        get: |s, _| s.pressures.zero_flow_pa / MMHG,
         set: |s, _, v| s.pressures.zero_flow_pa = v * MMHG,
+    },
+    Knob {
+        name: "coronary_epicardial_ratio",
+        description: "the subepicardial coronary layer's R and C over the subendocardial's",
+        low: 0.2,
+        high: 5.0,
+        get: |s, _| s.network.coronary_epicardial_ratio,
+        set: |s, _, v| s.network.coronary_epicardial_ratio = v,
+    },
+    Knob {
+        name: "coronary_midwall_ratio",
+        description: "the midwall coronary layer's R and C over the subendocardial's",
+        low: 0.2,
+        high: 5.0,
+        get: |s, _| s.network.coronary_midwall_ratio,
+        set: |s, _, v| s.network.coronary_midwall_ratio = v,
+    },
+    Knob {
+        name: "coronary_contraction_volume_ml",
+        description: "V_c of the intramyocardial pressure's contraction term (p_im = f p_V + V_c E_fw)",
+        low: 0.0,
+        high: 30.0,
+        get: |s, _| s.network.coronary_contraction_volume_m3 / ML,
+        set: |s, _, v| s.network.coronary_contraction_volume_m3 = v * ML,
     },
 ];
 
@@ -206,12 +355,15 @@ mod tests {
     fn each_knob_reads_back_what_it_sets_and_the_baseline_lies_within_its_bounds() {
         let tables = Tables::load().unwrap();
         for k in KNOBS {
-            let at_baseline = k.value(&Subject::baseline());
+            let at_baseline = k.value(&Subject::baseline(), &tables);
             assert!((k.low..=k.high).contains(&at_baseline), "{}: baseline {at_baseline}", k.name);
-            let target = k.low + 0.25 * (k.high - k.low);
+            // Halfway down to the lowest value (a quarter of the way up where the baseline is it),
+            // so that each knob alone keeps the baseline physical (an atrial E_min below its E_max).
+            let target =
+                if at_baseline > k.low { 0.5 * (k.low + at_baseline) } else { k.low + 0.25 * (k.high - k.low) };
             let knobs = BTreeMap::from([(k.name.to_string(), target)]);
             let subject = Subject::baseline_with(&tables, &knobs).unwrap_or_else(|p| panic!("{}: {p:?}", k.name));
-            assert!((k.value(&subject) - target).abs() <= 1e-12 * target.abs().max(1.0), "{}", k.name);
+            assert!((k.value(&subject, &tables) - target).abs() <= 1e-12 * target.abs().max(1.0), "{}", k.name);
             assert_ne!(subject, Subject::baseline(), "{} changes nothing", k.name);
         }
         assert_eq!(Subject::baseline_with(&tables, &BTreeMap::new()).unwrap(), Subject::baseline());

@@ -19,6 +19,7 @@ mod tables;
 pub use build::{adult_circulation, network_segments, ElementLengths, Mesh, LVOT, RVOT};
 pub use knobs::{knob, knob_names, Knob, KNOBS};
 pub use subject::{
-    BedScaling, CoronaryLayerScaling, HeartParameters, Pressures, SegmentScaling, Subject, Valves, MAX_BEATS,
+    BedScaling, CoronaryLayerScaling, HeartParameters, NetworkConstants, Pressures, SegmentScaling, Subject, Valves,
+    MAX_BEATS,
 };
 pub use tables::{BedRow, JunctionRow, SegmentRow, Tables, VesselKind};

@@ -93,6 +93,73 @@ impl Default for CoronaryLayerScaling {
     }
 }
 
+/// Constants of the reconstruction that apply to a whole vessel group or to every coronary bed,
+/// where the tables carry per-segment values: multipliers of the tables' values and the coronary
+/// layers' make-up. [`NetworkConstants::default`] is the tables as they stand (the baseline); the
+/// calibration knobs (`knobs.rs`) set them, and the sampled population keeps its baseline's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NetworkConstants {
+    /// × the tables' radii of the aorta and the other systemic arteries (not the coronary
+    /// arteries, whose radii are angiographic): 1 reads MS2015's radii as diastolic areas at
+    /// P0 = 80 mmHg (PWDB's reading, ÷ √1.5); PWDB's own network is √1.5.
+    pub systemic_arterial_radius_scale: f64,
+    /// × the tables' Olufsen k1, k2 and k3 of the systemic veins (one law for every vein).
+    pub venous_k1_scale: f64,
+    pub venous_k2_scale: f64,
+    pub venous_k3_scale: f64,
+    /// The subepicardial and the midwall coronary layers' resistances and compliances relative to
+    /// the subendocardial layer's (1: three identical layers), the bed's total conductance and
+    /// compliance kept.
+    pub coronary_epicardial_ratio: f64,
+    pub coronary_midwall_ratio: f64,
+    /// V_c of the intramyocardial pressure's contraction term in every coronary layer, m³:
+    /// p_im = f p_ventricle + V_c E_fw (the paper: "pressure generated mechanically by the
+    /// thickening heart muscle"; 0 at baseline).
+    pub coronary_contraction_volume_m3: f64,
+}
+
+impl Default for NetworkConstants {
+    fn default() -> Self {
+        NetworkConstants {
+            systemic_arterial_radius_scale: 1.0,
+            venous_k1_scale: 1.0,
+            venous_k2_scale: 1.0,
+            venous_k3_scale: 1.0,
+            coronary_epicardial_ratio: 1.0,
+            coronary_midwall_ratio: 1.0,
+            coronary_contraction_volume_m3: 0.0,
+        }
+    }
+}
+
+impl NetworkConstants {
+    /// Every constant, named as in the subject file's `network` section.
+    pub fn entries(&self) -> [(&'static str, f64); 7] {
+        [
+            ("systemic_arterial_radius_scale", self.systemic_arterial_radius_scale),
+            ("venous_k1_scale", self.venous_k1_scale),
+            ("venous_k2_scale", self.venous_k2_scale),
+            ("venous_k3_scale", self.venous_k3_scale),
+            ("coronary_epicardial_ratio", self.coronary_epicardial_ratio),
+            ("coronary_midwall_ratio", self.coronary_midwall_ratio),
+            ("coronary_contraction_volume_m3", self.coronary_contraction_volume_m3),
+        ]
+    }
+
+    /// The constants from [`NetworkConstants::entries`]' names; `None` if one is missing.
+    pub fn from_entries(value: impl Fn(&str) -> Option<f64>) -> Option<NetworkConstants> {
+        Some(NetworkConstants {
+            systemic_arterial_radius_scale: value("systemic_arterial_radius_scale")?,
+            venous_k1_scale: value("venous_k1_scale")?,
+            venous_k2_scale: value("venous_k2_scale")?,
+            venous_k3_scale: value("venous_k3_scale")?,
+            coronary_epicardial_ratio: value("coronary_epicardial_ratio")?,
+            coronary_midwall_ratio: value("coronary_midwall_ratio")?,
+            coronary_contraction_volume_m3: value("coronary_contraction_volume_m3")?,
+        })
+    }
+}
+
 /// The four valves.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Valves {
@@ -152,6 +219,7 @@ pub struct Subject {
     /// Scales every bed's reference resistance R0 (the paper: 𝒩(1.2 R̄0, 20 %)).
     pub resistance_scale: f64,
     pub pressures: Pressures,
+    pub network: NetworkConstants,
 }
 
 impl Subject {
@@ -230,6 +298,7 @@ impl Subject {
                 initial_pulmonary_arterial_bed_pa: 12.0 * MMHG,
                 initial_pulmonary_venous_bed_pa: 8.0 * MMHG,
             },
+            network: NetworkConstants::default(),
         }
     }
 
@@ -258,6 +327,12 @@ impl Subject {
                 if !positive(value) {
                     problems.push(format!("beds.{name}.{factor} must be positive and finite, got {value}"));
                 }
+            }
+        }
+        for (name, value) in self.network.entries() {
+            let allowed = if name == "coronary_contraction_volume_m3" { value >= 0.0 } else { value > 0.0 };
+            if !(value.is_finite() && allowed) {
+                problems.push(format!("network.{name} must be finite and positive, got {value}"));
             }
         }
         if !positive(self.resistance_scale) {

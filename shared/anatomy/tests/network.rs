@@ -48,3 +48,63 @@ fn sensor_path_lengths_of_the_baseline() {
     let shifted = longer.path_length_m(&tables, "left_common_carotid", 0.65).unwrap() * 100.0;
     assert!((shifted - lca - 1.0).abs() < 1e-9, "a 2 cm root lengthened by half adds 1 cm");
 }
+
+#[test]
+fn the_network_constants_scale_their_groups_alone_and_the_coronary_layers_keep_their_bed() {
+    let tables = Tables::load().unwrap();
+    let mesh = Mesh::PAPER_TRAIN;
+    let baseline = adult_circulation(&tables, &Subject::baseline(), &mesh).unwrap();
+    let mut subject = Subject::baseline();
+    subject.network.systemic_arterial_radius_scale = 1.2;
+    subject.network.venous_k1_scale = 3.0;
+    subject.network.venous_k2_scale = 0.5;
+    subject.network.coronary_epicardial_ratio = 0.8;
+    subject.network.coronary_midwall_ratio = 0.9;
+    subject.network.coronary_contraction_volume_m3 = 7e-6;
+    let changed = adult_circulation(&tables, &subject, &mesh).unwrap();
+    let segment =
+        |network: &circulation::Network, name: &str| network.segment(network.segment_id(name).unwrap()).clone();
+    let ratio = |name: &str| segment(&changed, name).radius_at(0.3) / segment(&baseline, name).radius_at(0.3);
+    for artery in ["aortic_root", "left_radial", "right_femoral"] {
+        assert!((ratio(artery) - 1.2).abs() < 1e-12, "{artery}: {}", ratio(artery));
+    }
+    for other in ["left_main_coronary", "main_pulmonary_artery", "right_femoral_vein"] {
+        assert_eq!(ratio(other), 1.0, "{other}");
+    }
+    let wall = |network: &circulation::Network, name: &str| match segment(network, name).wall {
+        circulation::WallLaw::Olufsen { k1_pa, k2_per_m, k3_pa } => (k1_pa, k2_per_m, k3_pa),
+        other => panic!("{other:?}"),
+    };
+    let (k1, k2, k3) = wall(&changed, "right_femoral_vein");
+    let (b1, b2, b3) = wall(&baseline, "right_femoral_vein");
+    assert_eq!((k1 / b1, k2 / b2, k3 / b3), (3.0, 0.5, 1.0));
+    assert_eq!(wall(&changed, "right_femoral"), wall(&baseline, "right_femoral"), "arteries keep their wall");
+    // Each coronary bed: the layers in the ratios 1 : 0.9 : 0.8, in parallel the bed's conductance
+    // and compliance as before, and the contraction term in every layer.
+    let coronary = |network: &circulation::Network| -> Vec<circulation::lumped_models::CoronaryBedSpec> {
+        network
+            .components
+            .iter()
+            .filter_map(|c| match &c.kind {
+                ComponentKind::CoronaryBed(spec) => Some(spec.clone()),
+                _ => None,
+            })
+            .collect()
+    };
+    for (before, after) in coronary(&baseline).iter().zip(coronary(&changed)) {
+        let conductance = |s: &circulation::lumped_models::CoronaryBedSpec| -> f64 {
+            s.layers.iter().map(|l| 1.0 / (l.r1_pa_s_m3 + 2.0 * l.rm_pa_s_m3 + l.r2_pa_s_m3)).sum()
+        };
+        let compliance = |s: &circulation::lumped_models::CoronaryBedSpec| -> f64 {
+            s.layers.iter().map(|l| l.c1_m3_pa + l.c2_m3_pa).sum()
+        };
+        assert!((conductance(&after) / conductance(before) - 1.0).abs() < 1e-12);
+        assert!((compliance(&after) / compliance(before) - 1.0).abs() < 1e-12);
+        let r = |i: usize| after.layers[i].r1_pa_s_m3;
+        assert!((r(1) / r(0) - 0.9).abs() < 1e-12 && (r(2) / r(0) - 0.8).abs() < 1e-12);
+        let c = |i: usize| after.layers[i].c2_m3_pa;
+        assert!((c(1) / c(0) - 0.9).abs() < 1e-12 && (c(2) / c(0) - 0.8).abs() < 1e-12);
+        assert!(after.layers.iter().all(|l| l.contraction_volume_m3 == 7e-6));
+        assert!(before.layers.iter().all(|l| l.contraction_volume_m3 == 0.0));
+    }
+}

@@ -3,7 +3,9 @@
 //!   regurgitation included; the coronary ostia sit behind the valve, so this includes the
 //!   coronary flow); CO = SV · HR.
 //! - aortic SBP, DBP, MBP: max, min, mean of p at the aortic-root inlet; brachial ones at the
-//!   brachial sites; pulmonary at the main pulmonary artery inlet.
+//!   brachial sites; radial and femoral SBP and MBP at the left radial and the right femoral PPG
+//!   sensors (`ppg_sensors`: 0.9 and 0.5 of the segment), where the mean pressure's fall from the
+//!   aorta shows the arm's and the leg's friction; pulmonary at the main pulmonary artery inlet.
 //! - aortic-valve opening: the valley of p at the aortic-root inlet before peak flow (the
 //!   paper's definition); PEP: from the R-wave (onset of the LV free-wall elastance) to it;
 //!   LVET: from it to the first time after peak flow that the valve flow is no longer positive.
@@ -29,6 +31,10 @@ pub struct Summary {
     pub brachial_left_dbp_mmhg: f64,
     pub brachial_right_sbp_mmhg: f64,
     pub brachial_right_dbp_mmhg: f64,
+    pub radial_left_sbp_mmhg: f64,
+    pub radial_left_mbp_mmhg: f64,
+    pub femoral_right_sbp_mmhg: f64,
+    pub femoral_right_mbp_mmhg: f64,
     pub apwv_m_s: f64,
     pub lvedp_mmhg: f64,
     pub ra_mean_mmhg: f64,
@@ -61,6 +67,10 @@ pub mod keys {
     pub const BRACHIAL_LEFT_DBP_MMHG: &str = "brachial_left_dbp_mmhg";
     pub const BRACHIAL_RIGHT_SBP_MMHG: &str = "brachial_right_sbp_mmhg";
     pub const BRACHIAL_RIGHT_DBP_MMHG: &str = "brachial_right_dbp_mmhg";
+    pub const RADIAL_LEFT_SBP_MMHG: &str = "radial_left_sbp_mmhg";
+    pub const RADIAL_LEFT_MBP_MMHG: &str = "radial_left_mbp_mmhg";
+    pub const FEMORAL_RIGHT_SBP_MMHG: &str = "femoral_right_sbp_mmhg";
+    pub const FEMORAL_RIGHT_MBP_MMHG: &str = "femoral_right_mbp_mmhg";
     pub const APWV_M_S: &str = "apwv_m_s";
     pub const LVEDP_MMHG: &str = "lvedp_mmhg";
     pub const RA_MEAN_MMHG: &str = "ra_mean_mmhg";
@@ -93,6 +103,10 @@ impl Summary {
             (BRACHIAL_LEFT_DBP_MMHG, self.brachial_left_dbp_mmhg),
             (BRACHIAL_RIGHT_SBP_MMHG, self.brachial_right_sbp_mmhg),
             (BRACHIAL_RIGHT_DBP_MMHG, self.brachial_right_dbp_mmhg),
+            (RADIAL_LEFT_SBP_MMHG, self.radial_left_sbp_mmhg),
+            (RADIAL_LEFT_MBP_MMHG, self.radial_left_mbp_mmhg),
+            (FEMORAL_RIGHT_SBP_MMHG, self.femoral_right_sbp_mmhg),
+            (FEMORAL_RIGHT_MBP_MMHG, self.femoral_right_mbp_mmhg),
             (APWV_M_S, self.apwv_m_s),
             (LVEDP_MMHG, self.lvedp_mmhg),
             (RA_MEAN_MMHG, self.ra_mean_mmhg),
@@ -206,6 +220,8 @@ pub fn summarise(run: &SubjectRun) -> Result<Summary, SummaryError> {
         |name: &str| beat.chamber(name).ok_or_else(|| SummaryError(format!("the run recorded no chamber {name}")));
     let (left_brachial, right_brachial) = (site("left_brachial")?, site("right_brachial")?);
     let pulmonary = site("main_pulmonary_artery")?;
+    let radial = site(ppg_sensors::LEFT_RADIAL.recorded_site)?;
+    let femoral = site(ppg_sensors::RIGHT_FEMORAL.recorded_site)?;
     Ok(Summary {
         hr_bpm: hr,
         sv_ml: stroke_volume / ML,
@@ -217,6 +233,10 @@ pub fn summarise(run: &SubjectRun) -> Result<Summary, SummaryError> {
         brachial_left_dbp_mmhg: min(&left_brachial.pressure_pa) / MMHG,
         brachial_right_sbp_mmhg: max(&right_brachial.pressure_pa) / MMHG,
         brachial_right_dbp_mmhg: min(&right_brachial.pressure_pa) / MMHG,
+        radial_left_sbp_mmhg: max(&radial.pressure_pa) / MMHG,
+        radial_left_mbp_mmhg: mean(&radial.pressure_pa) / MMHG,
+        femoral_right_sbp_mmhg: max(&femoral.pressure_pa) / MMHG,
+        femoral_right_mbp_mmhg: mean(&femoral.pressure_pa) / MMHG,
         apwv_m_s: mean(&site("aortic_arch")?.wave_speed_m_s),
         lvedp_mmhg: chamber("left_ventricle")?.pressure_pa[0] / MMHG,
         ra_mean_mmhg: mean(&chamber("right_atrium")?.pressure_pa) / MMHG,

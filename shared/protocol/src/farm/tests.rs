@@ -321,8 +321,13 @@ fn a_study_s_model_knobs_set_its_baseline_and_bad_ones_are_named() {
     let knobbed = format!("{DEMO}[model]\nlv_max_elastance_mmhg_per_ml = 3.2\nresistance_scale = 0.7\n");
     let study = StudyFile::from_toml(&knobbed).unwrap();
     let baseline = study.baseline().unwrap();
-    assert_eq!(anatomy::knob("resistance_scale").unwrap().value(&baseline), 0.7);
-    assert!((anatomy::knob("lv_max_elastance_mmhg_per_ml").unwrap().value(&baseline) - 3.2).abs() < 1e-12);
+    assert_eq!(anatomy::knob("resistance_scale").unwrap().value(&baseline, anatomy::Tables::shared().unwrap()), 0.7);
+    assert!(
+        (anatomy::knob("lv_max_elastance_mmhg_per_ml").unwrap().value(&baseline, anatomy::Tables::shared().unwrap())
+            - 3.2)
+            .abs()
+            < 1e-12
+    );
     assert_eq!(StudyFile::from_toml(&study.to_toml()).unwrap(), study);
     round_trip(&study);
     // Without knobs the baseline is the calibrated one, and the stored form has no [model].

@@ -6,12 +6,12 @@ mod sections;
 
 use std::fmt;
 
-use anatomy::{BedScaling, CoronaryLayerScaling, Subject};
+use anatomy::{BedScaling, CoronaryLayerScaling, NetworkConstants, Subject};
 use circulation::lumped_models::{ChamberSpec, ValveSpec};
 use serde_json::{json, Map, Value};
 
 use reader::{range, Reader, FACTOR};
-use sections::{read_beats, read_beds, read_heart, read_pressures, read_segments};
+use sections::{read_beats, read_beds, read_heart, read_network, read_pressures, read_segments};
 
 pub const SUBJECT_FORMAT: &str = "pulsefarm-subject/1";
 
@@ -84,7 +84,7 @@ pub fn subject_to_json(subject: &Subject) -> Value {
     }
     let valves = &heart.valves;
     let p = &subject.pressures;
-    json!({
+    let mut value = json!({
         "format": SUBJECT_FORMAT,
         "heart": {
             "chambers": chambers,
@@ -129,7 +129,15 @@ pub fn subject_to_json(subject: &Subject) -> Value {
             "initial_pulmonary_arterial_bed_pa": p.initial_pulmonary_arterial_bed_pa,
             "initial_pulmonary_venous_bed_pa": p.initial_pulmonary_venous_bed_pa,
         },
-    })
+    });
+    // Only where it differs from the tables: a subject of the baseline's network writes the file
+    // it wrote before the section existed.
+    if subject.network != NetworkConstants::default() {
+        let network: Map<String, Value> =
+            subject.network.entries().iter().map(|(name, v)| (name.to_string(), json!(v))).collect();
+        value["network"] = Value::Object(network);
+    }
+    value
 }
 
 /// Reads and validates a subject file: every key known, every value within its physical range,
@@ -148,7 +156,7 @@ pub fn subject_from_value(root: &Value) -> Result<Subject, SubjectFileError> {
     r.known_keys(
         top,
         "",
-        &["format", "heart", "first_onset_s", "beats", "segments", "beds", "resistance_scale", "pressures"],
+        &["format", "heart", "first_onset_s", "beats", "segments", "beds", "resistance_scale", "pressures", "network"],
     );
     match top.and_then(|t| t.get("format")) {
         Some(Value::String(f)) if f == SUBJECT_FORMAT => {}
@@ -163,6 +171,7 @@ pub fn subject_from_value(root: &Value) -> Result<Subject, SubjectFileError> {
         beds: read_beds(&mut r, top),
         resistance_scale: r.within(top, "resistance_scale", "subject", FACTOR),
         pressures: read_pressures(&mut r, top),
+        network: read_network(&mut r, top),
     };
     if r.problems.is_empty() {
         // The values are all there and finite; now the physics.
@@ -221,6 +230,10 @@ mod tests {
         let mut coronary = BedScaling::default();
         coronary.coronary_layers[1] = CoronaryLayerScaling { r1: 1.1, r2: 0.9, v01: 1.05, v02: 0.95 };
         subject.beds.insert("right_coronary".into(), coronary);
+        assert!(subject_to_json(&subject).get("network").is_none(), "the tables' constants are not written");
+        subject.network.systemic_arterial_radius_scale = 1.5f64.sqrt();
+        subject.network.venous_k2_scale = 5.0 / 9.0;
+        subject.network.coronary_contraction_volume_m3 = 7e-6;
         let text = serde_json::to_string_pretty(&subject_to_json(&subject)).unwrap();
         assert_eq!(subject_from_json(&text).unwrap(), subject);
         assert_eq!(subject_from_value(&subject_to_json(&subject)).unwrap(), subject, "the tree reads as its text does");

@@ -3,7 +3,7 @@
 
 use std::collections::BTreeMap;
 
-use anatomy::{BedScaling, CoronaryLayerScaling, HeartParameters, Pressures, SegmentScaling, Valves};
+use anatomy::{BedScaling, CoronaryLayerScaling, HeartParameters, NetworkConstants, Pressures, SegmentScaling, Valves};
 use circulation::lumped_models::{ActivationShape, BeatSpec, ChamberSpec, PericardiumSpec, ValveSpec};
 use serde_json::{Map, Value};
 
@@ -226,4 +226,20 @@ pub(super) fn read_pressures(r: &mut Reader, top: Object) -> Pressures {
         initial_pulmonary_arterial_bed_pa: pressure("initial_pulmonary_arterial_bed_pa"),
         initial_pulmonary_venous_bed_pa: pressure("initial_pulmonary_venous_bed_pa"),
     }
+}
+
+/// The optional `network` section (the reconstruction's group constants): absent, the tables as
+/// they stand ([`NetworkConstants::default`]), so files written before it read as they did.
+pub(super) fn read_network(r: &mut Reader, top: Object) -> NetworkConstants {
+    let Some(value) = top.and_then(|t| t.get("network")) else { return NetworkConstants::default() };
+    let map = r.object(Some(value), "network");
+    let names = NetworkConstants::default().entries().map(|(name, _)| name);
+    r.known_keys(map, "network", &names);
+    let contraction = range(0.0, 1e-4, "m³, up to 100 mL");
+    let values = names.map(|name| {
+        let allowed = if name == "coronary_contraction_volume_m3" { contraction } else { FACTOR };
+        (name, r.within(map, name, "network", allowed))
+    });
+    // Every name is there (a missing one is a problem already, read as NaN).
+    NetworkConstants::from_entries(|name| values.iter().find(|(n, _)| *n == name).map(|(_, v)| *v)).unwrap_or_default()
 }
