@@ -123,3 +123,114 @@ fn run_refuses_zero_local_workers_before_anything_exists() {
     assert!(stderr.contains("--local-workers 0: `coordinator run` needs at least one local worker"), "{stderr}");
     assert!(!dir.exists(), "nothing is created");
 }
+
+const DESIGN: &str = r#"name = "design-test"
+study = "study.toml"
+seed = 3
+points = 5
+tries = 10
+[[knob]]
+set = ["lv_max_elastance_mmhg_per_ml"]
+low = 2.8
+high = 3.8
+source = "a range around the baseline's 3.3 (docs/model.md)"
+"#;
+
+fn calibrate_with(args: &[&str], dir: &Path) -> (bool, String, String) {
+    let output = Command::new(coordinator_binary())
+        .arg("calibrate")
+        .args(args)
+        .args(["--local-workers", "1"])
+        .current_dir(dir)
+        .env("PULSEFARM_WORKER_BIN", worker_binary())
+        .output()
+        .expect("coordinator starts");
+    (
+        output.status.success(),
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_design_runs_in_pieces_resumes_and_is_history_matched() {
+    let dir = scratch_dir("design");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("study.toml"), STUDY).unwrap();
+    std::fs::write(dir.join("design.toml"), DESIGN).unwrap();
+
+    // A piece of the design, then the whole: the points already evaluated are skipped.
+    let (ok, _, stderr) = calibrate_with(&["--design", "design.toml", "--out", "out", "--points", "0..2"], &dir);
+    assert!(ok, "{stderr}");
+    let folder = dir.join("out/design-test");
+    let csv = std::fs::read_to_string(folder.join("design.csv")).unwrap();
+    assert!(csv.starts_with("point,evaluation,lv_max_elastance_mmhg_per_ml\n0,calibrate-test-"), "{csv}");
+    assert_eq!(csv.lines().count(), 6);
+    let evaluated = |n: usize| {
+        csv.lines()
+            .skip(1)
+            .filter(|l| folder.join(l.split(',').nth(1).unwrap()).join("acceptance.json").is_file())
+            .count()
+            == n
+    };
+    assert!(evaluated(2));
+    let (ok, _, stderr) = calibrate_with(&["--design", "design.toml", "--out", "out"], &dir);
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("point 0 of 5 done before") && stderr.contains("point 1 of 5 done before"), "{stderr}");
+    assert!(!stderr.contains("point 2 of 5 done before"), "{stderr}");
+    assert!(evaluated(5));
+    let log = std::fs::read_to_string(folder.join("calibration.csv")).unwrap();
+    assert_eq!(log.lines().count(), 6, "{log}");
+
+    // The history match over the five points.
+    let (ok, stdout, stderr) =
+        calibrate_with(&["--history-match", "out/design-test", "--samples", "3000", "--wave-points", "3"], &dir);
+    assert!(ok, "{stderr}");
+    assert!(stdout.starts_with("# The non-implausible region"), "{stdout}");
+    assert!(stdout.contains("Over 3000 uniform points of the knobs' cube"), "{stdout}");
+    let report = folder.join("history-matching");
+    let emulators = std::fs::read_to_string(report.join("emulators.md")).unwrap();
+    assert!(emulators.contains("| sv_ml | 78.600 … 86.800 | 5 |"), "{emulators}");
+    let loo = std::fs::read_to_string(report.join("loo.csv")).unwrap();
+    assert!(loo.starts_with("output,observed,mean,sd,standardised_error\n"));
+    assert!(loo.lines().filter(|l| l.starts_with("sv_ml,")).count() == 5);
+    let png = std::fs::read(report.join("maps.png")).unwrap();
+    assert_eq!(&png[..4], b"\x89PNG");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("region.json")).unwrap()).unwrap();
+    assert_eq!(json["samples"], 3000);
+    assert_eq!(json["evaluations"], 5);
+    let next = std::fs::read_to_string(report.join("next-wave.csv")).unwrap();
+    assert_eq!(next.lines().count(), 4, "{next}");
+    assert_eq!(next.lines().next(), Some("lv_max_elastance_mmhg_per_ml"));
+
+    // The next wave runs from its points CSV, and history-matches with the first.
+    let wave = DESIGN.replace("design-test", "design-test-2").replace("points = 5", "points_csv = \"next.csv\"");
+    std::fs::write(dir.join("wave-2.toml"), wave).unwrap();
+    std::fs::write(dir.join("next.csv"), next.lines().take(2).collect::<Vec<_>>().join("\n") + "\n").unwrap();
+    let (ok, _, stderr) = calibrate_with(&["--design", "wave-2.toml", "--out", "out"], &dir);
+    assert!(ok, "{stderr}");
+    let (ok, _, stderr) = calibrate_with(
+        &["--history-match", "out/design-test", "out/design-test-2", "--samples", "2000", "--report-dir", "pooled"],
+        &dir,
+    );
+    assert!(ok, "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("pooled/region.json")).unwrap()).unwrap();
+    assert_eq!(json["evaluations"], 6);
+
+    // A design whose knob is unknown or out of bounds is refused before anything runs.
+    std::fs::write(
+        dir.join("bad.toml"),
+        DESIGN.replace("name = \"design-test\"", "name = \"bad\"").replace("high = 3.8", "high = 30.0"),
+    )
+    .unwrap();
+    let (ok, _, stderr) = calibrate_with(&["--design", "bad.toml", "--out", "out"], &dir);
+    assert!(!ok && stderr.contains("lv_max_elastance_mmhg_per_ml must stay within 0.5 … 10"), "{stderr}");
+    assert!(!dir.join("out/bad").exists());
+    // So is another design under a name already used.
+    std::fs::write(dir.join("other.toml"), DESIGN.replace("seed = 3", "seed = 4")).unwrap();
+    let (ok, _, stderr) = calibrate_with(&["--design", "other.toml", "--out", "out"], &dir);
+    assert!(!ok && stderr.contains("holds another design of this name"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,12 +1,18 @@
-//! `coordinator calibrate STUDY [--set knob=value]…`: one evaluation of the population's
-//! calibration. It writes the study with those knobs in its `[model]` table to
-//! `OUT/<study>-<knobs hash>/study.toml`, runs it with `coordinator run --no-analysis` (so the
-//! evaluation is an ordinary, resumable farm study), then counts the acceptance statistics
-//! against the paper's, writes them to `acceptance.json` and `acceptance.md` beside the
-//! study, and appends one row to `OUT/calibration.csv`, the log of every evaluation. Before the
-//! study it runs the baseline subject with the same knobs (`worker simulate`, fast-train) and
-//! reports every physiological target of `pulse::haemodynamics::BASELINE_TARGETS` it misses. With
-//! `--db FILE` it only reports on a finished database.
+//! `coordinator calibrate`: the population's calibration.
+//! - `calibrate STUDY [--set knob=value]…`: one evaluation. It writes the study with those knobs
+//!   in its `[model]` table to `OUT/<study>-<knobs hash>/study.toml`, runs the baseline subject
+//!   with the same knobs (`worker simulate`, fast-train) against every physiological target and
+//!   MS2015 band, runs the study with `coordinator run --no-analysis` (an ordinary, resumable farm
+//!   study), counts the acceptance statistics against the paper's into `acceptance.json` and
+//!   `acceptance.md` beside the study, and appends a row to `OUT/calibration.csv`.
+//! - `calibrate --design DESIGN.toml [--points A..B]`: every point of a design (`protocol::
+//!   design_file`) as such an evaluation under `OUT/<design>/`, with `design.csv` listing them;
+//!   a point already evaluated is skipped (the design resumes), and a point whose baseline does not
+//!   run is recorded as such and its population not run.
+//! - `calibrate --history-match OUT/<design> [OUT/<wave 2> …]`: the history match over the
+//!   waves' evaluated points (`coordinator::calibration::history`), written to
+//!   `OUT/<design>/history-matching/` (or `--report-dir`).
+//! - `calibrate --db FILE`: only the acceptance statistics of a finished database.
 
 use std::collections::BTreeMap;
 use std::fs::{self, OpenOptions};
@@ -16,19 +22,41 @@ use std::process::{Command, ExitCode};
 
 use clap::Args;
 use coordinator::acceptance::{acceptance_counts, AcceptanceCounts, CRITERIA};
+use coordinator::calibration::design::{design_csv, evaluation_study, point_knobs, unit_points};
+use coordinator::calibration::history::{history_match, read_wave};
 use coordinator::queue::Store;
+use protocol::design_file::DesignFile;
 use protocol::farm::StudyFile;
 
 #[derive(Args)]
 pub struct CalibrateArgs {
     /// The study file of the evaluation (its seed and subjects; ≥ 200 training subjects for a
     /// calibration, as docs/model.md records them)
-    #[arg(required_unless_present = "db")]
+    #[arg(required_unless_present_any = ["db", "design", "history_match"])]
     study: Option<PathBuf>,
     /// A calibration knob, `name=value` in the knob's unit (repeatable; `anatomy::KNOBS`, listed
     /// by an unknown name's error)
     #[arg(long = "set", value_name = "KNOB=VALUE")]
     set: Vec<String>,
+    /// Run every point of this design file (protocol::design_file) as an evaluation
+    #[arg(long, conflicts_with_all = ["study", "set", "db", "history_match"])]
+    design: Option<PathBuf>,
+    /// Only the design's points A to B − 1 (a piece of the design; the rest resume later; A..A
+    /// writes the design's files and runs none)
+    #[arg(long, value_name = "A..B", requires = "design")]
+    points: Option<String>,
+    /// History-match the evaluated points of these design folders (one design's waves)
+    #[arg(long = "history-match", value_name = "DESIGN_DIR", num_args = 1.., conflicts_with_all = ["study", "set", "db"])]
+    history_match: Vec<PathBuf>,
+    /// Points of the knobs' cube the history match judges
+    #[arg(long, default_value_t = 100_000, requires = "history_match")]
+    samples: usize,
+    /// Points of the next wave the history match proposes
+    #[arg(long, default_value_t = 20, requires = "history_match")]
+    wave_points: usize,
+    /// Where the history match writes (default: the first design folder's history-matching/)
+    #[arg(long, requires = "history_match")]
+    report_dir: Option<PathBuf>,
     /// Folder of the evaluations and of calibration.csv, their log
     #[arg(long, default_value = "out/calibration")]
     out: PathBuf,
@@ -49,30 +77,27 @@ fn parse_knob(text: &str) -> Result<(String, f64), String> {
     Ok((name.trim().to_string(), value))
 }
 
-/// The study of the evaluation: the file's, with the knobs set and a name that tells them apart.
-fn evaluation_study(path: &Path, set: &[String]) -> Result<StudyFile, String> {
+fn read_study(path: &Path) -> Result<StudyFile, String> {
     let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut study = StudyFile::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    for knob in set {
-        let (name, value) = parse_knob(knob)?;
-        study.model.insert(name, value);
-    }
-    let knobs = toml::to_string(&study.model).map_err(|e| e.to_string())?;
-    let hash = coordinator::sha256_hex(knobs.as_bytes())[..8].to_string();
-    let base: String = study.name.chars().take(64 - 9).collect();
-    study.name = format!("{base}-{hash}");
-    let problems = study.problems();
-    if !problems.is_empty() {
-        return Err(format!("the evaluation's study is invalid: {}", problems.join("; ")));
-    }
-    Ok(study)
+    StudyFile::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// The evaluation's baseline subject (the study's knobs on `Subject::baseline`) run once with
-/// `worker simulate` at fast-train: its summary and every physiological target it misses.
-fn baseline_check(study: &StudyFile, dir: &Path) -> Result<(BTreeMap<String, f64>, Vec<String>), String> {
+/// What the baseline with the evaluation's knobs gave: its summary (every number), the
+/// physiological targets and MS2015 bands it misses; or why it did not run.
+enum Baseline {
+    Ran { summary: BTreeMap<String, f64>, misses: Vec<String>, band_misses: Vec<String> },
+    Failed(String),
+}
+
+/// The evaluation's baseline subject run once with `worker simulate` at fast-train (kept in
+/// `dir/baseline/`, so a rerun reads it back).
+fn baseline_check(study: &StudyFile, dir: &Path) -> Result<Baseline, String> {
     let out = dir.join("baseline");
     let summary_path = out.join("summary.json");
+    let failure_path = out.join("failure.txt");
+    if let Ok(reason) = fs::read_to_string(&failure_path) {
+        return Ok(Baseline::Failed(reason.trim().to_string()));
+    }
     if !summary_path.is_file() {
         let baseline = study.baseline().map_err(|problems| problems.join("; "))?;
         let subject_path = dir.join("baseline-subject.json");
@@ -88,37 +113,41 @@ fn baseline_check(study: &StudyFile, dir: &Path) -> Result<(BTreeMap<String, f64
             .output()
             .map_err(|e| format!("cannot start {}: {e}", worker.display()))?;
         if !output.status.success() {
-            return Err(format!(
-                "the baseline with these knobs did not run ({}): {}",
-                output.status,
-                String::from_utf8_lossy(&output.stderr).trim()
-            ));
+            let reason = format!("{}: {}", output.status, String::from_utf8_lossy(&output.stderr).trim());
+            fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+            fs::write(&failure_path, &reason).map_err(|e| format!("{}: {e}", failure_path.display()))?;
+            return Ok(Baseline::Failed(reason));
         }
     }
     let text = fs::read_to_string(&summary_path).map_err(|e| format!("{}: {e}", summary_path.display()))?;
     let entries: BTreeMap<String, serde_json::Value> =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", summary_path.display()))?;
-    let numbers: BTreeMap<String, f64> = entries.iter().filter_map(|(k, v)| Some((k.clone(), v.as_f64()?))).collect();
-    let misses = pulse::haemodynamics::baseline_target_misses(|key| numbers.get(key).copied());
-    let shown: BTreeMap<String, f64> = pulse::haemodynamics::BASELINE_TARGETS
-        .iter()
-        .map(|t| t.0)
-        .chain(["brachial_left_sbp_mmhg", "brachial_left_dbp_mmhg"])
-        .filter_map(|key| Some((key.to_string(), *numbers.get(key)?)))
-        .collect();
-    Ok((shown, misses))
+    let summary: BTreeMap<String, f64> = entries.iter().filter_map(|(k, v)| Some((k.clone(), v.as_f64()?))).collect();
+    let value = |key: &str| summary.get(key).copied();
+    let misses = pulse::haemodynamics::baseline_target_misses(value);
+    let band_misses = pulse::haemodynamics::ms2015_band_misses(value);
+    Ok(Baseline::Ran { summary, misses, band_misses })
 }
 
-fn baseline_markdown(summary: &BTreeMap<String, f64>, misses: &[String]) -> String {
+fn baseline_markdown(baseline: &Baseline) -> String {
+    let (summary, misses, band_misses) = match baseline {
+        Baseline::Failed(reason) => return format!("\nThe baseline with these knobs did not run: {reason}\n"),
+        Baseline::Ran { summary, misses, band_misses } => (summary, misses, band_misses),
+    };
     let value = |key: &str| summary.get(key).copied().unwrap_or(f64::NAN);
     let mut text = format!(
-        "\nThe baseline with these knobs (fast-train): aortic {:.0}/{:.0} mmHg, left brachial {:.0}/{:.0}, SV {:.1} mL, CO {:.2} L/min, aPWV {:.2} m/s — ",
+        "\nThe baseline with these knobs (fast-train): aortic {:.0}/{:.0} mmHg (mean {:.1}), left brachial {:.0}/{:.0}, left radial sensor {:.0} (mean {:.1}), right femoral sensor mean {:.1}, SV {:.1} mL, CO {:.2} L/min, peak flow {:.0} mL/s, aPWV {:.2} m/s — ",
         value("aortic_sbp_mmhg"),
         value("aortic_dbp_mmhg"),
+        value("aortic_mbp_mmhg"),
         value("brachial_left_sbp_mmhg"),
         value("brachial_left_dbp_mmhg"),
+        value("radial_left_sbp_mmhg"),
+        value("radial_left_mbp_mmhg"),
+        value("femoral_right_mbp_mmhg"),
         value("sv_ml"),
         value("co_l_min"),
+        value("peak_aortic_flow_ml_s"),
         value("apwv_m_s"),
     );
     if misses.is_empty() {
@@ -126,6 +155,14 @@ fn baseline_markdown(summary: &BTreeMap<String, f64>, misses: &[String]) -> Stri
     } else {
         text.push_str(&format!("misses {} target(s):\n", misses.len()));
         for miss in misses {
+            text.push_str(&format!("- {miss}\n"));
+        }
+    }
+    if band_misses.is_empty() {
+        text.push_str("\nWithin every MS2015 band of the history matching.\n");
+    } else {
+        text.push_str(&format!("\nOutside {} MS2015 band(s) of the history matching:\n", band_misses.len()));
+        for miss in band_misses {
             text.push_str(&format!("- {miss}\n"));
         }
     }
@@ -200,57 +237,218 @@ fn append_to_log(log: &Path, study: &StudyFile, counts: &AcceptanceCounts, misse
     file.write_all(text.as_bytes()).map_err(|e| format!("{}: {e}", log.display()))
 }
 
+/// Writes `path` by a temporary file beside it and a rename, so that a report exists whole or not
+/// at all (a design resumes from the reports that exist).
+fn write_atomically(path: &Path, text: &[u8]) -> Result<(), String> {
+    let temporary = path.with_extension("partial");
+    fs::write(&temporary, text).map_err(|e| format!("{}: {e}", temporary.display()))?;
+    fs::rename(&temporary, path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// One evaluation in `out/<its name>/`: its report, and whether its baseline ran. `source` names
+/// where the study came from in the written study file's header.
+fn evaluate(study: &StudyFile, source: &str, out: &Path, args: &CalibrateArgs) -> Result<(String, bool), String> {
+    let dir = out.join(&study.name);
+    fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let study_path = dir.join("study.toml");
+    let header = format!("# A calibration evaluation of `coordinator calibrate`, from {source}.\n");
+    fs::write(&study_path, header + &study.to_toml()).map_err(|e| format!("{}: {e}", study_path.display()))?;
+    eprintln!("calibrate: evaluation {} in {}", study.name, dir.display());
+    let baseline = baseline_check(study, &dir)?;
+    let counts = match &baseline {
+        // A baseline that does not run rules its knobs out: its population is not run.
+        Baseline::Failed(_) => None,
+        Baseline::Ran { .. } => {
+            let farm = dir.join("farm");
+            let me = std::env::current_exe().map_err(|e| format!("cannot locate the coordinator binary: {e}"))?;
+            let status = Command::new(me)
+                .arg("run")
+                .arg(&study_path)
+                .args(["--local-workers", &args.local_workers.to_string()])
+                .args(["--slots-per-worker", &args.slots_per_worker.to_string()])
+                .arg("--out")
+                .arg(&farm)
+                .arg("--no-analysis")
+                // Its messages go to standard error: standard output is the report alone.
+                .stdout(std::process::Stdio::from(std::io::stderr()))
+                .status()
+                .map_err(|e| format!("cannot start `coordinator run`: {e}"))?;
+            if !status.success() {
+                return Err(format!("`coordinator run` failed ({status}); rerun the same command to resume"));
+            }
+            Some(counts_of(&farm.join("farm.sqlite"))?)
+        }
+    };
+    let mut report = counts.as_ref().map_or_else(String::new, AcceptanceCounts::to_markdown);
+    report.push_str(&baseline_markdown(&baseline));
+    let baseline_json = match &baseline {
+        Baseline::Ran { summary, misses, band_misses } => {
+            serde_json::json!({ "summary": summary, "misses": misses, "ms2015_band_misses": band_misses })
+        }
+        Baseline::Failed(reason) => serde_json::json!({ "error": reason }),
+    };
+    let json = serde_json::to_string_pretty(&serde_json::json!({
+        "evaluation": study.name,
+        "code": counts.as_ref().map(|c| c.code_versions.clone()),
+        "seed": study.seed,
+        "knobs": study.model,
+        "counts": counts,
+        "within_bands": counts.as_ref().map(AcceptanceCounts::within_bands),
+        "baseline": baseline_json,
+    }))
+    .expect("the counts serialise");
+    write_atomically(&dir.join("acceptance.md"), report.as_bytes())?;
+    write_atomically(&dir.join("acceptance.json"), (json + "\n").as_bytes())?;
+    if let (Some(counts), Baseline::Ran { misses, .. }) = (&counts, &baseline) {
+        let log = out.join("calibration.csv");
+        append_to_log(&log, study, counts, misses.len())?;
+        eprintln!("calibrate: appended to {}", log.display());
+    }
+    Ok((report, matches!(baseline, Baseline::Ran { .. })))
+}
+
+fn single_evaluation(args: &CalibrateArgs) -> Result<(), String> {
+    let path = args.study.as_ref().expect("clap requires a study without --db, --design or --history-match");
+    let mut knobs = BTreeMap::new();
+    for text in &args.set {
+        let (name, value) = parse_knob(text)?;
+        knobs.insert(name, value);
+    }
+    let study = evaluation_study(&read_study(path)?, &knobs)?;
+    let (report, baseline_ran) = evaluate(&study, &path.display().to_string(), &args.out, args)?;
+    print!("{report}");
+    if !baseline_ran {
+        return Err("the baseline with these knobs did not run, so neither did its population".into());
+    }
+    Ok(())
+}
+
+fn parse_range(text: &str, points: usize) -> Result<std::ops::Range<usize>, String> {
+    let (a, b) = text.split_once("..").ok_or_else(|| format!("--points {text}: expected A..B"))?;
+    let parse = |v: &str, default: usize| -> Result<usize, String> {
+        if v.is_empty() {
+            Ok(default)
+        } else {
+            v.parse().map_err(|_| format!("--points {text}: {v:?} is not a point number"))
+        }
+    };
+    let (a, b) = (parse(a, 0)?, parse(b, points)?.min(points));
+    // A..A is empty: the design's files are written and no point runs.
+    if a > b {
+        return Err(format!("--points {text}: not a range of the design's {points} points"));
+    }
+    Ok(a..b)
+}
+
+fn run_design(path: &Path, args: &CalibrateArgs) -> Result<(), String> {
+    let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let design = DesignFile::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let here = path.parent().unwrap_or(Path::new("."));
+    let base = read_study(&here.join(&design.study))?;
+    let csv = match &design.points_csv {
+        Some(file) => {
+            let csv_path = here.join(file);
+            Some(fs::read_to_string(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?)
+        }
+        None => None,
+    };
+    let points = unit_points(&design, csv.as_deref()).map_err(|e| format!("{}: {e}", path.display()))?;
+    let studies: Vec<StudyFile> =
+        points.iter().map(|p| evaluation_study(&base, &point_knobs(&design, p))).collect::<Result<_, _>>()?;
+    let range = match &args.points {
+        Some(text) => parse_range(text, points.len())?,
+        None => 0..points.len(),
+    };
+    let out = args.out.join(&design.name);
+    fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    // The design as it ran (with its points written out, so that a wave reads alone).
+    let mut copy = design.clone();
+    if let Some(csv) = &csv {
+        write_atomically(&out.join("points.csv"), csv.as_bytes())?;
+        copy.points_csv = Some("points.csv".into());
+    }
+    let copied = out.join("design.toml");
+    match fs::read_to_string(&copied) {
+        Ok(existing) if DesignFile::from_toml(&existing).ok().as_ref() != Some(&copy) => {
+            return Err(format!("{} holds another design of this name; use another name or --out", copied.display()))
+        }
+        _ => write_atomically(&copied, copy.to_toml().as_bytes())?,
+    }
+    let names: Vec<String> = studies.iter().map(|s| s.name.clone()).collect();
+    write_atomically(&out.join("design.csv"), design_csv(&design, &points, &names).as_bytes())?;
+    for i in range {
+        if out.join(&names[i]).join("acceptance.json").is_file() {
+            eprintln!("calibrate: point {i} of {} done before ({})", points.len(), names[i]);
+            continue;
+        }
+        eprintln!("calibrate: point {i} of {} ({})", points.len(), design.name);
+        let source = format!("point {i} of the design {}", path.display());
+        evaluate(&studies[i], &source, &out, args)?;
+    }
+    Ok(())
+}
+
+fn run_history_match(args: &CalibrateArgs) -> Result<(), String> {
+    let mut evaluations = Vec::new();
+    let mut dimensions = None;
+    for folder in &args.history_match {
+        let (design, wave, pending) = read_wave(folder)?;
+        let dims: Vec<(String, history_matching::Dimension)> = design
+            .knobs
+            .iter()
+            .zip(coordinator::calibration::design::dimensions(&design))
+            .map(|(k, d)| (k.name().to_string(), d))
+            .collect();
+        match &dimensions {
+            None => dimensions = Some(dims),
+            Some(first) if *first != dims => {
+                return Err(format!("{}: its knobs or ranges differ from the first wave's", folder.display()))
+            }
+            Some(_) => {}
+        }
+        if pending > 0 {
+            eprintln!("calibrate: {}: {pending} point(s) not evaluated yet, left out", folder.display());
+        }
+        evaluations.extend(wave);
+    }
+    let dimensions = dimensions.ok_or("--history-match names no design folder")?;
+    let matched = history_match(&dimensions, &evaluations, args.samples, 2912, args.wave_points)?;
+    let dir = args.report_dir.clone().unwrap_or_else(|| args.history_match[0].join("history-matching"));
+    fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let waves: Vec<String> = args.history_match.iter().map(|p| p.display().to_string()).collect();
+    let heading = format!("History matching over {} ({} points)", waves.join(" + "), evaluations.len());
+    let svg = matched.maps_svg(&heading);
+    let png = analysis::png::svg_to_png(&svg).map_err(|e| e.to_string())?;
+    let region = matched.region_markdown();
+    let files: [(&str, Vec<u8>); 7] = [
+        ("emulators.md", matched.emulators_markdown().into_bytes()),
+        ("loo.csv", matched.leave_one_out_csv().into_bytes()),
+        ("region.md", region.clone().into_bytes()),
+        ("region.json", (serde_json::to_string_pretty(&matched.region_json()).expect("json") + "\n").into_bytes()),
+        ("maps.svg", svg.into_bytes()),
+        ("maps.png", png),
+        ("next-wave.csv", matched.next_wave_csv().into_bytes()),
+    ];
+    for (name, bytes) in files {
+        write_atomically(&dir.join(name), &bytes)?;
+    }
+    print!("{region}");
+    eprintln!("calibrate: the history match is in {}", dir.display());
+    Ok(())
+}
+
 fn calibrate_or_error(args: CalibrateArgs) -> Result<(), String> {
     if let Some(db) = &args.db {
         print!("{}", counts_of(db)?.to_markdown());
         return Ok(());
     }
-    let path = args.study.as_ref().expect("clap requires a study without --db");
-    let study = evaluation_study(path, &args.set)?;
-    let dir = args.out.join(&study.name);
-    fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let study_path = dir.join("study.toml");
-    let header = format!("# A calibration evaluation of `coordinator calibrate`, from {}.\n", path.display());
-    fs::write(&study_path, header + &study.to_toml()).map_err(|e| format!("{}: {e}", study_path.display()))?;
-    eprintln!("calibrate: evaluation {} in {}", study.name, dir.display());
-    let (baseline, misses) = baseline_check(&study, &dir)?;
-    let me = std::env::current_exe().map_err(|e| format!("cannot locate the coordinator binary: {e}"))?;
-    let farm = dir.join("farm");
-    let status = Command::new(me)
-        .arg("run")
-        .arg(&study_path)
-        .args(["--local-workers", &args.local_workers.to_string()])
-        .args(["--slots-per-worker", &args.slots_per_worker.to_string()])
-        .arg("--out")
-        .arg(&farm)
-        .arg("--no-analysis")
-        // Its messages go to standard error: standard output is the report alone.
-        .stdout(std::process::Stdio::from(std::io::stderr()))
-        .status()
-        .map_err(|e| format!("cannot start `coordinator run`: {e}"))?;
-    if !status.success() {
-        return Err(format!("`coordinator run` failed ({status}); rerun the same command to resume"));
+    if let Some(design) = &args.design {
+        return run_design(design, &args);
     }
-    let counts = counts_of(&farm.join("farm.sqlite"))?;
-    let report = counts.to_markdown() + &baseline_markdown(&baseline, &misses);
-    let json = serde_json::to_string_pretty(&serde_json::json!({
-        "evaluation": study.name,
-        "code": counts.code_versions,
-        "seed": study.seed,
-        "knobs": study.model,
-        "counts": counts,
-        "within_bands": counts.within_bands(),
-        "baseline": { "summary": baseline, "misses": misses },
-    }))
-    .expect("the counts serialise");
-    for (file, text) in [("acceptance.json", json + "\n"), ("acceptance.md", report.clone())] {
-        fs::write(dir.join(file), text).map_err(|e| format!("{}: {e}", dir.join(file).display()))?;
+    if !args.history_match.is_empty() {
+        return run_history_match(&args);
     }
-    let log = args.out.join("calibration.csv");
-    append_to_log(&log, &study, &counts, misses.len())?;
-    print!("{report}");
-    eprintln!("calibrate: appended to {}", log.display());
-    Ok(())
+    single_evaluation(&args)
 }
 
 pub fn calibrate(args: CalibrateArgs) -> ExitCode {

@@ -8,13 +8,15 @@
 //! `docs/farm-api.md`: [`app`] builds the router over an [`AppState`]. [`serve`] runs it: the
 //! single-instance lock, the token file, the reaper task and graceful shutdown. [`export`]
 //! writes the dataset (one row per subject, the layout the final stage reads) and the waveforms;
-//! [`database`] publishes chunks of exports as one database with its manifest.
+//! [`database`] publishes chunks of exports as one database with its manifest; [`calibration`]
+//! the population's history matching over a design of calibration knobs.
 //!
 //! The coordinator never runs physics: it samples parameter sets and stores what workers send.
 
 pub mod acceptance;
 pub mod api;
 pub mod bench;
+pub mod calibration;
 pub mod database;
 pub mod export;
 pub mod fit_farm;

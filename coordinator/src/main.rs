@@ -63,8 +63,10 @@ enum Command {
     Manifest(manifest_command::ManifestArgs),
     /// Bring a database written by an older coordinator up to this one's schema.
     Migrate(migrate_command::MigrateArgs),
-    /// One evaluation of the population's calibration: run a study with knobs set, count its
-    /// acceptance statistics against the paper's, log them (or report on a database with --db)
+    /// The population's calibration: one evaluation (a study with knobs set, its acceptance
+    /// statistics against the paper's and its baseline against the targets), every point of a
+    /// design (--design), the history match over a design's waves (--history-match), or the
+    /// statistics of a database (--db)
     Calibrate(calibrate_command::CalibrateArgs),
     /// The final stage: fit the paper's grid of regressors, BCa intervals, tables, figures, report.
     Analyze(analyze_command::AnalyzeArgs),

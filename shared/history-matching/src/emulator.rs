@@ -34,7 +34,16 @@ impl std::error::Error for EmulatorError {}
 #[derive(Clone, Debug)]
 pub struct Emulator {
     pub output: String,
-    gp: GaussianProcess,
+    model: Model,
+}
+
+#[derive(Clone, Debug)]
+enum Model {
+    Process(GaussianProcess),
+    /// Every design point gave the same value (no subject of any point crossed a rare filter, say):
+    /// that value everywhere, with no emulator variance of its own (the target's binomial and
+    /// discrepancy variances remain).
+    Constant(f64),
 }
 
 /// One design point predicted by the emulator fitted to all the others (the same
@@ -47,9 +56,14 @@ pub struct LeaveOneOut {
 }
 
 impl LeaveOneOut {
-    /// (observed − predicted) / sd: about 𝒩(0, 1) for a valid emulator, so about 95 % within ±2.
+    /// (observed − predicted) / sd: about 𝒩(0, 1) for a valid emulator, so about 95 % within ±2
+    /// (0 for a constant emulator that predicts its point exactly).
     pub fn standardised_error(&self) -> f64 {
-        (self.observed - self.mean) / self.sd
+        if self.observed == self.mean {
+            0.0
+        } else {
+            (self.observed - self.mean) / self.sd
+        }
     }
 }
 
@@ -66,24 +80,40 @@ pub fn fit_emulator(output: &str, points: &[Vec<f64>], y: &[f64]) -> Result<Emul
         return Err(EmulatorError::TooFewPoints { output: output.to_string(), points: points.len(), needed });
     }
     let x = inputs(points, output)?;
+    if let Some(&first) = y.first().filter(|first| first.is_finite() && y.iter().all(|v| v == *first)) {
+        return Ok(Emulator { output: output.to_string(), model: Model::Constant(first) });
+    }
     let gp = learn::fit(&x, y, &FitOptions::default())
         .map_err(|error| EmulatorError::Learn { output: output.to_string(), error })?;
-    Ok(Emulator { output: output.to_string(), gp })
+    Ok(Emulator { output: output.to_string(), model: Model::Process(gp) })
 }
 
 impl Emulator {
     /// Mean and standard deviation at each point of the unit cube.
     pub fn predict(&self, points: &[Vec<f64>]) -> Result<Vec<(f64, f64)>, EmulatorError> {
         let x = inputs(points, &self.output)?;
-        let predictions =
-            self.gp.predict(&x).map_err(|error| EmulatorError::Learn { output: self.output.clone(), error })?;
-        Ok(predictions.into_iter().map(|p| (p.mean, p.sd)).collect())
+        match &self.model {
+            Model::Constant(value) => Ok(vec![(*value, 0.0); x.rows()]),
+            Model::Process(gp) => {
+                let predictions =
+                    gp.predict(&x).map_err(|error| EmulatorError::Learn { output: self.output.clone(), error })?;
+                Ok(predictions.into_iter().map(|p| (p.mean, p.sd)).collect())
+            }
+        }
     }
 
     /// The fitted length scales, one per knob (in unit-cube coordinates: a length scale well
-    /// above 1 says the output hardly depends on that knob).
+    /// above 1 says the output hardly depends on that knob); none for a constant emulator.
     pub fn length_scales(&self) -> &[f64] {
-        &self.gp.hyperparameters().length_scales
+        match &self.model {
+            Model::Constant(_) => &[],
+            Model::Process(gp) => &gp.hyperparameters().length_scales,
+        }
+    }
+
+    /// Whether every design point gave the same value.
+    pub fn is_constant(&self) -> bool {
+        matches!(self.model, Model::Constant(_))
     }
 }
 
@@ -91,6 +121,12 @@ impl Emulator {
 /// other points.
 pub fn leave_one_out(emulator: &Emulator, points: &[Vec<f64>], y: &[f64]) -> Result<Vec<LeaveOneOut>, EmulatorError> {
     let output = &emulator.output;
+    let gp = match &emulator.model {
+        Model::Constant(value) => {
+            return Ok(y.iter().map(|&observed| LeaveOneOut { observed, mean: *value, sd: 0.0 }).collect())
+        }
+        Model::Process(gp) => gp,
+    };
     let learn_error = |error| EmulatorError::Learn { output: output.clone(), error };
     let mut checks = Vec::with_capacity(points.len());
     for left_out in 0..points.len() {
@@ -100,8 +136,8 @@ pub fn leave_one_out(emulator: &Emulator, points: &[Vec<f64>], y: &[f64]) -> Res
         let gp = GaussianProcess::with_hyperparameters(
             &inputs(&rest, output)?,
             &rest_y,
-            emulator.gp.hyperparameters(),
-            emulator.gp.noise_lower_bound(),
+            gp.hyperparameters(),
+            gp.noise_lower_bound(),
         )
         .map_err(learn_error)?;
         let prediction = gp.predict(&inputs(&points[left_out..=left_out], output)?).map_err(learn_error)?[0];
@@ -144,5 +180,15 @@ mod tests {
         let mut y = vec![1.0; 10];
         y[3] = f64::NAN;
         assert!(fit_emulator("sv_ml", &points, &y).unwrap_err().to_string().starts_with("the emulator of sv_ml:"));
+    }
+
+    #[test]
+    fn an_output_that_never_moves_is_emulated_as_its_constant() {
+        let points = maximin_latin_hypercube(8, 2, 7, 5);
+        let emulator = fit_emulator("sbp", &points, &[0.0; 8]).unwrap();
+        assert!(emulator.is_constant() && emulator.length_scales().is_empty());
+        assert_eq!(emulator.predict(&points[..2]).unwrap(), vec![(0.0, 0.0); 2]);
+        let checks = leave_one_out(&emulator, &points, &[0.0; 8]).unwrap();
+        assert!(checks.iter().all(|c| c.standardised_error() == 0.0));
     }
 }

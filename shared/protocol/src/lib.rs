@@ -6,8 +6,10 @@
 //! checking everything and reporting every problem at once — missing keys, wrong types,
 //! non-finite or unphysical values — each with its path in the file (`heart.left_ventricle.
 //! max_elastance_pa_m3`). [`farm`] holds the farm's wire types (lease, job spec, job result and
-//! its validation, the read-only views) and the study file (TOML).
+//! its validation, the read-only views) and the study file (TOML); [`design_file`] the design
+//! of a calibration (`coordinator calibrate --design`).
 
+pub mod design_file;
 pub mod farm;
 mod subject_file;
 

@@ -172,6 +172,121 @@ pub const BASELINE_TARGETS: &[(&str, f64, f64)] = &[
     ("aortic_flow_rms_rel", 0.0, 0.15),
 ];
 
+/// A band of the baseline for the population's history matching (issue 29): a quantity of the
+/// summary, or a difference of two of its entries.
+#[derive(Clone, Copy, Debug)]
+pub struct BaselineBand {
+    /// The quantity's name in reports and in the emulators' outputs.
+    pub name: &'static str,
+    pub description: &'static str,
+    /// The summary entry, minus `minus` where it is a difference.
+    pub key: &'static str,
+    pub minus: Option<&'static str>,
+    /// Either end may be infinite.
+    pub low: f64,
+    pub high: f64,
+}
+
+impl BaselineBand {
+    /// The quantity in a summary (`value` gives an entry by key); None if an entry is missing.
+    pub fn value(&self, value: impl Fn(&str) -> Option<f64>) -> Option<f64> {
+        Some(value(self.key)? - self.minus.map_or(Some(0.0), &value)?)
+    }
+}
+
+/// The baseline's bands beyond [`BASELINE_TARGETS`]: MS2015's own outputs as PWDB's code states
+/// them (`AorticFlowWave.m`, "Mynard's": SV 82.7 mL at HR 75 from CO 6.2 L/min, peak aortic-root
+/// flow 526.8 mL/s at 80 ms, LVET 282 ms; confidence A in the project's notes) within 5 % or
+/// 10 ms, and what people at rest show between the aorta and the wrist or the groin: the mean
+/// pressure falls by a few mmHg (≤ 5 here) and the radial SBP exceeds the aortic SBP
+/// (amplification). Where a key is also in [`BASELINE_TARGETS`], both bands apply.
+pub const MS2015_BASELINE_BANDS: &[BaselineBand] = &[
+    BaselineBand {
+        name: "sv_ml",
+        description: "SV (mL), MS2015 82.7 ± 5 %",
+        key: keys::SV_ML,
+        minus: None,
+        low: 78.6,
+        high: 86.8,
+    },
+    BaselineBand {
+        name: "co_l_min",
+        description: "CO (L/min), MS2015 6.2 ± 5 %",
+        key: keys::CO_L_MIN,
+        minus: None,
+        low: 5.89,
+        high: 6.51,
+    },
+    BaselineBand {
+        name: "peak_aortic_flow_ml_s",
+        description: "peak aortic flow (mL/s), MS2015 527 ± 5 %",
+        key: keys::PEAK_AORTIC_FLOW_ML_S,
+        minus: None,
+        low: 500.5,
+        high: 553.1,
+    },
+    BaselineBand {
+        name: "lvet_ms",
+        description: "LVET (ms), MS2015 282 ± 10",
+        key: keys::LVET_MS,
+        minus: None,
+        low: 272.0,
+        high: 292.0,
+    },
+    BaselineBand {
+        name: "time_to_peak_flow_ms",
+        description: "time to peak flow (ms), MS2015 80 ± 10",
+        key: keys::TIME_TO_PEAK_FLOW_MS,
+        minus: None,
+        low: 70.0,
+        high: 90.0,
+    },
+    BaselineBand {
+        name: "regurgitant_volume_ml",
+        description: "regurgitant volume (mL), MS2015 1.28",
+        key: keys::REGURGITANT_VOLUME_ML,
+        minus: None,
+        low: 0.5,
+        high: 3.0,
+    },
+    BaselineBand {
+        name: "radial_mbp_fall_mmhg",
+        description: "mean pressure's fall from the aortic root to the left radial sensor (mmHg)",
+        key: keys::AORTIC_MBP_MMHG,
+        minus: Some(keys::RADIAL_LEFT_MBP_MMHG),
+        low: f64::NEG_INFINITY,
+        high: 5.0,
+    },
+    BaselineBand {
+        name: "femoral_mbp_fall_mmhg",
+        description: "mean pressure's fall from the aortic root to the right femoral sensor (mmHg)",
+        key: keys::AORTIC_MBP_MMHG,
+        minus: Some(keys::FEMORAL_RIGHT_MBP_MMHG),
+        low: f64::NEG_INFINITY,
+        high: 5.0,
+    },
+    BaselineBand {
+        name: "radial_sbp_amplification_mmhg",
+        description: "left radial SBP over aortic SBP (mmHg)",
+        key: keys::RADIAL_LEFT_SBP_MMHG,
+        minus: Some(keys::AORTIC_SBP_MMHG),
+        low: 0.0,
+        high: f64::INFINITY,
+    },
+];
+
+/// Every band of [`MS2015_BASELINE_BANDS`] a summary misses, as `name = value outside [low, high]`.
+pub fn ms2015_band_misses(value: impl Fn(&str) -> Option<f64>) -> Vec<String> {
+    MS2015_BASELINE_BANDS
+        .iter()
+        .filter_map(|band| match band.value(&value) {
+            Some(v) if (band.low..=band.high).contains(&v) => None,
+            Some(v) => Some(format!("{} = {v:.4} outside [{}, {}]", band.name, band.low, band.high)),
+            None => Some(format!("{}: not in the summary", band.name)),
+        })
+        .collect()
+}
+
 /// Every baseline target a summary misses, as `key = value outside [low, high]`, and whether
 /// brachial PP exceeds aortic PP; `value` gives a summary entry by key (a missing key is a miss).
 pub fn baseline_target_misses(value: impl Fn(&str) -> Option<f64>) -> Vec<String> {

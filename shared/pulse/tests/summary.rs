@@ -119,3 +119,29 @@ fn a_run_without_samples_is_an_error_not_a_panic() {
     run.last_beat.sites.retain(|s| s.name != "aortic_arch");
     assert!(summarise(&run).unwrap_err().to_string().contains("aortic_arch"));
 }
+
+#[test]
+fn the_ms2015_bands_read_differences_of_the_summary() {
+    use pulse::haemodynamics::{ms2015_band_misses, MS2015_BASELINE_BANDS};
+    let summary = std::collections::BTreeMap::from([
+        ("sv_ml", 80.0),
+        ("co_l_min", 6.0),
+        ("peak_aortic_flow_ml_s", 520.0),
+        ("lvet_ms", 285.0),
+        ("time_to_peak_flow_ms", 80.0),
+        ("regurgitant_volume_ml", 1.3),
+        ("aortic_mbp_mmhg", 100.0),
+        ("radial_left_mbp_mmhg", 79.9),
+        ("femoral_right_mbp_mmhg", 96.0),
+        ("radial_left_sbp_mmhg", 98.0),
+        ("aortic_sbp_mmhg", 115.0),
+    ]);
+    let value = |key: &str| summary.get(key).copied();
+    let fall = MS2015_BASELINE_BANDS.iter().find(|b| b.name == "radial_mbp_fall_mmhg").unwrap();
+    assert!((fall.value(value).unwrap() - 20.1).abs() < 1e-9);
+    let misses = ms2015_band_misses(value);
+    assert_eq!(misses.len(), 2, "{misses:?}");
+    assert!(misses[0].starts_with("radial_mbp_fall_mmhg = 20.1000 outside [-inf, 5]"), "{misses:?}");
+    assert!(misses[1].starts_with("radial_sbp_amplification_mmhg = -17.0000 outside [0, inf]"), "{misses:?}");
+    assert!(ms2015_band_misses(|_| None).iter().all(|m| m.ends_with("not in the summary")));
+}
