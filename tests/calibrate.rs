@@ -219,6 +219,55 @@ fn a_design_runs_in_pieces_resumes_and_is_history_matched() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("pooled/region.json")).unwrap()).unwrap();
     assert_eq!(json["evaluations"], 6);
 
+    // A screen runs its points' baselines alone (no farm, two at once), and pools with the design:
+    // the baseline's emulators take every point, the population's only those with a population.
+    let screen =
+        DESIGN.replace("design-test", "design-test-screen").replace("points = 5", "points = 4\npopulation = false");
+    std::fs::write(dir.join("screen.toml"), screen).unwrap();
+    let (ok, _, stderr) = calibrate_with(&["--design", "screen.toml", "--out", "out"], &dir);
+    assert!(ok, "{stderr}");
+    let screened = dir.join("out/design-test-screen");
+    let csv = std::fs::read_to_string(screened.join("design.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5, "{csv}");
+    for line in csv.lines().skip(1) {
+        let evaluation = screened.join(line.split(',').nth(1).unwrap());
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(evaluation.join("acceptance.json")).unwrap()).unwrap();
+        assert!(json["counts"].is_null(), "{json}");
+        assert!(json["population"].as_str().unwrap().contains("its baseline alone"), "{json}");
+        assert!(json["baseline"]["summary"]["sv_ml"].as_f64().unwrap() > 50.0, "{json}");
+        assert!(!evaluation.join("farm").exists(), "a screen starts no farm");
+        let report = std::fs::read_to_string(evaluation.join("acceptance.md")).unwrap();
+        assert!(report.starts_with("A point of a screen"), "{report}");
+    }
+    let (ok, _, stderr) = calibrate_with(
+        &[
+            "--history-match",
+            "out/design-test",
+            "out/design-test-screen",
+            "--samples",
+            "2000",
+            "--report-dir",
+            "screened",
+        ],
+        &dir,
+    );
+    assert!(ok, "{stderr}");
+    let emulators = std::fs::read_to_string(dir.join("screened/emulators.md")).unwrap();
+    assert!(emulators.contains("| sv_ml | 78.600 … 86.800 | 9 |"), "{emulators}");
+    assert!(emulators.contains("| accepted | 47.000 … 57.000 | 5 |"), "{emulators}");
+    // An output left out by request is no target of the match; an unknown one is refused.
+    let (ok, stdout, stderr) = calibrate_with(
+        &["--history-match", "out/design-test-screen", "--samples", "500", "--leave-out", "radial_mbp_fall_mmhg"],
+        &dir,
+    );
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("Left out by request (`--leave-out`), so not a target here: radial_mbp_fall_mmhg."));
+    let emulators = std::fs::read_to_string(screened.join("history-matching/emulators.md")).unwrap();
+    assert!(!emulators.contains("| radial_mbp_fall_mmhg |") && emulators.contains("| sv_ml |"), "{emulators}");
+    let (ok, _, stderr) = calibrate_with(&["--history-match", "out/design-test-screen", "--leave-out", "sv"], &dir);
+    assert!(!ok && stderr.contains("--leave-out sv: no such output (known: accepted,"), "{stderr}");
+
     // A design whose knob is unknown or out of bounds is refused before anything runs.
     std::fs::write(
         dir.join("bad.toml"),

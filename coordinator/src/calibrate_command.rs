@@ -8,7 +8,8 @@
 //! - `calibrate --design DESIGN.toml [--points A..B]`: every point of a design (`protocol::
 //!   design_file`) as such an evaluation under `OUT/<design>/`, with `design.csv` listing them;
 //!   a point already evaluated is skipped (the design resumes), and a point whose baseline does not
-//!   run is recorded as such and its population not run.
+//!   run is recorded as such and its population not run. A screen design (`population = false`)
+//!   runs its points' baselines alone, as many at once as the farm would have slots.
 //! - `calibrate --history-match OUT/<design> [OUT/<wave 2> …]`: the history match over the
 //!   waves' evaluated points (`coordinator::calibration::history`), written to
 //!   `OUT/<design>/history-matching/` (or `--report-dir`).
@@ -54,6 +55,10 @@ pub struct CalibrateArgs {
     /// Points of the next wave the history match proposes
     #[arg(long, default_value_t = 20, requires = "history_match")]
     wave_points: usize,
+    /// An output the history match leaves out (repeatable): one found out of reach of every knob,
+    /// to see what the others allow
+    #[arg(long = "leave-out", value_name = "OUTPUT", requires = "history_match")]
+    leave_out: Vec<String>,
     /// Where the history match writes (default: the first design folder's history-matching/)
     #[arg(long, requires = "history_match")]
     report_dir: Option<PathBuf>,
@@ -63,7 +68,8 @@ pub struct CalibrateArgs {
     /// Local worker processes (passed to `coordinator run`)
     #[arg(long, default_value_t = 1)]
     local_workers: usize,
-    /// Simulation slots of each local worker
+    /// Simulation slots of each local worker (a screen design runs local workers × slots
+    /// baselines at once)
     #[arg(long, default_value_t = 2)]
     slots_per_worker: usize,
     /// Only report the acceptance statistics of this finished database
@@ -246,8 +252,15 @@ fn write_atomically(path: &Path, text: &[u8]) -> Result<(), String> {
 }
 
 /// One evaluation in `out/<its name>/`: its report, and whether its baseline ran. `source` names
-/// where the study came from in the written study file's header.
-fn evaluate(study: &StudyFile, source: &str, out: &Path, args: &CalibrateArgs) -> Result<(String, bool), String> {
+/// where the study came from in the written study file's header; without `population` (a screen
+/// design's point) the baseline runs alone.
+fn evaluate(
+    study: &StudyFile,
+    source: &str,
+    out: &Path,
+    args: &CalibrateArgs,
+    population: bool,
+) -> Result<(String, bool), String> {
     let dir = out.join(&study.name);
     fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let study_path = dir.join("study.toml");
@@ -258,6 +271,7 @@ fn evaluate(study: &StudyFile, source: &str, out: &Path, args: &CalibrateArgs) -
     let counts = match &baseline {
         // A baseline that does not run rules its knobs out: its population is not run.
         Baseline::Failed(_) => None,
+        Baseline::Ran { .. } if !population => None,
         Baseline::Ran { .. } => {
             let farm = dir.join("farm");
             let me = std::env::current_exe().map_err(|e| format!("cannot locate the coordinator binary: {e}"))?;
@@ -280,6 +294,10 @@ fn evaluate(study: &StudyFile, source: &str, out: &Path, args: &CalibrateArgs) -
         }
     };
     let mut report = counts.as_ref().map_or_else(String::new, AcceptanceCounts::to_markdown);
+    if !population {
+        report.push_str(SCREEN_NOTE);
+        report.push('\n');
+    }
     report.push_str(&baseline_markdown(&baseline));
     let baseline_json = match &baseline {
         Baseline::Ran { summary, misses, band_misses } => {
@@ -293,6 +311,7 @@ fn evaluate(study: &StudyFile, source: &str, out: &Path, args: &CalibrateArgs) -
         "seed": study.seed,
         "knobs": study.model,
         "counts": counts,
+        "population": if population { serde_json::Value::Null } else { SCREEN_NOTE.into() },
         "within_bands": counts.as_ref().map(AcceptanceCounts::within_bands),
         "baseline": baseline_json,
     }))
@@ -307,6 +326,10 @@ fn evaluate(study: &StudyFile, source: &str, out: &Path, args: &CalibrateArgs) -
     Ok((report, matches!(baseline, Baseline::Ran { .. })))
 }
 
+/// What a screen point's report says in place of its population's counts.
+const SCREEN_NOTE: &str =
+    "A point of a screen (the design's `population = false`): its baseline alone was run, not its population.";
+
 fn single_evaluation(args: &CalibrateArgs) -> Result<(), String> {
     let path = args.study.as_ref().expect("clap requires a study without --db, --design or --history-match");
     let mut knobs = BTreeMap::new();
@@ -315,7 +338,7 @@ fn single_evaluation(args: &CalibrateArgs) -> Result<(), String> {
         knobs.insert(name, value);
     }
     let study = evaluation_study(&read_study(path)?, &knobs)?;
-    let (report, baseline_ran) = evaluate(&study, &path.display().to_string(), &args.out, args)?;
+    let (report, baseline_ran) = evaluate(&study, &path.display().to_string(), &args.out, args, true)?;
     print!("{report}");
     if !baseline_ran {
         return Err("the baseline with these knobs did not run, so neither did its population".into());
@@ -376,16 +399,48 @@ fn run_design(path: &Path, args: &CalibrateArgs) -> Result<(), String> {
     }
     let names: Vec<String> = studies.iter().map(|s| s.name.clone()).collect();
     write_atomically(&out.join("design.csv"), design_csv(&design, &points, &names).as_bytes())?;
+    let mut pending = Vec::new();
     for i in range {
         if out.join(&names[i]).join("acceptance.json").is_file() {
             eprintln!("calibrate: point {i} of {} done before ({})", points.len(), names[i]);
-            continue;
+        } else {
+            pending.push(i);
         }
+    }
+    let run_point = |i: usize| {
         eprintln!("calibrate: point {i} of {} ({})", points.len(), design.name);
         let source = format!("point {i} of the design {}", path.display());
-        evaluate(&studies[i], &source, &out, args)?;
+        evaluate(&studies[i], &source, &out, args, design.population).map(|_| ())
+    };
+    if design.population {
+        // A population's farm uses every slot itself: one point at a time.
+        return pending.into_iter().try_for_each(run_point);
     }
-    Ok(())
+    // A screen's points are single baselines: as many at once as the farm would have slots.
+    let parallel = (args.local_workers * args.slots_per_worker).clamp(1, pending.len().max(1));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let errors: Vec<String> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..parallel)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut errors = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(&i) = pending.get(k) else { break errors };
+                        if let Err(e) = run_point(i) {
+                            errors.push(format!("point {i}: {e}"));
+                        }
+                    }
+                })
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|_| vec!["a screen thread panicked".into()])).collect()
+    });
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(format!("{} point(s) of the screen did not finish (rerun to resume): {}", errors.len(), errors.join("; ")))
+    }
 }
 
 fn run_history_match(args: &CalibrateArgs) -> Result<(), String> {
@@ -412,7 +467,7 @@ fn run_history_match(args: &CalibrateArgs) -> Result<(), String> {
         evaluations.extend(wave);
     }
     let dimensions = dimensions.ok_or("--history-match names no design folder")?;
-    let matched = history_match(&dimensions, &evaluations, args.samples, 2912, args.wave_points)?;
+    let matched = history_match(&dimensions, &evaluations, args.samples, 2912, args.wave_points, &args.leave_out)?;
     let dir = args.report_dir.clone().unwrap_or_else(|| args.history_match[0].join("history-matching"));
     fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let waves: Vec<String> = args.history_match.iter().map(|p| p.display().to_string()).collect();

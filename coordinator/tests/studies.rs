@@ -52,3 +52,36 @@ fn every_sampled_subject_and_every_knob_extreme_lies_within_the_subject_files_ra
         }
     }
 }
+
+/// Every calibration design shipped (`coordinator/studies/calibration-design/`) reads and
+/// validates, its study exists, and its points (a hypercube, or its points CSV) are in its cube;
+/// the waves of one history match share their knobs and ranges.
+#[test]
+fn the_shipped_calibration_designs_read_and_their_points_lie_in_their_cubes() {
+    use coordinator::calibration::design::{dimensions, unit_points};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/calibration-design");
+    let mut knobs = Vec::new();
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let design = protocol::design_file::DesignFile::from_toml(&std::fs::read_to_string(&path).unwrap())
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let study = dir.join(&design.study);
+        StudyFile::from_toml(&std::fs::read_to_string(&study).unwrap())
+            .unwrap_or_else(|e| panic!("{}: {e}", study.display()));
+        let csv = design.points_csv.as_ref().map(|f| std::fs::read_to_string(dir.join(f)).unwrap());
+        let points = unit_points(&design, csv.as_deref()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(!points.is_empty(), "{}", path.display());
+        assert_eq!(dimensions(&design).len(), design.knobs.len());
+        for point in &points {
+            assert!(point.iter().all(|u| (0.0..=1.0).contains(u)), "{}: {point:?}", path.display());
+        }
+        knobs.push((path, design.knobs));
+    }
+    assert!(knobs.len() >= 4, "{knobs:?}");
+    for (path, k) in &knobs {
+        assert_eq!(k, &knobs[0].1, "{} and {} are waves of one match", path.display(), knobs[0].0.display());
+    }
+}

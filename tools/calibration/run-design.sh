@@ -9,7 +9,8 @@
 #
 # Points FIRST to LAST − 1 (default: all); a point evaluated before is skipped by the coordinator
 # (and committed if it was not). Environment: COORDINATOR (default target/release/coordinator,
-# with the worker beside it), OUT (default out/calibration).
+# with the worker beside it), OUT (default out/calibration), STEP (points a call and a commit,
+# default 1; a screen's points take seconds, so commit them by the 32, say).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 
@@ -39,13 +40,22 @@ commit() {
     return 1
 }
 
-for ((i = first; i < last; i++)); do
-    "$coordinator" calibrate --design "$design" --out "$out" --points "$i..$((i + 1))"
-    evaluation=$(awk -F, -v p="$i" 'NR > 1 && $1 == p { print $2 }' "$out/$name/design.csv")
-    mkdir -p "$docs/$evaluation"
+step=${STEP:-1}
+[[ $step =~ ^[1-9][0-9]*$ ]] || { echo "run-design: STEP=$step is not a positive number" >&2; exit 2; }
+for ((i = first; i < last; i += step)); do
+    end=$((i + step < last ? i + step : last))
+    "$coordinator" calibrate --design "$design" --out "$out" --points "$i..$end"
     cp "$out/$name/design.toml" "$out/$name/design.csv" "$docs/"
     [[ -f $out/$name/points.csv ]] && cp "$out/$name/points.csv" "$docs/"
-    cp "$out/$name/$evaluation/study.toml" "$out/$name/$evaluation/acceptance.json" \
-        "$out/$name/$evaluation/acceptance.md" "$docs/$evaluation/"
-    commit "calibration $name: point $i of $points ($evaluation)"
+    for ((p = i; p < end; p++)); do
+        evaluation=$(awk -F, -v p="$p" 'NR > 1 && $1 == p { print $2 }' "$out/$name/design.csv")
+        mkdir -p "$docs/$evaluation"
+        cp "$out/$name/$evaluation/study.toml" "$out/$name/$evaluation/acceptance.json" \
+            "$out/$name/$evaluation/acceptance.md" "$docs/$evaluation/"
+    done
+    if ((end == i + 1)); then
+        commit "calibration $name: point $i of $points ($evaluation)"
+    else
+        commit "calibration $name: points $i to $((end - 1)) of $points"
+    fi
 done

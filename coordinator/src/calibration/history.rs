@@ -138,19 +138,31 @@ pub struct HistoryMatch {
     /// The next wave's points (unit cube), inside the region when it is not empty.
     pub next_wave: Vec<Vec<f64>>,
     pub next_wave_from_region: bool,
+    /// The outputs left out by request.
+    pub left_out: Vec<String>,
     /// Each evaluated point's largest implausibility from its own (observed) outputs.
     pub observed: Vec<(String, usize, f64, String)>,
 }
 
-/// The history match over these evaluations of one design's dimensions.
+/// The history match over these evaluations of one design's dimensions, with every output of
+/// [`outputs`] but those named in `left_out` (an output found out of reach of every knob, matched
+/// without it to see what the others allow; an unknown name is refused).
 pub fn history_match(
     dims: &[(String, Dimension)],
     evaluations: &[Evaluation],
     samples: usize,
     seed: u64,
     wave_points: usize,
+    left_out: &[String],
 ) -> Result<HistoryMatch, String> {
-    let all_outputs = outputs();
+    let every_output = outputs();
+    if let Some(unknown) = left_out.iter().find(|name| !every_output.iter().any(|o| &o.name == *name)) {
+        return Err(format!(
+            "--leave-out {unknown}: no such output (known: {})",
+            every_output.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", ")
+        ));
+    }
+    let all_outputs: Vec<Output> = every_output.into_iter().filter(|o| !left_out.contains(&o.name)).collect();
     let subjects = {
         let mut n: Vec<u64> = evaluations.iter().filter_map(|e| e.counts.as_ref().map(|c| c.subjects)).collect();
         n.sort();
@@ -286,6 +298,7 @@ pub fn history_match(
         maps,
         next_wave,
         next_wave_from_region,
+        left_out: left_out.to_vec(),
         observed,
     })
 }
@@ -360,6 +373,12 @@ impl HistoryMatch {
             self.samples,
             100.0 * self.share
         );
+        if !self.left_out.is_empty() {
+            text.push_str(&format!(
+                "Left out by request (`--leave-out`), so not a target here: {}.\n\n",
+                self.left_out.join(", ")
+            ));
+        }
         text.push_str("| knob | low | high | log |\n|---|---|---|---|\n");
         for (name, d) in &self.dimensions {
             text.push_str(&format!(
@@ -435,6 +454,7 @@ impl HistoryMatch {
             "subjects": self.subjects,
             "evaluations": self.evaluations,
             "non_implausible_share": self.share,
+            "left_out": self.left_out,
             "knobs": self.dimensions.iter().map(|(n, d)| json!({"name": n, "low": d.low, "high": d.high, "log": d.logarithmic})).collect::<Vec<_>>(),
             "output_shares": self.output_shares.iter().map(|(n, s)| (n.clone(), json!(s))).collect::<serde_json::Map<_, _>>(),
             "best": {

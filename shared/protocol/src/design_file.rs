@@ -1,7 +1,9 @@
 //! The design file of `coordinator calibrate --design` (TOML): the study every point of a
 //! calibration design runs, and the knobs it varies — each a range with its source — either as a
 //! maximin Latin hypercube of `points` drawn from `seed`, or as the explicit points of a CSV (a
-//! later wave of the history matching).
+//! later wave of the history matching). `population = false` makes the design a screen: each
+//! point runs its baseline alone (seconds, against minutes for a population), so that a history
+//! match of the baseline's bands rules knobs out before any population is run there.
 //!
 //! ```toml
 //! name = "wave-1"
@@ -37,12 +39,24 @@ pub struct DesignFile {
     /// the dimensions' first knob names and one row of knob values per point.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub points_csv: Option<String>,
+    /// Whether each point runs the study's population after its baseline (default); `false`: a
+    /// screen of the baseline alone.
+    #[serde(default = "yes", skip_serializing_if = "is_yes")]
+    pub population: bool,
     #[serde(rename = "knob")]
     pub knobs: Vec<DesignKnob>,
 }
 
 fn default_tries() -> usize {
     1000
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_yes(value: &bool) -> bool {
+    *value
 }
 
 /// One dimension of the design: the knobs it sets (all to the same value), its range and why.
@@ -180,7 +194,18 @@ source = "evaluations 1-3"
         assert_eq!(design.knobs.len(), 2);
         assert_eq!(design.knobs[0].name(), "la_min_elastance_mmhg_per_ml");
         assert_eq!(design.tries, 1000);
+        assert!(design.population, "a design runs its populations unless it says otherwise");
         assert_eq!(DesignFile::from_toml(&design.to_toml()).unwrap(), design);
+        assert!(!design.to_toml().contains("population"), "the default is not written");
+        let screen = DesignFile::from_toml(&DESIGN.replace("points = 40", "points = 40\npopulation = false")).unwrap();
+        assert!(!screen.population);
+        assert_eq!(DesignFile::from_toml(&screen.to_toml()).unwrap(), screen);
+        let Err(DesignFileError::Parse(message)) =
+            DesignFile::from_toml(&DESIGN.replace("points = 40", "points = 40\npopulation = \"no\""))
+        else {
+            panic!("accepted")
+        };
+        assert!(message.contains("population"), "{message}");
     }
 
     #[test]
