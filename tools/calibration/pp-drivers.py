@@ -1,0 +1,136 @@
+#!/usr/bin/env python3
+"""What sets a population's brachial pulse pressure (issue 29; docs/model.md, "History matching").
+
+    tools/calibration/pp-drivers.py SUBJECTS.csv[.gz] [MORE ...] > report.md
+
+Reads the training subjects of `coordinator export` files (the published database's
+subjects.csv.gz, or an evaluation's farm exported with `coordinator export --no-waveforms`) and
+writes, as Markdown:
+- the brachial PP's quantiles and the two tails of the acceptance criterion (either arm's PP
+  above 100 or below 25 mmHg, as `pulse::acceptance` judges it), and how many of each tail also
+  fail the aorto-iliac reflection criterion |R_f| > 0.3;
+- a log-linear fit of the left brachial PP on the subject-level draws (and SV):
+  ln PP = c + Σ e_k ln x_k, with each e_k (an elasticity: PP changes by e_k % for 1 % of x_k) and
+  the share of ln PP's variance that e_k² var(ln x_k) accounts for.
+
+The standard library only, so that it runs wherever the project does.
+"""
+
+import csv
+import gzip
+import math
+import sys
+
+DRAWS = [
+    ("arterial_stiffness", "α, every systemic artery's wave speed"),
+    ("aortic_stiffening", "β, the aorta's wave speed on top of α"),
+    ("aortic_diameter_common", "the aorta's diameter factor"),
+    ("diameter_common", "every other segment's diameter factor"),
+    ("length_common", "every segment's length factor"),
+    ("other_stiffness", "γ, every other vessel's wave speed"),
+    ("k2", "the k-law's k2 factor"),
+    ("heart_rate_per_min", "the sampled mean heart rate"),
+    ("contractility_percent", None),  # a percentage around 0: not log-linear, reported alone
+    ("sv_ml", "the stroke volume (an outcome, not a draw)"),
+]
+REFLECTION_LIMIT = 0.3  # |R_f| > 0.3 rejects (docs/model.md, acceptance)
+PP_LOW, PP_HIGH = 25.0, 100.0  # mmHg
+
+
+def read(paths):
+    rows = []
+    for path in paths:
+        opener = gzip.open if path.endswith(".gz") else open
+        try:
+            handle = opener(path, "rt", newline="")
+        except OSError as error:
+            sys.exit(f"pp-drivers: cannot read {path}: {error.strerror or error}")
+        with handle:
+            reader = csv.DictReader(handle)
+            if "split" not in (reader.fieldnames or []):
+                sys.exit(f"pp-drivers: {path} is not a subjects file of `coordinator export` (no column split)")
+            for line, row in enumerate(reader, start=2):
+                if row.get("split") != "train":
+                    continue
+                try:
+                    left = float(row["brachial_left_sbp_mmhg"]) - float(row["brachial_left_dbp_mmhg"])
+                    right = float(row["brachial_right_sbp_mmhg"]) - float(row["brachial_right_dbp_mmhg"])
+                    rf = float(row["reflection_coefficient"])
+                    draws = {name: float(row[name]) for name, _ in DRAWS}
+                except KeyError as missing:
+                    sys.exit(f"pp-drivers: {path} has no column {missing}")
+                except ValueError:
+                    continue  # a subject without a result (empty cells)
+                if not all(math.isfinite(v) for v in [left, right, rf, *draws.values()]) or left <= 0:
+                    sys.exit(f"pp-drivers: {path}, line {line}: a value is not finite or PP ≤ 0")
+                rows.append({"left": left, "right": right, "rf": rf, **draws})
+    return rows
+
+
+def solve(a, b):
+    """Gauss–Jordan elimination with partial pivoting (a small normal-equation system)."""
+    n = len(b)
+    m = [list(a[i]) + [b[i]] for i in range(n)]
+    for i in range(n):
+        pivot = max(range(i, n), key=lambda r: abs(m[r][i]))
+        m[i], m[pivot] = m[pivot], m[i]
+        if abs(m[i][i]) < 1e-12:
+            sys.exit("pp-drivers: the draws are collinear (too few subjects?)")
+        for r in range(n):
+            if r != i:
+                f = m[r][i] / m[i][i]
+                m[r] = [x - f * y for x, y in zip(m[r], m[i])]
+    return [m[i][n] / m[i][i] for i in range(n)]
+
+
+def main(paths):
+    rows = read(paths)
+    n = len(rows)
+    if n < 30:
+        sys.exit(f"pp-drivers: {n} training subjects with a result; 30 or more are needed")
+    high = [r for r in rows if max(r["left"], r["right"]) > PP_HIGH]
+    low = [r for r in rows if min(r["left"], r["right"]) < PP_LOW]
+    fails_rf = lambda group: sum(abs(r["rf"]) > REFLECTION_LIMIT for r in group)
+    pp = sorted(r["left"] for r in rows)
+    q = lambda p: pp[round(p * (n - 1))]
+    print(f"# What sets brachial PP: {n} training subjects\n")
+    shown = paths if len(paths) <= 3 else [paths[0], "…", paths[-1]]
+    print(f"From {len(paths)} file(s): " + ", ".join(p if p == "…" else f"`{p}`" for p in shown) + "\n")
+    print("| left brachial PP, mmHg | 1 % | 5 % | 25 % | 50 % | 75 % | 95 % | 99 % |")
+    print("|---|---|---|---|---|---|---|---|")
+    print("| quantile | " + " | ".join(f"{q(p):.1f}" for p in (0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99)) + " |\n")
+    print(f"- PP above 100 (either arm): {len(high)} ({100 * len(high) / n:.1f} %), "
+          f"of which {fails_rf(high)} also fail |R_f| > 0.3")
+    print(f"- PP below 25 (either arm): {len(low)} ({100 * len(low) / n:.1f} %), "
+          f"of which {fails_rf(low)} also fail |R_f| > 0.3")
+    print(f"- every subject: {100 * fails_rf(rows) / n:.1f} % fail |R_f| > 0.3\n")
+
+    names = [name for name, what in DRAWS if what]
+    x = [[1.0] + [math.log(r[name]) for name in names] for r in rows]
+    y = [math.log(r["left"]) for r in rows]
+    k = len(x[0])
+    a = [[sum(row[i] * row[j] for row in x) for j in range(k)] for i in range(k)]
+    b = [sum(row[i] * v for row, v in zip(x, y)) for i in range(k)]
+    coef = solve(a, b)
+    mean_y = sum(y) / n
+    var_y = sum((v - mean_y) ** 2 for v in y) / n
+    residual = sum((v - sum(c * xi for c, xi in zip(coef, row))) ** 2 for row, v in zip(x, y)) / n
+    print(f"ln PP (left brachial) on the logs of the draws: R² {1 - residual / var_y:.3f}, "
+          f"SD of ln PP {math.sqrt(var_y):.3f}\n")
+    print("| draw | what | elasticity | share of var(ln PP) |")
+    print("|---|---|---|---|")
+    for i, name in enumerate(names, start=1):
+        column = [row[i] for row in x]
+        mean = sum(column) / n
+        var = sum((v - mean) ** 2 for v in column) / n
+        what = dict(DRAWS)[name]
+        print(f"| {name} | {what} | {coef[i]:+.2f} | {100 * coef[i] ** 2 * var / var_y:.0f} % |")
+    print("\nA share is e_k² var(ln x_k) / var(ln PP); the draws are independent, SV is not, so the "
+          "shares need not add to R².")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2 or sys.argv[1] in ("-h", "--help"):
+        print(__doc__.strip())
+        sys.exit(0 if len(sys.argv) > 1 else 2)
+    main(sys.argv[1:])
