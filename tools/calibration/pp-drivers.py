@@ -9,6 +9,8 @@ writes, as Markdown:
 - the brachial PP's quantiles and the two tails of the acceptance criterion (either arm's PP
   above 100 or below 25 mmHg, as `pulse::acceptance` judges it), and how many of each tail also
   fail the aorto-iliac reflection criterion |R_f| > 0.3;
+- the PP distribution's spread against the most that the paper's counts allow (≤ 1 % below 25
+  and ≤ 11.17 % above 100 together need the 88.83rd percentile over the 1st to be ≤ 4);
 - a log-linear fit of the left brachial PP on the subject-level draws (and SV):
   ln PP = c + Σ e_k ln x_k, with each e_k (an elasticity: PP changes by e_k % for 1 % of x_k) and
   the share of ln PP's variance that e_k² var(ln x_k) accounts for.
@@ -35,6 +37,7 @@ DRAWS = [
 ]
 REFLECTION_LIMIT = 0.3  # |R_f| > 0.3 rejects (docs/model.md, acceptance)
 PP_LOW, PP_HIGH = 25.0, 100.0  # mmHg
+PAPER_PP_OUT = 1115 / 9986  # the paper's PP rejections, all of them "too large"
 
 
 def read(paths):
@@ -104,6 +107,18 @@ def main(paths):
     print(f"- PP below 25 (either arm): {len(low)} ({100 * len(low) / n:.1f} %), "
           f"of which {fails_rf(low)} also fail |R_f| > 0.3")
     print(f"- every subject: {100 * fails_rf(rows) / n:.1f} % fail |R_f| > 0.3\n")
+    # The spread the paper's counts leave room for, whatever the level: with at most 11.17 % of
+    # subjects above 100 (its 1115 PP rejections of 9986, all "too large") and at most 1 % below 25
+    # (the band), the 88.83rd percentile of the larger arm's PP over the 1st percentile of the
+    # smaller arm's must be at most 100/25 = 4. A change that scales every subject's PP alike
+    # (the level) leaves this ratio as it is.
+    larger = sorted(max(r["left"], r["right"]) for r in rows)
+    smaller = sorted(min(r["left"], r["right"]) for r in rows)
+    upper, lower = larger[round((1 - PAPER_PP_OUT) * (n - 1))], smaller[round(0.01 * (n - 1))]
+    print(f"- the spread: the {100 * (1 - PAPER_PP_OUT):.2f}th percentile of the larger arm's PP "
+          f"({upper:.1f}) over the 1st of the smaller arm's ({lower:.1f}) is **{upper / lower:.2f}**; "
+          f"the paper's counts allow at most {PP_HIGH / PP_LOW:.0f} (a level that meets both bands "
+          f"exists only then)\n")
 
     names = [name for name, what in DRAWS if what]
     x = [[1.0] + [math.log(r[name]) for name in names] for r in rows]
