@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs a calibration design of `coordinator calibrate --design` one point at a time and commits
-# each point's report (its study.toml, acceptance.json and acceptance.md) under
+# each point's report (its study.toml, acceptance.json and acceptance.md, and for a population's
+# point its pp-drivers.md) under
 # docs/calibration/<design>/<evaluation>/ as soon as it exists, with the design's design.toml and
 # design.csv beside them: a design of hours survives any stop, and its reports are in the
 # repository point by point. The farms (SQLite, waveforms) stay in OUT.
@@ -52,6 +53,19 @@ for ((i = first; i < last; i += step)); do
         mkdir -p "$docs/$evaluation"
         cp "$out/$name/$evaluation/study.toml" "$out/$name/$evaluation/acceptance.json" \
             "$out/$name/$evaluation/acceptance.md" "$docs/$evaluation/"
+        # A population's point also gets what sets its brachial PP (tools/calibration/pp-drivers.py,
+        # from the farm's export without waveforms), where Python is there to run it.
+        farm=$out/$name/$evaluation/farm/farm.sqlite
+        if [[ -f $farm && ! -f $docs/$evaluation/pp-drivers.md ]] && command -v python3 > /dev/null; then
+            # A diagnostic: if it fails, say so and go on with the design.
+            if ! { "$coordinator" export --db "$farm" --out "$out/$name/$evaluation/export" --no-waveforms > /dev/null &&
+                tools/calibration/pp-drivers.py "$out/$name/$evaluation/export/subjects.csv" \
+                    | sed "s#^From 1 file(s): .*#From the evaluation's farm (\`coordinator export --no-waveforms\`)#" \
+                    > "$docs/$evaluation/pp-drivers.md"; }; then
+                echo "run-design: no pp-drivers.md for $evaluation (above: why)" >&2
+                rm -f "$docs/$evaluation/pp-drivers.md"
+            fi
+        fi
     done
     if ((end == i + 1)); then
         commit "calibration $name: point $i of $points ($evaluation)"
