@@ -112,13 +112,18 @@ pub fn fit(x: &Inputs, y: &[f64], options: &FitOptions) -> Result<GaussianProces
     );
     let estimate = estimate_hyperparameters(&problem, start, options.max_iterations)?;
     let summary = FitSummary { active_set_rows: active_rows.len(), ..estimate.summary };
+    let (hyperparameters, on_the_bound) = above_the_bound(
+        hyperparameters_from_variables(&estimate.point, initial.noise_lower_bound),
+        initial.noise_lower_bound,
+    );
     // When the active set is every row (up to 2000 of them), the last evaluation already
-    // factored V on all rows at θ̂, bit for bit the matrix conditioning would build again.
-    let factor = (active_rows.len() == x.rows()).then_some(estimate.factor);
+    // factored V on all rows at θ̂, bit for bit the matrix conditioning would build again
+    // (unless σ was moved off the bound just now).
+    let factor = (active_rows.len() == x.rows() && !on_the_bound).then_some(estimate.factor);
     GaussianProcess::condition(
         x.clone(),
         y.to_vec(),
-        hyperparameters_from_variables(&estimate.point, initial.noise_lower_bound),
+        hyperparameters,
         initial.noise_lower_bound,
         estimate.beta,
         estimate.value,
@@ -182,6 +187,18 @@ fn check_warm_start(warm: &Hyperparameters, columns: usize) -> Result<(), LearnE
         });
     }
     Ok(())
+}
+
+/// σ = σ_LB + e^γ equals σ_LB in floating point once e^γ is below σ_LB's last bit (a fit that
+/// wants no noise at all drives γ there); such a σ has no γ, so no model could be rebuilt from
+/// it ([`GaussianProcess::with_hyperparameters`] refuses it). It moves to the smallest σ whose γ
+/// is finite, a few units in the last place above the bound; `true` if it moved.
+fn above_the_bound(mut h: Hyperparameters, noise_lower_bound: f64) -> (Hyperparameters, bool) {
+    if h.noise_sd - noise_lower_bound > 0.0 {
+        return (h, false);
+    }
+    h.noise_sd = noise_lower_bound * (1.0 + 4.0 * f64::EPSILON);
+    (h, true)
 }
 
 /// A start σ at or below σ_LB has no γ; it moves to just above the bound.
@@ -332,5 +349,33 @@ impl GaussianProcess {
 
     pub fn summary(&self) -> &FitSummary {
         &self.summary
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_noise_sd_on_its_bound_moves_just_above_it_and_a_model_rebuilds_from_it() {
+        // The history match's case (2026-12-25): a fit that wanted no noise drove e^γ below the
+        // bound's last bit, and σ came back equal to the bound.
+        let lower = 0.018535527550151653;
+        let on_the_bound =
+            Hyperparameters { length_scales: vec![0.5], signal_sd: 1.0, noise_sd: lower + (-45.0f64).exp() };
+        assert_eq!(on_the_bound.noise_sd, lower);
+        let x = Inputs::new(4, 1, vec![0.0, 0.3, 0.6, 1.0]).unwrap();
+        let y = [0.0, 1.0, 0.5, 2.0];
+        assert!(GaussianProcess::with_hyperparameters(&x, &y, &on_the_bound, lower).is_err());
+        let (moved, was_moved) = above_the_bound(on_the_bound, lower);
+        assert!(was_moved);
+        assert!(moved.noise_sd > lower && moved.noise_sd < lower * (1.0 + 1e-14));
+        let model = GaussianProcess::with_hyperparameters(&x, &y, &moved, lower).unwrap();
+        assert!(model.predict(&x).unwrap().iter().all(|p| p.mean.is_finite() && p.sd.is_finite()));
+        // σ above the bound is left exactly as it is.
+        let above = Hyperparameters { noise_sd: lower * 1.5, ..moved };
+        let (kept, was_moved) = above_the_bound(above.clone(), lower);
+        assert!(!was_moved);
+        assert_eq!(kept, above);
     }
 }
