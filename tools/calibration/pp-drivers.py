@@ -32,7 +32,6 @@ DRAWS = [
     ("other_stiffness", "γ, every other vessel's wave speed"),
     ("k2", "the k-law's k2 factor"),
     ("heart_rate_per_min", "the sampled mean heart rate"),
-    ("contractility_percent", None),  # a percentage around 0: not log-linear, reported alone
     ("sv_ml", "the stroke volume (an outcome, not a draw)"),
 ]
 REFLECTION_LIMIT = 0.3  # |R_f| > 0.3 rejects (docs/model.md, acceptance)
@@ -120,7 +119,7 @@ def main(paths):
           f"the paper's counts allow at most {PP_HIGH / PP_LOW:.0f} (a level that meets both bands "
           f"exists only then)\n")
 
-    names = [name for name, what in DRAWS if what]
+    names = [name for name, _ in DRAWS]
     x = [[1.0] + [math.log(r[name]) for name in names] for r in rows]
     y = [math.log(r["left"]) for r in rows]
     k = len(x[0])
