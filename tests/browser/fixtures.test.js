@@ -126,10 +126,17 @@ test("a coordinator that goes down: 'disconnected', the last numbers kept, then 
     const pollsBefore = Number(await page.getAttribute("body", "data-polls"));
     assert.ok(recorded.outageFailures.length > 0, "the page never retried while the server was down");
     await server.start();
-    recorded.setOutage(false);
     await page.waitForFunction(() => document.getElementById("connection").dataset.state === "live",
                                null, { timeout: 10000 });
-    assert.ok(Number(await page.getAttribute("body", "data-polls")) > pollsBefore);
+    // The outage ends once the page is live again, not when the server listens: a poll refused
+    // just before it listened can be reported by the browser a moment later (CI saw it).
+    recorded.setOutage(false);
+    const pollsLive = Number(await page.getAttribute("body", "data-polls"));
+    assert.ok(pollsLive > pollsBefore);
+    // Live means live: the next polls succeed, and nothing fails from here on.
+    await page.waitForFunction(n => Number(document.body.dataset.polls) >= n + 2, pollsLive,
+                               { timeout: 10000 });
+    assert.equal(await page.evaluate(() => document.getElementById("connection").dataset.state), "live");
     assert.deepEqual(problems, []);
   } finally {
     await page.close();
