@@ -1,6 +1,7 @@
 //! System tests: pulsefarm's binaries run as real processes, the way users run them.
 
 mod calibrate;
+mod calibration_tools;
 mod farm;
 mod run;
 mod study;

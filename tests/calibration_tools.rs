@@ -1,0 +1,241 @@
+//! The calibration's analysis scripts (`tools/calibration/*.py`) as a user runs them: on files of
+//! the shapes `coordinator export` and `coordinator calibrate --design` write, with answers that
+//! the test plants and then reads back, and with the errors a wrong input gets.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn script(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("tools").join("calibration").join(name)
+}
+
+fn python(name: &str, args: &[&Path]) -> Output {
+    Command::new("python3")
+        .arg(script(name))
+        .args(args)
+        .output()
+        .expect("python3 runs (the calibration tools need it)")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// A small deterministic generator (splitmix64) for the planted draws.
+struct Draws(u64);
+
+impl Draws {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A factor around 1 with the given spread (uniform in ±spread).
+    fn factor(&mut self, spread: f64) -> f64 {
+        1.0 + spread * (2.0 * self.uniform() - 1.0)
+    }
+}
+
+const DRAWS: [&str; 9] = [
+    "arterial_stiffness",
+    "aortic_stiffening",
+    "aortic_diameter_common",
+    "diameter_common",
+    "length_common",
+    "other_stiffness",
+    "k2",
+    "heart_rate_per_min",
+    "sv_ml",
+];
+
+/// A `coordinator export` subjects file whose left brachial PP is exactly
+/// `level` · α^elasticity · (aortic diameter)^-0.7 (the right arm 2 mmHg above it), with a few
+/// test subjects and a training subject without a result, which the script must skip.
+fn subjects_csv(path: &Path, seed: u64, level: f64, elasticity: f64) -> Vec<(f64, f64, f64)> {
+    let mut draws = Draws(seed);
+    let mut csv = String::from("subject,split,brachial_left_sbp_mmhg,brachial_left_dbp_mmhg,");
+    csv += "brachial_right_sbp_mmhg,brachial_right_dbp_mmhg,reflection_coefficient,";
+    csv += &DRAWS.join(",");
+    csv += "\n";
+    let mut planted = Vec::new();
+    for subject in 0..240 {
+        let alpha = draws.factor(0.5);
+        let aortic = draws.factor(0.3);
+        let values: Vec<f64> = DRAWS
+            .iter()
+            .map(|name| match *name {
+                "arterial_stiffness" => alpha,
+                "aortic_diameter_common" => aortic,
+                "heart_rate_per_min" => 75.0 * draws.factor(0.3),
+                "sv_ml" => 80.0 * draws.factor(0.2),
+                _ => draws.factor(0.1),
+            })
+            .collect();
+        let left = level * alpha.powf(elasticity) * aortic.powf(-0.7);
+        let right = left + 2.0;
+        let rf = 0.6 * (draws.uniform() - 0.5);
+        let split = if subject % 10 == 9 { "test" } else { "train" };
+        if split == "train" {
+            planted.push((left, right, rf));
+        }
+        let cells: Vec<String> = values.iter().map(|v| format!("{v:.12}")).collect();
+        writeln!(csv, "{subject},{split},{:.12},80,{:.12},80,{rf:.12},{}", 80.0 + left, 80.0 + right, cells.join(","))
+            .unwrap();
+    }
+    // A training subject whose simulation failed: empty cells.
+    writeln!(csv, "240,train,,,,,,{}", vec![""; DRAWS.len()].join(",")).unwrap();
+    std::fs::write(path, csv).unwrap();
+    planted
+}
+
+fn number_after<'a>(report: &'a str, before: &str) -> &'a str {
+    let start = report.find(before).unwrap_or_else(|| panic!("no {before:?} in:\n{report}")) + before.len();
+    let rest = &report[start..];
+    let end = rest.find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '+' || c == '-')).unwrap_or(rest.len());
+    &rest[..end]
+}
+
+fn table_row<'a>(report: &'a str, first_cell: &str) -> Vec<&'a str> {
+    let line = report
+        .lines()
+        .find(|l| l.starts_with(&format!("| {first_cell} |")))
+        .unwrap_or_else(|| panic!("no row {first_cell:?} in:\n{report}"));
+    line.trim_matches('|').split('|').map(str::trim).collect()
+}
+
+#[test]
+fn pp_drivers_reads_back_the_planted_elasticities_tails_and_spread() {
+    let dir = crate::scratch_dir("pp-drivers");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("subjects.csv");
+    let planted = subjects_csv(&file, 29, 60.0, 1.2);
+    let output = python("pp-drivers.py", &[&file]);
+    let report = text(&output.stdout);
+    assert!(output.status.success(), "{report}\n{}", text(&output.stderr));
+
+    let n = planted.len();
+    assert!(report.starts_with(&format!("# What sets brachial PP: {n} training subjects")), "{report}");
+    // PP is exactly a product of powers of the draws: the fit finds the powers, and nothing else.
+    assert_eq!(number_after(&report, "R² "), "1.000");
+    assert_eq!(table_row(&report, "arterial_stiffness")[2], "+1.20");
+    assert_eq!(table_row(&report, "aortic_diameter_common")[2], "-0.70");
+    for name in ["aortic_stiffening", "diameter_common", "length_common", "other_stiffness", "k2", "sv_ml"] {
+        assert!(["+0.00", "-0.00"].contains(&table_row(&report, name)[2]), "{name}:\n{report}");
+    }
+    // The tails: either arm above 100 (the right is the larger), either below 25 (the left).
+    let above = planted.iter().filter(|p| p.1 > 100.0).count();
+    let below = planted.iter().filter(|p| p.0 < 25.0).count();
+    assert!(above > 0 && below > 0, "the planted population has both tails");
+    let fails = |group: &mut dyn Iterator<Item = &(f64, f64, f64)>| group.filter(|p| p.2.abs() > 0.3).count();
+    assert!(report.contains(&format!(
+        "PP above 100 (either arm): {above} ({:.1} %), of which {} also fail",
+        100.0 * above as f64 / n as f64,
+        fails(&mut planted.iter().filter(|p| p.1 > 100.0))
+    )));
+    assert!(report.contains(&format!("PP below 25 (either arm): {below} ({:.1} %)", 100.0 * below as f64 / n as f64)));
+    // The spread: the 88.83rd percentile of the larger arm over the 1st of the smaller.
+    let mut larger: Vec<f64> = planted.iter().map(|p| p.1).collect();
+    let mut smaller: Vec<f64> = planted.iter().map(|p| p.0).collect();
+    larger.sort_by(f64::total_cmp);
+    smaller.sort_by(f64::total_cmp);
+    let at = |q: f64| (q * (n - 1) as f64).round() as usize;
+    let spread = larger[at(1.0 - 1115.0 / 9986.0)] / smaller[at(0.01)];
+    assert_eq!(number_after(&report, "is **"), format!("{spread:.2}"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn pp_drivers_names_a_missing_file_and_a_file_that_is_not_an_export() {
+    let dir = crate::scratch_dir("pp-drivers-errors");
+    std::fs::create_dir_all(&dir).unwrap();
+    let missing = dir.join("nothing.csv");
+    let output = python("pp-drivers.py", &[&missing]);
+    assert!(!output.status.success());
+    assert!(text(&output.stderr).contains(&format!("cannot read {}", missing.display())), "{}", text(&output.stderr));
+    let other = dir.join("design.csv");
+    std::fs::write(&other, "point,evaluation\n0,calibration-0\n").unwrap();
+    let output = python("pp-drivers.py", &[&other]);
+    assert!(!output.status.success());
+    assert!(text(&output.stderr).contains("is not a subjects file of `coordinator export` (no column split)"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The tables' own summary (shared/anatomy/data/summary.csv) of one quantity, mL/mmHg.
+fn summary(quantity: &str) -> f64 {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/anatomy/data/summary.csv");
+    let text = std::fs::read_to_string(path).unwrap();
+    let line = text.lines().find(|l| l.starts_with(&format!("{quantity},"))).unwrap();
+    line.split(',').nth(1).unwrap().parse().unwrap()
+}
+
+#[test]
+fn compliance_budget_splits_the_compliance_and_fits_the_spread_over_a_designs_points() {
+    let dir = crate::scratch_dir("compliance-budget");
+    let design = dir.join("wave-t");
+    std::fs::create_dir_all(&design).unwrap();
+    // Four points; PP's elasticity to α grows with the radius and falls with the beds' compliance,
+    // so the spread of the pp-drivers reports follows the 1D share.
+    let knobs = [(1.0, 1.0, 1.30), (1.2, 1.0, 1.35), (1.1, 3.0, 1.05), (1.0, 2.0, 1.10)];
+    let mut csv = String::from("point,evaluation,systemic_arterial_radius_scale,bed_arterial_compliance_scale\n");
+    for (point, (radius, compliance, elasticity)) in knobs.iter().enumerate() {
+        let evaluation = format!("calibration-{point}");
+        writeln!(csv, "{point},{evaluation},{radius},{compliance}").unwrap();
+        std::fs::create_dir_all(design.join(&evaluation)).unwrap();
+        let subjects = dir.join(format!("subjects-{point}.csv"));
+        subjects_csv(&subjects, 7, 50.0, *elasticity);
+        let output = python("pp-drivers.py", &[&subjects]);
+        assert!(output.status.success(), "{}", text(&output.stderr));
+        std::fs::write(design.join(&evaluation).join("pp-drivers.md"), &output.stdout).unwrap();
+    }
+    // A point whose evaluation has no pp-drivers.md (a baseline-only wave) is left out.
+    writeln!(csv, "4,calibration-4,1.1,1.0").unwrap();
+    std::fs::write(design.join("design.csv"), csv).unwrap();
+
+    let output = python("compliance-budget.py", &[&design]);
+    let report = text(&output.stdout);
+    assert!(output.status.success(), "{report}\n{}", text(&output.stderr));
+    assert!(report.contains("4 points with a pp-drivers.md"), "{report}");
+    // At the tables' scales the budget is the tables' summary.
+    let one_d = summary("C_1d_systemic_arteries");
+    let beds = summary("C_art_total_systemic_beds") + summary("C_art_total_coronary_beds");
+    assert!(report.contains(&format!("the 1D tree holds {one_d:.3} and the beds {beds:.3}")), "{report}");
+    let first = table_row(&report, "wave-t");
+    assert_eq!(&first[1..8], &["0", "1.000", "1.00", &format!("{one_d:.2}"), &format!("{beds:.2}"),
+                                &format!("{:.2}", one_d + beds), &format!("{:.2}", one_d / (one_d + beds))]);
+    // Wider arteries hold more (A0 grows as r², c0 falls a little), the beds scale as their knob.
+    let rows: Vec<Vec<String>> = report
+        .lines()
+        .filter(|l| l.starts_with("| wave-t |"))
+        .map(|l| l.trim_matches('|').split('|').map(|c| c.trim().to_string()).collect())
+        .collect();
+    assert_eq!(rows.len(), 4);
+    let value = |row: usize, column: usize| rows[row][column].parse::<f64>().unwrap();
+    assert!(value(1, 4) > 1.44 * one_d - 0.01, "1.2² of the 1D compliance at least:\n{report}");
+    assert!((value(2, 5) - 3.0 * beds).abs() < 0.01);
+    // The spread follows the elasticity the reports were planted with, and so the 1D share.
+    let r: f64 = number_after(&report, "× share (r = ").parse().unwrap();
+    assert!(r > 0.9, "{report}");
+    assert!(report.contains("it reaches 4 at a 1D share of"), "{report}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn compliance_budget_names_a_directory_without_a_design_and_a_report_it_cannot_read() {
+    let dir = crate::scratch_dir("compliance-budget-errors");
+    std::fs::create_dir_all(dir.join("calibration-0")).unwrap();
+    let output = python("compliance-budget.py", &[&dir]);
+    assert!(!output.status.success());
+    let stderr = text(&output.stderr);
+    assert!(stderr.contains(&format!("cannot read {}", dir.join("design.csv").display())), "{stderr}");
+    std::fs::write(dir.join("design.csv"), "point,evaluation\n0,calibration-0\n").unwrap();
+    std::fs::write(dir.join("calibration-0").join("pp-drivers.md"), "# something else\n").unwrap();
+    let output = python("compliance-budget.py", &[&dir]);
+    assert!(!output.status.success());
+    let stderr = text(&output.stderr);
+    assert!(stderr.contains("pp-drivers.md has no spread (is it a pp-drivers.py report?)"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
