@@ -63,7 +63,7 @@ fn subjects_csv(path: &Path, seed: u64, level: f64, elasticity: f64) -> Vec<(f64
     csv += "\n";
     let mut planted = Vec::new();
     for subject in 0..240 {
-        let alpha = draws.factor(0.5);
+        let alpha = draws.factor(0.6);
         let aortic = draws.factor(0.3);
         let values: Vec<f64> = DRAWS
             .iter()
@@ -145,7 +145,39 @@ fn pp_drivers_reads_back_the_planted_elasticities_tails_and_spread() {
     let at = |q: f64| (q * (n - 1) as f64).round() as usize;
     let spread = larger[at(1.0 - 1115.0 / 9986.0)] / smaller[at(0.01)];
     assert_eq!(number_after(&report, "is **"), format!("{spread:.2}"));
+
+    // The paper's level: every PP scaled until 11.17 % of the larger arms lie above 100; then the
+    // largest elasticity to α (from the fitted 1.20 down in steps of 0.05) with ≤ 1 % below 25.
+    let alphas = alphas_of(&file);
+    let at_level = |e: f64| {
+        let shape = |v: f64, a: f64| v * a.powf(e - 1.2);
+        let mut larger: Vec<f64> = planted.iter().zip(&alphas).map(|(p, a)| shape(p.1, *a)).collect();
+        larger.sort_by(f64::total_cmp);
+        let factor = 100.0 / larger[at(1.0 - 1115.0 / 9986.0)];
+        let below = planted.iter().zip(&alphas).filter(|(p, a)| shape(p.0, **a) * factor < 25.0).count();
+        (factor, below as f64 / n as f64)
+    };
+    let (factor, below) = at_level(1.2);
+    assert!(report.contains(&format!("every PP × {factor:.2}, so that 11.17 % lie above 100): {:.1} % below 25",
+                                     100.0 * below)), "{report}");
+    assert!(below > 0.01, "the planted population needs a smaller elasticity");
+    let needed = (0..=40).map(|k| 1.2 - 0.05 * k as f64).find(|e| at_level(*e).1 <= 0.01).unwrap();
+    assert!(report.contains(&format!("PP's elasticity to α would have to be {needed:+.2} or less (this population's: +1.20)")),
+            "{needed}:\n{report}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The training subjects' α of a file written by `subjects_csv`, in its order.
+fn alphas_of(file: &Path) -> Vec<f64> {
+    let text = std::fs::read_to_string(file).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = header.iter().position(|c| *c == "arterial_stiffness").unwrap();
+    lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|cells| cells[1] == "train" && !cells[column].is_empty())
+        .map(|cells| cells[column].parse().unwrap())
+        .collect()
 }
 
 #[test]

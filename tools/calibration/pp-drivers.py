@@ -13,7 +13,10 @@ writes, as Markdown:
   and ≤ 11.17 % above 100 together need the 88.83rd percentile over the 1st to be ≤ 4);
 - a log-linear fit of the left brachial PP on the subject-level draws (and SV):
   ln PP = c + Σ e_k ln x_k, with each e_k (an elasticity: PP changes by e_k % for 1 % of x_k) and
-  the share of ln PP's variance that e_k² var(ln x_k) accounts for.
+  the share of ln PP's variance that e_k² var(ln x_k) accounts for;
+- what the paper's two counts ask of the population: at the level that puts the paper's 11.17 %
+  above 100 (every PP scaled alike), the share below 25 and the median; and the largest
+  elasticity to α (steps of 0.05) that would bring the share below 25 to 1 % at that level.
 
 The standard library only, so that it runs wherever the project does.
 """
@@ -141,6 +144,48 @@ def main(paths):
         print(f"| {name} | {what} | {coef[i]:+.2f} | {100 * coef[i] ** 2 * var / var_y:.0f} % |")
     print("\nA share is e_k² var(ln x_k) / var(ln PP); the draws are independent, SV is not, so the "
           "shares need not add to R².")
+    level_and_shape(rows, coef[names.index("arterial_stiffness") + 1])
+
+
+def at_paper_level(larger, smaller):
+    """Scales every PP alike so that 11.17 % of the larger arms lie above 100, as in the paper;
+    returns the factor, the share below 25 then and the smaller arm's median."""
+    n = len(larger)
+    factor = PP_HIGH / sorted(larger)[round((1 - PAPER_PP_OUT) * (n - 1))]
+    below = sum(v * factor < PP_LOW for v in smaller) / n
+    return factor, below, factor * sorted(smaller)[n // 2]
+
+
+def level_and_shape(rows, elasticity):
+    """What the paper's two PP counts ask of this population: its level, and PP's elasticity to α.
+
+    The level: every PP scaled alike until the paper's share lies above 100. The shape: each
+    subject's PP times α^(e − ê), with ê the fitted elasticity, so that PP follows α with
+    elasticity e and everything else as before (the fit explains ln PP almost whole, R² above)."""
+    larger = [max(r["left"], r["right"]) for r in rows]
+    smaller = [min(r["left"], r["right"]) for r in rows]
+    factor, below, median = at_paper_level(larger, smaller)
+    print(f"\nAt the paper's level (every PP × {factor:.2f}, so that {100 * PAPER_PP_OUT:.2f} % lie above "
+          f"100): {100 * below:.1f} % below 25, the median PP {median:.0f} mmHg.")
+    needed = None
+    step = 0
+    while step <= 40:
+        e = round(elasticity - 0.05 * step, 2)
+        shaped_l = [v * r["arterial_stiffness"] ** (e - elasticity) for v, r in zip(larger, rows)]
+        shaped_s = [v * r["arterial_stiffness"] ** (e - elasticity) for v, r in zip(smaller, rows)]
+        _, below_e, median_e = at_paper_level(shaped_l, shaped_s)
+        if below_e <= 0.01:
+            needed = (e, below_e, median_e)
+            break
+        step += 1
+    if needed is None:
+        print(f"No elasticity to α from {elasticity:+.2f} down to {elasticity - 2:+.2f} brings PP below 25 to 1 % at that level.")
+    elif needed[0] == round(elasticity, 2):
+        print(f"At that level PP below 25 is already within 1 %, with this population's elasticity to α ({elasticity:+.2f}).")
+    else:
+        print(f"For at most 1 % below 25 at that level, PP's elasticity to α would have to be {needed[0]:+.2f} or less "
+              f"(this population's: {elasticity:+.2f}); then {100 * needed[1]:.1f} % lie below 25 and the median is "
+              f"{needed[2]:.0f} mmHg (steps of 0.05).")
 
 
 if __name__ == "__main__":
