@@ -271,3 +271,74 @@ fn compliance_budget_names_a_directory_without_a_design_and_a_report_it_cannot_r
     assert!(stderr.contains("pp-drivers.md has no spread (is it a pp-drivers.py report?)"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn stiffness_sweep_runs_the_worker_at_each_alpha_and_reports_the_elasticities() {
+    let dir = crate::scratch_dir("stiffness-sweep");
+    let worker = crate::worker_binary();
+    let output = Command::new("python3")
+        .arg(script("stiffness-sweep.py"))
+        .args(["baseline", "--alpha", "0.8,1", "--beats", "2", "--set", "heart.valves.aortic.max_area_m2=5.5e-4"])
+        .args(["--aortic-diameter", "0.9"])
+        .arg("--worker")
+        .arg(&worker)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .expect("python3 runs");
+    let report = text(&output.stdout);
+    assert!(output.status.success(), "{report}\n{}", text(&output.stderr));
+    assert!(report.contains("changes to the subject: `heart.valves.aortic.max_area_m2=5.5e-4`, `aorta's radius × 0.9`"),
+            "{report}");
+    // The subject files: α² on the aorta, the other systemic arteries and the coronaries, nothing
+    // on a vein; the --set applied to both.
+    let subject: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("alpha-0.8.json")).unwrap()).unwrap();
+    for segment in ["aortic_root", "left_radial", "left_main_coronary"] {
+        let stiffness = subject["segments"][segment]["stiffness"].as_f64().unwrap();
+        assert!((stiffness - 0.64).abs() < 1e-12, "{segment}: {stiffness}");
+    }
+    assert!(subject["segments"].get("superior_vena_cava_upper").is_none(), "a vein is not α's");
+    assert_eq!(subject["segments"].as_object().unwrap().len(), 101, "97 systemic arteries and 4 coronaries");
+    assert_eq!(subject["segments"]["aortic_root"]["radius"].as_f64(), Some(0.9));
+    assert_eq!(subject["segments"]["left_radial"]["radius"].as_f64(), Some(1.0));
+    assert_eq!(subject["heart"]["valves"]["aortic"]["max_area_m2"].as_f64(), Some(5.5e-4));
+    // Both ran, and a stiffer tree has the larger pulse pressure.
+    let pp = |alpha: &str| table_row(&report, alpha)[2].parse::<f64>().unwrap();
+    assert!(pp("1") > pp("0.8"), "{report}");
+    let elasticity: f64 = table_row(&report, "0.8 → 1")[1].parse().unwrap();
+    let expected = (pp("1") / pp("0.8")).ln() / (1.0f64 / 0.8).ln();
+    assert!((elasticity - expected).abs() < 0.02, "{elasticity} against {expected} from the rounded PPs");
+    for run in ["alpha-0.8", "alpha-1"] {
+        assert!(dir.join(run).join("summary.json").is_file());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn stiffness_sweep_refuses_a_change_the_subject_does_not_have_before_it_runs_anything() {
+    let dir = crate::scratch_dir("stiffness-sweep-errors");
+    let worker = crate::worker_binary();
+    for (args, message) in [
+        (vec!["baseline", "--set", "heart.valves.aortic.area=1"], "the subject has no heart.valves.aortic.area"),
+        (vec!["baseline", "--set", "heart.valves=1"], "heart.valves is not a number in the subject"),
+        (vec!["baseline", "--set", "heart.first_onset_s=fast"], "'fast' is not a number"),
+        (vec!["baseline", "--alpha", "1"], "two or more positive numbers, increasing"),
+        (vec!["baseline", "--aortic-diameter", "0"], "--aortic-diameter 0.0: a positive factor"),
+        (vec!["nothing.json"], "cannot read nothing.json"),
+    ] {
+        let output = Command::new("python3")
+            .arg(script("stiffness-sweep.py"))
+            .args(&args)
+            .arg("--worker")
+            .arg(&worker)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .expect("python3 runs");
+        assert!(!output.status.success(), "{args:?}");
+        assert!(text(&output.stderr).contains(message), "{args:?}: {}", text(&output.stderr));
+        assert!(!dir.join("alpha-1").exists(), "{args:?} ran a simulation");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
