@@ -182,6 +182,7 @@ def main(argv):
         results.append((alpha, row_of(summary) if summary else None, error))
 
     print(f"# One subject as α varies: {args.subject}\n")
+    print("`tools/calibration/stiffness-sweep.py " + " ".join(argv) + "`\n")
     changes = ", ".join(f"`{a}`" for a in args.assignments) or "none"
     beats = f" --beats {args.beats}" if args.beats else ""
     print(f"`worker simulate --discretization {args.discretization}{beats}`; changes to the subject: {changes}. α multiplies"
