@@ -416,25 +416,27 @@ fn run_design(path: &Path, args: &CalibrateArgs) -> Result<(), String> {
         // A population's farm uses every slot itself: one point at a time.
         return pending.into_iter().try_for_each(run_point);
     }
-    // A screen's points are single baselines: as many at once as the farm would have slots.
+    // A screen's points are single baselines: as many at once as the farm would have slots, on a
+    // pool of that size. A point that panics is that point's error; the others go on.
     let parallel = (args.local_workers * args.slots_per_worker).clamp(1, pending.len().max(1));
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let errors: Vec<String> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..parallel)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut errors = Vec::new();
-                    loop {
-                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some(&i) = pending.get(k) else { break errors };
-                        if let Err(e) = run_point(i) {
-                            errors.push(format!("point {i}: {e}"));
-                        }
-                    }
-                })
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(parallel)
+        .thread_name(|k| format!("screen-{k}"))
+        .build()
+        .map_err(|e| format!("the screen's {parallel} threads: {e}"))?;
+    let errors: Vec<String> = pool.install(|| {
+        use rayon::prelude::*;
+        pending
+            .par_iter()
+            .with_max_len(1)
+            .filter_map(|&i| {
+                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_point(i))) {
+                    Ok(Ok(())) => None,
+                    Ok(Err(e)) => Some(format!("point {i}: {e}")),
+                    Err(_) => Some(format!("point {i}: its evaluation panicked")),
+                }
             })
-            .collect();
-        handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|_| vec!["a screen thread panicked".into()])).collect()
+            .collect()
     });
     if errors.is_empty() {
         Ok(())
