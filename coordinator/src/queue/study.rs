@@ -2,7 +2,7 @@
 //! (the stored parameters are the truth). Idempotent: the same study again is a no-op; a
 //! different one is refused, naming the fields that differ.
 
-use population::{PopulationSpec, RelativeNormal, SampledVariables, Sampler, Uniform};
+use population::{FieldMut, PopulationSpec, RelativeNormal, SampledVariables, Sampler, Uniform};
 use protocol::farm::{JobSpec, NoopFailure, NoopSpec, PopulationOverride, SimulateSpec, Split, StudyFile};
 use serde_json::{json, Value};
 use sqlx::{Sqlite, Transaction};
@@ -80,37 +80,20 @@ pub fn population_spec(study: &StudyFile) -> Result<PopulationSpec, QueueError> 
 }
 
 fn apply_override(spec: &mut PopulationSpec, field: &str, value: PopulationOverride) -> Result<(), String> {
-    let normal = |value| match value {
-        PopulationOverride::RelativeNormal { mean, percent } => Ok(RelativeNormal { mean, percent }),
-        _ => Err("expected { mean = …, percent = … } (a relative normal)".to_string()),
+    let Some((_, target)) = spec.fields_mut().into_iter().find(|(name, _)| *name == field) else {
+        return Err("not a field of population::PopulationSpec".into());
     };
-    let uniform = |value| match value {
-        PopulationOverride::Uniform { low, high } => Ok(Uniform { low, high }),
-        _ => Err("expected { low = …, high = … } (a uniform)".to_string()),
-    };
-    match field {
-        "length_common" => spec.length_common = normal(value)?,
-        "length_segment" => spec.length_segment = normal(value)?,
-        "aortic_diameter_common" => spec.aortic_diameter_common = normal(value)?,
-        "diameter_common" => spec.diameter_common = normal(value)?,
-        "diameter_segment" => spec.diameter_segment = normal(value)?,
-        "arterial_stiffness" => spec.arterial_stiffness = normal(value)?,
-        "aortic_stiffening" => spec.aortic_stiffening = uniform(value)?,
-        "other_stiffness" => spec.other_stiffness = normal(value)?,
-        "wave_speed_segment" => spec.wave_speed_segment = normal(value)?,
-        "heart_rate_per_min" => spec.heart_rate_per_min = normal(value)?,
-        "beat_duration_sd_s" => spec.beat_duration_sd_s = normal(value)?,
-        "contractility_percent" => spec.contractility_percent = uniform(value)?,
-        "activation_time" => spec.activation_time = normal(value)?,
-        "valve" => spec.valve = normal(value)?,
-        "bed_compliance" => spec.bed_compliance = normal(value)?,
-        "bed_resistance" => spec.bed_resistance = normal(value)?,
-        "coronary_layer" => spec.coronary_layer = normal(value)?,
-        "minimum_heart_rate_per_min" => match value {
-            PopulationOverride::Number(n) => spec.minimum_heart_rate_per_min = n,
-            _ => return Err("expected a number".into()),
-        },
-        _ => return Err("not a field of population::PopulationSpec".into()),
+    match (target, value) {
+        (FieldMut::Normal(d), PopulationOverride::RelativeNormal { mean, percent }) => {
+            *d = RelativeNormal { mean, percent }
+        }
+        (FieldMut::Normal(_), _) => return Err("expected { mean = …, percent = … } (a relative normal)".into()),
+        (FieldMut::Uniform { distribution, .. }, PopulationOverride::Uniform { low, high }) => {
+            *distribution = Uniform { low, high }
+        }
+        (FieldMut::Uniform { .. }, _) => return Err("expected { low = …, high = … } (a uniform)".into()),
+        (FieldMut::Number(n), PopulationOverride::Number(v)) => *n = v,
+        (FieldMut::Number(_), _) => return Err("expected a number".into()),
     }
     Ok(())
 }

@@ -498,3 +498,37 @@ async fn jobs_that_do_not_step_in_lockstep_come_alone_whatever_the_slot_asks() {
     let response = lease(&store, &LeaseRequest { jobs: 8, ..request("w") }, &Millis(1)).await.unwrap();
     assert!(matches!(response, LeaseResponse::Leased(_)), "fast-train subjects run alone: {response:?}");
 }
+
+#[test]
+fn every_field_of_the_population_spec_can_be_overridden_from_a_study_file_and_a_wrong_kind_is_named() {
+    // The spec's own list of fields, so that a field added there is covered here without an edit.
+    let mut names = Vec::new();
+    let mut lines = String::new();
+    for (name, field) in population::PopulationSpec::default().fields_mut() {
+        let value = match field {
+            population::FieldMut::Normal(_) => "{ mean = 1.5, percent = 2.0 }",
+            population::FieldMut::Uniform { .. } => "{ low = 1.5, high = 2.0 }",
+            population::FieldMut::Number(_) => "1.5",
+        };
+        lines += &format!("{name} = {value}\n");
+        names.push(name);
+    }
+    assert!(names.contains(&"k2"), "{names:?}");
+    let text = STUDY.replace("heart_rate_per_min = { mean = 60.0, percent = 10.0 }\n", &lines);
+    let study = protocol::farm::StudyFile::from_toml(&text).unwrap();
+    let mut spec = population_spec(&study).unwrap_or_else(|e| panic!("{e}"));
+    for (name, field) in spec.fields_mut() {
+        let got = match field {
+            population::FieldMut::Normal(d) => (d.mean, d.percent),
+            population::FieldMut::Uniform { distribution, .. } => (distribution.low, distribution.high),
+            population::FieldMut::Number(n) => (*n, 2.0),
+        };
+        assert_eq!(got, (1.5, 2.0), "{name}");
+    }
+    // A wrong kind, and a name that is not a field, are refused with the field named.
+    let text = STUDY.replace("heart_rate_per_min = { mean = 60.0, percent = 10.0 }", "k2 = { low = 1.0, high = 2.0 }\nk3 = 1.0");
+    let study = protocol::farm::StudyFile::from_toml(&text).unwrap();
+    let Err(QueueError::Study(message)) = population_spec(&study) else { panic!("accepted") };
+    assert!(message.contains("population.k2: expected { mean = …, percent = … } (a relative normal)"), "{message}");
+    assert!(message.contains("population.k3: not a field of population::PopulationSpec"), "{message}");
+}

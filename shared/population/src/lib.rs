@@ -29,4 +29,4 @@ mod spec;
 pub use sampler::{
     sample_subject, SampledVariables, Sampler, SamplingError, VirtualSubject, MAX_ATTEMPTS, PINK_NOISE_HISTORY,
 };
-pub use spec::{PopulationSpec, RelativeNormal, Uniform};
+pub use spec::{FieldMut, PopulationSpec, RelativeNormal, Uniform};

@@ -152,36 +152,63 @@ impl Default for PopulationSpec {
     }
 }
 
+/// One field of a [`PopulationSpec`], to read or replace: what [`PopulationSpec::fields_mut`]
+/// lists.
+#[derive(Debug)]
+pub enum FieldMut<'a> {
+    Normal(&'a mut RelativeNormal),
+    /// A uniform; `positive`: its low end must be above 0 (else at least 0).
+    Uniform { distribution: &'a mut Uniform, positive: bool },
+    Number(&'a mut f64),
+}
+
 impl PopulationSpec {
+    /// Every field that a study may set, by its name: the one list that the checks below and a
+    /// study file's `[population]` overrides read, so that a field cannot be checked and not
+    /// settable, or the reverse. (`beats` is the study's own field, not the population's.)
+    pub fn fields_mut(&mut self) -> Vec<(&'static str, FieldMut<'_>)> {
+        use FieldMut::{Normal, Number};
+        vec![
+            ("length_common", Normal(&mut self.length_common)),
+            ("length_segment", Normal(&mut self.length_segment)),
+            ("aortic_diameter_common", Normal(&mut self.aortic_diameter_common)),
+            ("diameter_common", Normal(&mut self.diameter_common)),
+            ("diameter_segment", Normal(&mut self.diameter_segment)),
+            ("arterial_stiffness", Normal(&mut self.arterial_stiffness)),
+            // β multiplies a stiffness, so it must be positive; P is a percentage.
+            ("aortic_stiffening", FieldMut::Uniform { distribution: &mut self.aortic_stiffening, positive: true }),
+            ("other_stiffness", Normal(&mut self.other_stiffness)),
+            ("k2", Normal(&mut self.k2)),
+            ("wave_speed_segment", Normal(&mut self.wave_speed_segment)),
+            ("heart_rate_per_min", Normal(&mut self.heart_rate_per_min)),
+            ("minimum_heart_rate_per_min", Number(&mut self.minimum_heart_rate_per_min)),
+            ("beat_duration_sd_s", Normal(&mut self.beat_duration_sd_s)),
+            (
+                "contractility_percent",
+                FieldMut::Uniform { distribution: &mut self.contractility_percent, positive: false },
+            ),
+            ("activation_time", Normal(&mut self.activation_time)),
+            ("valve", Normal(&mut self.valve)),
+            ("bed_compliance", Normal(&mut self.bed_compliance)),
+            ("bed_resistance", Normal(&mut self.bed_resistance)),
+            ("coronary_layer", Normal(&mut self.coronary_layer)),
+        ]
+    }
+
     /// Every problem of the spec, each naming its field; empty when it can be sampled.
     pub fn problems(&self) -> Vec<String> {
-        let normals = [
-            ("length_common", &self.length_common),
-            ("length_segment", &self.length_segment),
-            ("aortic_diameter_common", &self.aortic_diameter_common),
-            ("diameter_common", &self.diameter_common),
-            ("diameter_segment", &self.diameter_segment),
-            ("arterial_stiffness", &self.arterial_stiffness),
-            ("other_stiffness", &self.other_stiffness),
-            ("k2", &self.k2),
-            ("wave_speed_segment", &self.wave_speed_segment),
-            ("heart_rate_per_min", &self.heart_rate_per_min),
-            ("beat_duration_sd_s", &self.beat_duration_sd_s),
-            ("activation_time", &self.activation_time),
-            ("valve", &self.valve),
-            ("bed_compliance", &self.bed_compliance),
-            ("bed_resistance", &self.bed_resistance),
-            ("coronary_layer", &self.coronary_layer),
-        ];
-        let mut problems: Vec<String> = normals.iter().flat_map(|(name, d)| d.problems(name)).collect();
-        // β multiplies a stiffness, so it must be positive; P is a percentage.
-        problems.extend(self.aortic_stiffening.problems("aortic_stiffening", true));
-        problems.extend(self.contractility_percent.problems("contractility_percent", false));
-        if !(self.minimum_heart_rate_per_min.is_finite() && self.minimum_heart_rate_per_min >= 0.0) {
-            problems.push(format!(
-                "minimum_heart_rate_per_min must be non-negative and finite, got {}",
-                self.minimum_heart_rate_per_min
-            ));
+        let mut copy = self.clone();
+        let mut problems = Vec::new();
+        for (name, field) in copy.fields_mut() {
+            match field {
+                FieldMut::Normal(d) => problems.extend(d.problems(name)),
+                FieldMut::Uniform { distribution, positive } => problems.extend(distribution.problems(name, positive)),
+                FieldMut::Number(n) => {
+                    if !(n.is_finite() && *n >= 0.0) {
+                        problems.push(format!("{name} must be non-negative and finite, got {n}"));
+                    }
+                }
+            }
         }
         if self.beats < 2 {
             problems.push(format!("beats: a subject needs at least two beats, got {}", self.beats));
