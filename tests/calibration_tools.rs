@@ -11,9 +11,18 @@ fn script(name: &str) -> PathBuf {
 }
 
 fn python(name: &str, args: &[&Path]) -> Output {
+    Command::new("python3").arg(script(name)).args(args).output().expect("python3 runs (the calibration tools need it)")
+}
+
+/// `stiffness-sweep.py ARGS --worker W --out DIR` with the worker this test binary built.
+fn stiffness_sweep(args: &[&str], out: &Path) -> Output {
     Command::new("python3")
-        .arg(script(name))
+        .arg(script("stiffness-sweep.py"))
         .args(args)
+        .arg("--worker")
+        .arg(crate::worker_binary())
+        .arg("--out")
+        .arg(out)
         .output()
         .expect("python3 runs (the calibration tools need it)")
 }
@@ -22,16 +31,12 @@ fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
 
-/// A small deterministic generator (splitmix64) for the planted draws.
+/// A small deterministic generator for the planted draws (the project's SplitMix64).
 struct Draws(u64);
 
 impl Draws {
     fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        (random_streams::splitmix64(&mut self.0) >> 11) as f64 / (1u64 << 53) as f64
     }
 
     /// A factor around 1 with the given spread (uniform in ±spread).
@@ -158,12 +163,21 @@ fn pp_drivers_reads_back_the_planted_elasticities_tails_and_spread() {
         (factor, below as f64 / n as f64)
     };
     let (factor, below) = at_level(1.2);
-    assert!(report.contains(&format!("every PP × {factor:.2}, so that 11.17 % lie above 100): {:.1} % below 25",
-                                     100.0 * below)), "{report}");
+    assert!(
+        report.contains(&format!(
+            "every PP × {factor:.2}, so that 11.17 % lie above 100): {:.1} % below 25",
+            100.0 * below
+        )),
+        "{report}"
+    );
     assert!(below > 0.01, "the planted population needs a smaller elasticity");
     let needed = (0..=40).map(|k| 1.2 - 0.05 * k as f64).find(|e| at_level(*e).1 <= 0.01).unwrap();
-    assert!(report.contains(&format!("PP's elasticity to α would have to be {needed:+.2} or less (this population's: +1.20)")),
-            "{needed}:\n{report}");
+    assert!(
+        report.contains(&format!(
+            "PP's elasticity to α would have to be {needed:+.2} or less (this population's: +1.20)"
+        )),
+        "{needed}:\n{report}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -236,8 +250,18 @@ fn compliance_budget_splits_the_compliance_and_fits_the_spread_over_a_designs_po
     let beds = summary("C_art_total_systemic_beds") + summary("C_art_total_coronary_beds");
     assert!(report.contains(&format!("the 1D tree holds {one_d:.3} and the beds {beds:.3}")), "{report}");
     let first = table_row(&report, "wave-t");
-    assert_eq!(&first[1..8], &["0", "1.000", "1.00", &format!("{one_d:.2}"), &format!("{beds:.2}"),
-                                &format!("{:.2}", one_d + beds), &format!("{:.2}", one_d / (one_d + beds))]);
+    assert_eq!(
+        &first[1..8],
+        &[
+            "0",
+            "1.000",
+            "1.00",
+            &format!("{one_d:.2}"),
+            &format!("{beds:.2}"),
+            &format!("{:.2}", one_d + beds),
+            &format!("{:.2}", one_d / (one_d + beds))
+        ]
+    );
     // Wider arteries hold more (A0 grows as r², c0 falls a little), the beds scale as their knob.
     let rows: Vec<Vec<String>> = report
         .lines()
@@ -275,21 +299,26 @@ fn compliance_budget_names_a_directory_without_a_design_and_a_report_it_cannot_r
 #[test]
 fn stiffness_sweep_runs_the_worker_at_each_alpha_and_reports_the_elasticities() {
     let dir = crate::scratch_dir("stiffness-sweep");
-    let worker = crate::worker_binary();
-    let output = Command::new("python3")
-        .arg(script("stiffness-sweep.py"))
-        .args(["baseline", "--alpha", "0.8,1", "--beats", "2", "--set", "heart.valves.aortic.max_area_m2=5.5e-4"])
-        .args(["--aortic-diameter", "0.9"])
-        .arg("--worker")
-        .arg(&worker)
-        .arg("--out")
-        .arg(&dir)
-        .output()
-        .expect("python3 runs");
+    let output = stiffness_sweep(
+        &[
+            "baseline",
+            "--alpha",
+            "0.8,1",
+            "--beats",
+            "2",
+            "--set",
+            "heart.valves.aortic.max_area_m2=5.5e-4",
+            "--aortic-diameter",
+            "0.9",
+        ],
+        &dir,
+    );
     let report = text(&output.stdout);
     assert!(output.status.success(), "{report}\n{}", text(&output.stderr));
-    assert!(report.contains("changes to the subject: `heart.valves.aortic.max_area_m2=5.5e-4`, `aorta's radius × 0.9`"),
-            "{report}");
+    assert!(
+        report.contains("changes to the subject: `heart.valves.aortic.max_area_m2=5.5e-4`, `aorta's radius × 0.9`"),
+        "{report}"
+    );
     // The subject files: α² on the aorta, the other systemic arteries and the coronaries, nothing
     // on a vein; the --set applied to both.
     let subject: serde_json::Value =
@@ -318,7 +347,6 @@ fn stiffness_sweep_runs_the_worker_at_each_alpha_and_reports_the_elasticities() 
 #[test]
 fn stiffness_sweep_refuses_a_change_the_subject_does_not_have_before_it_runs_anything() {
     let dir = crate::scratch_dir("stiffness-sweep-errors");
-    let worker = crate::worker_binary();
     for (args, message) in [
         (vec!["baseline", "--set", "heart.valves.aortic.area=1"], "the subject has no heart.valves.aortic.area"),
         (vec!["baseline", "--set", "heart.valves=1"], "heart.valves is not a number in the subject"),
@@ -327,15 +355,7 @@ fn stiffness_sweep_refuses_a_change_the_subject_does_not_have_before_it_runs_any
         (vec!["baseline", "--aortic-diameter", "0"], "--aortic-diameter 0.0: a positive factor"),
         (vec!["nothing.json"], "cannot read nothing.json"),
     ] {
-        let output = Command::new("python3")
-            .arg(script("stiffness-sweep.py"))
-            .args(&args)
-            .arg("--worker")
-            .arg(&worker)
-            .arg("--out")
-            .arg(&dir)
-            .output()
-            .expect("python3 runs");
+        let output = stiffness_sweep(&args, &dir);
         assert!(!output.status.success(), "{args:?}");
         assert!(text(&output.stderr).contains(message), "{args:?}: {}", text(&output.stderr));
         assert!(!dir.join("alpha-1").exists(), "{args:?} ran a simulation");

@@ -429,12 +429,10 @@ fn run_design(path: &Path, args: &CalibrateArgs) -> Result<(), String> {
         pending
             .par_iter()
             .with_max_len(1)
-            .filter_map(|&i| {
-                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_point(i))) {
-                    Ok(Ok(())) => None,
-                    Ok(Err(e)) => Some(format!("point {i}: {e}")),
-                    Err(_) => Some(format!("point {i}: its evaluation panicked")),
-                }
+            .filter_map(|&i| match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_point(i))) {
+                Ok(Ok(())) => None,
+                Ok(Err(e)) => Some(format!("point {i}: {e}")),
+                Err(_) => Some(format!("point {i}: its evaluation panicked")),
             })
             .collect()
     });

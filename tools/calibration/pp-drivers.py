@@ -168,16 +168,14 @@ def level_and_shape(rows, elasticity):
     print(f"\nAt the paper's level (every PP × {factor:.2f}, so that {100 * PAPER_PP_OUT:.2f} % lie above "
           f"100): {100 * below:.1f} % below 25, the median PP {median:.0f} mmHg.")
     needed = None
-    step = 0
-    while step <= 40:
+    for step in range(41):
         e = round(elasticity - 0.05 * step, 2)
-        shaped_l = [v * r["arterial_stiffness"] ** (e - elasticity) for v, r in zip(larger, rows)]
-        shaped_s = [v * r["arterial_stiffness"] ** (e - elasticity) for v, r in zip(smaller, rows)]
-        _, below_e, median_e = at_paper_level(shaped_l, shaped_s)
+        shape = [r["arterial_stiffness"] ** (e - elasticity) for r in rows]
+        _, below_e, median_e = at_paper_level([v * f for v, f in zip(larger, shape)],
+                                              [v * f for v, f in zip(smaller, shape)])
         if below_e <= 0.01:
             needed = (e, below_e, median_e)
             break
-        step += 1
     if needed is None:
         print(f"No elasticity to α from {elasticity:+.2f} down to {elasticity - 2:+.2f} brings PP below 25 to 1 % at that level.")
     elif needed[0] == round(elasticity, 2):

@@ -526,7 +526,8 @@ fn every_field_of_the_population_spec_can_be_overridden_from_a_study_file_and_a_
         assert_eq!(got, (1.5, 2.0), "{name}");
     }
     // A wrong kind, and a name that is not a field, are refused with the field named.
-    let text = STUDY.replace("heart_rate_per_min = { mean = 60.0, percent = 10.0 }", "k2 = { low = 1.0, high = 2.0 }\nk3 = 1.0");
+    let text = STUDY
+        .replace("heart_rate_per_min = { mean = 60.0, percent = 10.0 }", "k2 = { low = 1.0, high = 2.0 }\nk3 = 1.0");
     let study = protocol::farm::StudyFile::from_toml(&text).unwrap();
     let Err(QueueError::Study(message)) = population_spec(&study) else { panic!("accepted") };
     assert!(message.contains("population.k2: expected { mean = …, percent = … } (a relative normal)"), "{message}");

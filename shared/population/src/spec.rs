@@ -158,7 +158,10 @@ impl Default for PopulationSpec {
 pub enum FieldMut<'a> {
     Normal(&'a mut RelativeNormal),
     /// A uniform; `positive`: its low end must be above 0 (else at least 0).
-    Uniform { distribution: &'a mut Uniform, positive: bool },
+    Uniform {
+        distribution: &'a mut Uniform,
+        positive: bool,
+    },
     Number(&'a mut f64),
 }
 
