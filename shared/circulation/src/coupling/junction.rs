@@ -180,12 +180,8 @@ impl Junction {
         // (closeness to sonic at the warm start, end, sonic wave speed) of the ends with outflow.
         let mut candidates: Vec<(f64, usize, f64)> = Vec::new();
         for (k, (end, &c)) in ends.iter().zip(&self.warm_start).enumerate() {
-            let law = &end.law;
-            let four_over_b = law.four_over_b();
-            // v = ω − (4/b)(c − c0) = c.
-            let sonic = (end.outgoing + four_over_b * law.reference().wave_speed_m_s) / (1.0 + four_over_b);
-            if sonic > 0.0 && sonic.is_finite() {
-                let v = end.outgoing - law.characteristic_integral_at_wave_speed(c);
+            if let Some(sonic) = end.sonic_wave_speed() {
+                let v = end.outgoing - end.law.characteristic_integral_at_wave_speed(c);
                 candidates.push(((v - c).abs() / c, k, sonic));
             }
         }

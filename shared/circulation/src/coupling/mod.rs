@@ -42,6 +42,23 @@ pub(crate) struct EndTrace {
     pub outgoing: f64,
 }
 
+impl EndTrace {
+    /// The wave speed c* of the sonic state on this end's outgoing characteristic, where the
+    /// outward velocity ω − (4/b)(c − c0) equals c: the state of the largest outflow the end can
+    /// deliver, A(c*)·c*. `None` when the characteristic allows no outflow at all (c* ≤ 0).
+    pub fn sonic_wave_speed(&self) -> Option<f64> {
+        let four_over_b = self.law.four_over_b();
+        let sonic = (self.outgoing + four_over_b * self.law.reference().wave_speed_m_s) / (1.0 + four_over_b);
+        (sonic > 0.0 && sonic.is_finite()).then_some(sonic)
+    }
+
+    /// The largest outflow the end can deliver on its outgoing characteristic (m³/s): A(c*)·c*
+    /// at the sonic state, 0 when it allows none.
+    pub fn largest_outflow(&self) -> f64 {
+        self.sonic_wave_speed().map_or(0.0, |c| self.law.area_at_wave_speed(c) * c)
+    }
+}
+
 /// The upwind state at one end: area and outward velocity.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct EndState {

@@ -55,6 +55,22 @@ impl Coupling for SegmentValve {
             let area = law.area_at_wave_speed(c);
             let v = upstream.outgoing - law.characteristic_integral_at_wave_speed(c);
             (area * v - q, law.four_over_b() * area / c * (v - c))
+        })
+        .map_err(|failure| {
+            // No state of the upstream outlet carries q when q exceeds its sonic outflow: the
+            // valve's inertia draws more than the tract delivers (seen with a ventricle's source
+            // resistance near 0, whose outflow tract then rings against the valve; docs/model.md).
+            let largest = upstream.largest_outflow();
+            if q > largest {
+                CouplingFailure {
+                    iterations: failure.iterations,
+                    residual: q - largest,
+                    reason: "the valve's flow exceeds the largest outflow the upstream segment's outlet can \
+                             deliver (its sonic state): the segment chokes; the residual is the excess, m³/s",
+                }
+            } else {
+                failure
+            }
         })?;
         self.last_upstream_wave_speed.record(c);
         self.diagnostics.newton_iterations += iterations as u64;
@@ -84,5 +100,81 @@ impl Coupling for SegmentValve {
         out.push(("flow_m3_s", self.state.flow_m3_s));
         out.push(("opening", self.state.opening));
         out.push(("pressure_difference_pa", self.pressure_difference));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tube_law::{TubeLaw, TubeLawExponent, WallReference};
+
+    const DENSITY: f64 = 1060.0;
+
+    fn end(area0: f64, wave_speed0: f64, outgoing: f64) -> EndTrace {
+        let reference = WallReference { area_m2: area0, wave_speed_m_s: wave_speed0, pressure_pa: 10_665.0 };
+        EndTrace { law: TubeLaw::new(reference, TubeLawExponent::One, DENSITY), outgoing }
+    }
+
+    fn aortic() -> ValveSpec {
+        ValveSpec {
+            max_area_m2: 6.5e-4,
+            min_area_m2: 0.0,
+            effective_length_m: 0.015,
+            opening_rate_per_pa_s: 0.12,
+            closing_rate_per_pa_s: 0.12,
+        }
+    }
+
+    /// The lvot's outlet of point 6's baseline subject with the left ventricle's K_s at 0, where
+    /// the run failed (t = 7.5068 s, fast-train): the outgoing characteristic ω ≈ −2.39 m/s, the
+    /// valve carrying 623 mL/s; and the aortic root and both coronary ostia at rest behind it.
+    fn choked_lvot() -> [EndTrace; 4] {
+        [
+            end(6.941921523367765e-4, 4.6038310831953035, -2.394970254408314),
+            end(9.3e-4, 4.6, -0.3),
+            end(1.2e-5, 7.0, -0.05),
+            end(1.0e-5, 7.0, -0.05),
+        ]
+    }
+
+    #[test]
+    fn the_largest_outflow_is_the_sonic_state_and_no_other_state_carries_more() {
+        let trace = choked_lvot()[0];
+        let largest = trace.largest_outflow();
+        let sonic = trace.sonic_wave_speed().unwrap();
+        let state = EndState::at_wave_speed(&trace, sonic);
+        assert!((state.outward_velocity - sonic).abs() < 1e-12 * sonic, "v = c at the sonic state");
+        assert!((state.outflow() - largest).abs() <= 1e-15, "{} against {largest}", state.outflow());
+        let reference = trace.law.reference().wave_speed_m_s;
+        for k in 1..2000 {
+            let c = reference * 3.0 * k as f64 / 2000.0;
+            let flow = EndState::at_wave_speed(&trace, c).outflow();
+            assert!(flow <= largest * (1.0 + 1e-12), "c {c}: {flow} above the sonic {largest}");
+        }
+        // An outgoing characteristic so negative that even c → 0 gives inflow allows no outflow.
+        let starved = end(6.9e-4, 4.6, -30.0);
+        assert_eq!(starved.sonic_wave_speed(), None);
+        assert_eq!(starved.largest_outflow(), 0.0);
+    }
+
+    #[test]
+    fn a_valve_flow_above_the_tracts_sonic_outflow_fails_naming_the_choke_and_the_excess() {
+        let ends = choked_lvot();
+        let largest = ends[0].largest_outflow();
+        assert!(largest < 6.23e-4, "the recorded case chokes: {largest}");
+        let mut valve = SegmentValve::new(aortic(), DENSITY, 3);
+        valve.state = ValveState::new(6.2319e-4, 0.85);
+        let mut states = [EndState::default(); 4];
+        let failure = valve.solve(7.5068, &ends, &mut states, &mut Signals::default()).unwrap_err();
+        assert!(failure.reason.contains("chokes"), "{}", failure.reason);
+        assert!((failure.residual - (6.2319e-4 - largest)).abs() < 1e-15, "{} m³/s", failure.residual);
+
+        // Just below the sonic outflow the same tract carries it, subsonic.
+        let mut valve = SegmentValve::new(aortic(), DENSITY, 3);
+        valve.state = ValveState::new(0.98 * largest, 0.85);
+        valve.solve(7.5068, &ends, &mut states, &mut Signals::default()).unwrap();
+        assert!((states[0].outflow() - 0.98 * largest).abs() < 1e-12 * largest);
+        let sonic = ends[0].sonic_wave_speed().unwrap();
+        assert!(states[0].outward_velocity < sonic, "subsonic: {} m/s", states[0].outward_velocity);
     }
 }
