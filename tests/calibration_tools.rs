@@ -338,8 +338,18 @@ fn stiffness_sweep_runs_the_worker_at_each_alpha_and_reports_the_elasticities() 
     let elasticity: f64 = table_row(&report, "0.8 → 1")[1].parse().unwrap();
     let expected = (pp("1") / pp("0.8")).ln() / (1.0f64 / 0.8).ln();
     assert!((elasticity - expected).abs() < 0.02, "{elasticity} against {expected} from the rounded PPs");
-    for run in ["alpha-0.8", "alpha-1"] {
-        assert!(dir.join(run).join("summary.json").is_file());
+    // The ejection's shape comes from each run's own summary: time to peak, LVET and the flow's
+    // RMS difference from MS2015's, in % of its peak.
+    for (run, alpha) in [("alpha-0.8", "0.8"), ("alpha-1", "1")] {
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join(run).join("summary.json")).unwrap()).unwrap();
+        let row = table_row(&report, alpha);
+        assert_eq!(row.len(), 12, "{report}");
+        let cell = |k: usize| row[k].parse::<f64>().unwrap();
+        assert!((cell(9) - summary["time_to_peak_flow_ms"].as_f64().unwrap()).abs() <= 0.5, "{report}");
+        assert!((cell(10) - summary["lvet_ms"].as_f64().unwrap()).abs() <= 0.5, "{report}");
+        let rms = 100.0 * summary["aortic_flow_rms_rel"].as_f64().unwrap();
+        assert!((cell(11) - rms).abs() <= 0.05 && rms > 0.0, "{report}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -17,7 +17,8 @@ coronary_arteries.csv; `population::sampler`) gets its stiffness factor, the fac
 multiplied by α², so that its wave speed scales by α as in the paper's k_{1,3} = k̄_{1,3} α². The
 subject runs with `worker simulate` into DIR/alpha-<α>/ and the report tabulates its last beat:
 aortic and left brachial pressures and PP, the mean fall to the left radial sensor, SV, the peak
-aortic flow and aPWV, and between consecutive α the elasticities d ln x / d ln α of the aortic and
+aortic flow, aPWV and the ejection's shape (time to peak, LVET, the flow's RMS difference from
+MS2015's), and between consecutive α the elasticities d ln x / d ln α of the aortic and
 brachial PP, SV and the peak flow. A population's brachial PP follows α with the elasticity that
 tools/calibration/pp-drivers.py fits; this shows where in one subject it comes from, and what a
 change of the model does to it.
@@ -141,6 +142,8 @@ def row_of(summary):
         "radial_minus_aortic_sbp": s["radial_left_sbp_mmhg"] - s["aortic_sbp_mmhg"],
         "radial_fall": s["aortic_mbp_mmhg"] - s["radial_left_mbp_mmhg"],
         "sv": s["sv_ml"], "peak_flow": s["peak_aortic_flow_ml_s"], "apwv": s["apwv_m_s"],
+        "time_to_peak": s["time_to_peak_flow_ms"], "lvet": s["lvet_ms"],
+        "flow_rms": 100.0 * s["aortic_flow_rms_rel"],
     }
 
 
@@ -187,15 +190,20 @@ def main(argv):
     beats = f" --beats {args.beats}" if args.beats else ""
     print(f"`worker simulate --discretization {args.discretization}{beats}`; changes to the subject: {changes}. α multiplies"
           f" the wave speed of {len(names)} segments (stiffness × α²). Pressures in mmHg, SV in mL, flow in mL/s.\n")
-    print("| α | aortic SBP/DBP | aortic PP | brachial PP | radial − aortic SBP | radial fall | SV | peak flow | aPWV m/s |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("The ejection's shape: the time to peak flow after the valve opens and the ejection time (MS2015: 80 and"
+          " 282 ms), and the RMS difference of the aortic-root flow from MS2015's, in % of its peak, after aligning"
+          " the valve's opening (the baseline's target: at most 15 %; docs/model.md).\n")
+    print("| α | aortic SBP/DBP | aortic PP | brachial PP | radial − aortic SBP | radial fall | SV | peak flow | aPWV m/s"
+          " | time to peak ms | LVET ms | flow vs MS2015 % |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for alpha, row, error in results:
         if row is None:
-            print(f"| {alpha:g} | failed: {error} | | | | | | | |")
+            print(f"| {alpha:g} | failed: {error} | | | | | | | | | | |")
             continue
         print(f"| {alpha:g} | {row['aortic_sbp']:.1f}/{row['aortic_dbp']:.1f} | {row['aortic_pp']:.1f} |"
               f" {row['brachial_pp']:.1f} | {row['radial_minus_aortic_sbp']:+.1f} | {row['radial_fall']:.1f} |"
-              f" {row['sv']:.1f} | {row['peak_flow']:.0f} | {row['apwv']:.2f} |")
+              f" {row['sv']:.1f} | {row['peak_flow']:.0f} | {row['apwv']:.2f} | {row['time_to_peak']:.0f} |"
+              f" {row['lvet']:.0f} | {row['flow_rms']:.1f} |")
     ran = [(a, r) for a, r, _ in results if r is not None]
     if len(ran) >= 2:
         print("\n| α from → to | e(aortic PP) | e(brachial PP) | e(SV) | e(peak flow) |")
