@@ -23,7 +23,7 @@ use std::collections::BTreeMap;
 use circulation::lumped_models::{
     BedInletSpec, Chamber, CoronaryBedSpec, CoronaryLayerSpec, GenericBedSpec, HepaticBedSpec,
 };
-use circulation::{End, Fluid, InvalidNetwork, Network, NetworkBuilder, SegmentSpec, WallLaw};
+use circulation::{End, Fluid, InvalidNetwork, Network, NetworkBuilder, SegmentSpec, WallLaw, WallViscosity};
 
 use crate::subject::{CoronaryLayerScaling, Subject};
 use crate::tables::{BedRow, SegmentRow, Tables, VesselKind};
@@ -155,6 +155,13 @@ fn segment_spec(row: &SegmentRow, subject: &Subject, mesh: &Mesh) -> SegmentSpec
     };
     spec.elements = ((mesh.elements_per_cm * counted * 100.0).ceil() as usize).max(1);
     spec.reference_pressure_pa = reference_pressure(row.kind, subject);
+    // The viscoelastic option on the arteries the source gives Γ for (MS2015's, through PWDB);
+    // veins, pulmonary vessels and the outflow tracts stay elastic.
+    if constants.wall_viscosity_scale != 0.0
+        && matches!(row.kind, VesselKind::Aorta | VesselKind::SystemicArtery | VesselKind::CoronaryArtery)
+    {
+        spec.wall_viscosity = Some(WallViscosity::MYNARD_SMOLICH_2015.scaled(constants.wall_viscosity_scale));
+    }
     // The outflow tracts see ventricular pressure; their wall is referenced like the vessel
     // they lead into.
     if row.name == RVOT {

@@ -309,6 +309,14 @@ pub const KNOBS: &[Knob] = &[
         get: |s, _| s.network.coronary_contraction_volume_m3 / ML,
         set: |s, _, v| s.network.coronary_contraction_volume_m3 = v * ML,
     },
+    Knob {
+        name: "wall_viscosity_scale",
+        description: "the arteries' wall viscosity as a factor of MS2015's Γ = 400 g/s + 100 g·cm/s / D (0: the paper's elastic wall)",
+        low: 0.0,
+        high: 10.0,
+        get: |s, _| s.network.wall_viscosity_scale,
+        set: |s, _, v| s.network.wall_viscosity_scale = v,
+    },
 ];
 
 /// The knob of this name.

@@ -116,6 +116,10 @@ pub struct NetworkConstants {
     /// p_im = f p_ventricle + V_c E_fw (the paper: "pressure generated mechanically by the
     /// thickening heart muscle"; 0 at baseline).
     pub coronary_contraction_volume_m3: f64,
+    /// × Mynard & Smolich (2015)'s wall viscosity Γ = b0 + b1/D0 (b0 400 g/s, b1 100 g·cm/s) on
+    /// the aorta, the other systemic arteries and the coronary arteries: 0, the paper's elastic
+    /// wall (the baseline), 1 MS2015's viscoelastic one (an option; docs/model.md).
+    pub wall_viscosity_scale: f64,
 }
 
 impl Default for NetworkConstants {
@@ -128,13 +132,14 @@ impl Default for NetworkConstants {
             coronary_epicardial_ratio: 1.0,
             coronary_midwall_ratio: 1.0,
             coronary_contraction_volume_m3: 0.0,
+            wall_viscosity_scale: 0.0,
         }
     }
 }
 
 impl NetworkConstants {
     /// Every constant, named as in the subject file's `network` section.
-    pub fn entries(&self) -> [(&'static str, f64); 7] {
+    pub fn entries(&self) -> [(&'static str, f64); 8] {
         [
             ("systemic_arterial_radius_scale", self.systemic_arterial_radius_scale),
             ("venous_k1_scale", self.venous_k1_scale),
@@ -143,6 +148,7 @@ impl NetworkConstants {
             ("coronary_epicardial_ratio", self.coronary_epicardial_ratio),
             ("coronary_midwall_ratio", self.coronary_midwall_ratio),
             ("coronary_contraction_volume_m3", self.coronary_contraction_volume_m3),
+            ("wall_viscosity_scale", self.wall_viscosity_scale),
         ]
     }
 
@@ -156,6 +162,7 @@ impl NetworkConstants {
             coronary_epicardial_ratio: value("coronary_epicardial_ratio")?,
             coronary_midwall_ratio: value("coronary_midwall_ratio")?,
             coronary_contraction_volume_m3: value("coronary_contraction_volume_m3")?,
+            wall_viscosity_scale: value("wall_viscosity_scale")?,
         })
     }
 }
@@ -330,9 +337,13 @@ impl Subject {
             }
         }
         for (name, value) in self.network.entries() {
-            let allowed = if name == "coronary_contraction_volume_m3" { value >= 0.0 } else { value > 0.0 };
+            // A volume and the wall viscosity's factor may be 0 (none, the baseline's); the
+            // multipliers of the tables may not.
+            let may_be_zero = matches!(name, "coronary_contraction_volume_m3" | "wall_viscosity_scale");
+            let allowed = if may_be_zero { value >= 0.0 } else { value > 0.0 };
             if !(value.is_finite() && allowed) {
-                problems.push(format!("network.{name} must be finite and positive, got {value}"));
+                let what = if may_be_zero { "finite and not negative" } else { "finite and positive" };
+                problems.push(format!("network.{name} must be {what}, got {value}"));
             }
         }
         if !positive(self.resistance_scale) {

@@ -61,6 +61,7 @@ fn the_network_constants_scale_their_groups_alone_and_the_coronary_layers_keep_t
     subject.network.coronary_epicardial_ratio = 0.8;
     subject.network.coronary_midwall_ratio = 0.9;
     subject.network.coronary_contraction_volume_m3 = 7e-6;
+    subject.network.wall_viscosity_scale = 2.0;
     let changed = adult_circulation(&tables, &subject, &mesh).unwrap();
     let segment =
         |network: &circulation::Network, name: &str| network.segment(network.segment_id(name).unwrap()).clone();
@@ -79,6 +80,16 @@ fn the_network_constants_scale_their_groups_alone_and_the_coronary_layers_keep_t
     let (b1, b2, b3) = wall(&baseline, "right_femoral_vein");
     assert_eq!((k1 / b1, k2 / b2, k3 / b3), (3.0, 0.5, 1.0));
     assert_eq!(wall(&changed, "right_femoral"), wall(&baseline, "right_femoral"), "arteries keep their wall");
+    // The viscoelastic option: twice MS2015's Γ on the aorta, the systemic and the coronary
+    // arteries; every other vessel, and every vessel of the baseline, elastic.
+    let twice = Some(circulation::WallViscosity::MYNARD_SMOLICH_2015.scaled(2.0));
+    for artery in ["aortic_root", "left_radial", "right_femoral", "left_main_coronary"] {
+        assert_eq!(segment(&changed, artery).wall_viscosity, twice, "{artery}");
+    }
+    for other in ["main_pulmonary_artery", "right_femoral_vein", "left_ventricular_outflow_tract"] {
+        assert_eq!(segment(&changed, other).wall_viscosity, None, "{other}");
+    }
+    assert!(baseline.segments.iter().all(|s| s.wall_viscosity.is_none()), "the baseline's wall is the paper's");
     // Each coronary bed: the layers in the ratios 1 : 0.9 : 0.8, in parallel the bed's conductance
     // and compliance as before, and the contraction term in every layer.
     let coronary = |network: &circulation::Network| -> Vec<circulation::lumped_models::CoronaryBedSpec> {

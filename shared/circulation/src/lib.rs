@@ -4,7 +4,9 @@
 //! and boundaries. A [`Simulation`] lowers it: every [`SegmentSpec`] becomes a mesh of modal
 //! Legendre DG elements of its order (the paper's section 2.2, after Alastruey et al. 2012)
 //! with the tube law [`TubeLaw`] (`eq:ptoArelationship`) precomputed at the quadrature
-//! points; every segment end is owned by one coupling (a boundary condition or a junction).
+//! points; every segment end is owned by one coupling (a boundary condition or a junction). A
+//! segment may have a viscoelastic wall ([`WallViscosity`], MS2015's; the paper's is elastic),
+//! taken by an implicit viscous step after each of its elastic steps.
 //! [`Simulation::step`] advances everything by one fixed Δt of second-order Adams–Bashforth.
 //! [`ProbePoint`]s read A, U, p, q and c anywhere, cheaply, every step; the [`Recorder`]
 //! samples them at a fixed rate.
@@ -30,6 +32,7 @@ mod segment;
 mod simulation;
 mod stability;
 mod tube_law;
+mod viscous_wall;
 
 pub use batch_segment::MAX_LANES;
 pub use boundary::{
@@ -43,7 +46,7 @@ pub use multistep::TimeScheme;
 pub use network::{
     default_element_count, BoundaryId, BoundaryInput, BoundarySpec, ComponentInput, ComponentKind, ComponentSpec, End,
     Fluid, InvalidNetwork, JunctionId, JunctionInput, JunctionSpec, Network, NetworkBuilder, NetworkProblem,
-    SegmentEnd, SegmentId, SegmentSpec, WallLaw,
+    SegmentEnd, SegmentId, SegmentSpec, WallLaw, WallViscosity,
 };
 pub use recorder::{ProbeRecord, Recorder};
 pub use simulation::{

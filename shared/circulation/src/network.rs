@@ -115,6 +115,27 @@ pub struct SegmentSpec {
     /// Polynomial order of the modal DG basis, 1–5.
     pub order: usize,
     pub elements: usize,
+    /// A viscoelastic wall (`viscous_wall.rs`); `None`, the paper's elastic wall.
+    pub wall_viscosity: Option<WallViscosity>,
+}
+
+/// The constants of a Kelvin–Voigt wall, p_v = Γ/(A0 √A) ∂A/∂t with Γ(x) = b0 + b1/D0(x) and D0
+/// the reference diameter (Mynard & Smolich 2015: b0 = 400 g/s = 0.4 kg/s, b1 = 100 g·cm/s =
+/// 10⁻³ kg·m/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallViscosity {
+    pub b0_kg_s: f64,
+    pub b1_kg_m_s: f64,
+}
+
+impl WallViscosity {
+    /// Mynard & Smolich (2015)'s constants, as PWDB's code states them (`docs/model.md`).
+    pub const MYNARD_SMOLICH_2015: WallViscosity = WallViscosity { b0_kg_s: 0.4, b1_kg_m_s: 1e-3 };
+
+    /// Both constants times `factor`.
+    pub fn scaled(self, factor: f64) -> WallViscosity {
+        WallViscosity { b0_kg_s: self.b0_kg_s * factor, b1_kg_m_s: self.b1_kg_m_s * factor }
+    }
 }
 
 impl SegmentSpec {
@@ -131,6 +152,7 @@ impl SegmentSpec {
             tube_law_exponent: 1.0,
             order: 3,
             elements: default_element_count(length_m),
+            wall_viscosity: None,
         }
     }
 

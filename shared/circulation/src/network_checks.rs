@@ -248,6 +248,18 @@ fn check_segment(segment: &SegmentSpec, fluid: &Fluid, report: &mut Report) {
             );
         }
     }
+    if let Some(viscosity) = segment.wall_viscosity {
+        check(
+            viscosity.b0_kg_s.is_finite()
+                && viscosity.b0_kg_s >= 0.0
+                && viscosity.b1_kg_m_s.is_finite()
+                && viscosity.b1_kg_m_s >= 0.0,
+            format!(
+                "the wall viscosity's constants must be finite and not negative, got b0 = {} kg/s and b1 = {} kg·m/s",
+                viscosity.b0_kg_s, viscosity.b1_kg_m_s
+            ),
+        );
+    }
     if positive_finite(segment.inlet_radius_m) && positive_finite(segment.outlet_radius_m) {
         for (s, radius) in [(0.0, segment.inlet_radius_m), (1.0, segment.outlet_radius_m)] {
             let c0 = segment.wall.reference_wave_speed(radius, s, fluid.density_kg_m3);

@@ -208,3 +208,20 @@ fn simulations_of_another_structure_or_plan_are_refused_with_the_difference_name
     let error = lonely.change_time_step_with_substeps(1e-4, TimeScheme::AdamsBashforth2, &[1, 3, 4, 1, 2]).unwrap_err();
     assert!(error.to_string().contains("segment short: 3"), "{error}");
 }
+
+#[test]
+fn a_lane_with_a_viscoelastic_wall_is_refused_naming_its_segment() {
+    let elastic_lane = Simulation::new(&network(0), SimulationSettings::new(1e-5, None)).unwrap();
+    let mut viscous = network(0);
+    let id = viscous.segment_id("downstream").unwrap();
+    viscous.segments[id.0].wall_viscosity = Some(circulation::WallViscosity::MYNARD_SMOLICH_2015);
+    let viscous_lane = Simulation::new(&viscous, SimulationSettings::new(1e-5, None)).unwrap();
+    let message = match BatchSimulation::new(vec![elastic_lane, viscous_lane]) {
+        Ok(_) => panic!("a viscoelastic lane was batched"),
+        Err(error) => error.to_string(),
+    };
+    assert!(
+        message.contains("lane 1") && message.contains("downstream") && message.contains("viscoelastic"),
+        "{message}"
+    );
+}

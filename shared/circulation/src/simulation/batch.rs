@@ -87,6 +87,19 @@ impl BatchSimulation {
         if lanes.is_empty() || lanes.len() > MAX_LANES {
             return Err(BatchError { message: format!("a batch has 1–{MAX_LANES} lanes, got {}", lanes.len()) });
         }
+        if let Some((k, i)) = lanes
+            .iter()
+            .enumerate()
+            .find_map(|(k, lane)| lane.viscous_walls.iter().position(Option::is_some).map(|i| (k, i)))
+        {
+            return Err(BatchError {
+                message: format!(
+                    "lane {k}: segment {} has a viscoelastic wall, which lockstep batches do not step \
+                     (run it on its own)",
+                    lanes[k].network.segments[i].name
+                ),
+            });
+        }
         for (k, lane) in lanes.iter().enumerate().skip(1) {
             structure_difference(&lanes[0], lane)
                 .map_or(Ok(()), |message| Err(BatchError { message: format!("lane {k}: {message}") }))?;

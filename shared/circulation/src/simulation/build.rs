@@ -13,6 +13,7 @@ use crate::multistep::TimeScheme;
 use crate::network::{ComponentKind, End, Fluid, Network, SegmentEnd, SegmentSpec};
 use crate::segment::{KernelConstants, SegmentMesh, SegmentState};
 use crate::tube_law::TubeLaw;
+use crate::viscous_wall::ViscousWall;
 
 impl Simulation {
     /// The network at rest (at `settings.initial_pressure_pa`, or each segment at its reference
@@ -48,10 +49,13 @@ impl Simulation {
         segment_substeps: Vec<u32>,
     ) -> Simulation {
         let fluid = network.fluid;
+        let viscous_walls =
+            network.segments.iter().zip(&meshes).map(|(spec, mesh)| ViscousWall::new(spec, mesh)).collect();
         Simulation {
             network: network.clone(),
             meshes,
             states,
+            viscous_walls,
             constants: KernelConstants {
                 inverse_density: 1.0 / fluid.density_kg_m3,
                 friction_over_density: fluid.friction_coefficient() / fluid.density_kg_m3,

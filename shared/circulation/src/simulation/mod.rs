@@ -24,6 +24,7 @@ use crate::segment::{
     MAX_MODES,
 };
 use crate::tube_law::TubeLaw;
+use crate::viscous_wall::ViscousWall;
 
 /// How a network is run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -139,6 +140,8 @@ pub struct Simulation {
     network: Network,
     meshes: Vec<SegmentMesh>,
     states: Vec<SegmentState>,
+    /// Per segment, its viscous wall's step (`None`: elastic, the paper's wall).
+    viscous_walls: Vec<Option<ViscousWall>>,
     constants: KernelConstants,
     couplings: Vec<Box<dyn Coupling>>,
     coupling_labels: Vec<String>,
@@ -202,7 +205,7 @@ impl Simulation {
             self.add_interface_fluxes(time, substep)?;
             // Second-order Adams–Bashforth for the 1D coefficients; the couplings' own lumped
             // states advance by their own schemes.
-            self.advance_in_time(substep);
+            self.advance_in_time(time, substep)?;
         }
         self.steps += 1;
         Ok(())
@@ -356,7 +359,7 @@ impl Simulation {
         Ok(())
     }
 
-    fn advance_in_time(&mut self, substep: u32) {
+    fn advance_in_time(&mut self, time: f64, substep: u32) -> Result<(), SimulationError> {
         for position in 0..self.schedule[substep as usize].ending_segments.len() {
             let i = self.schedule[substep as usize].ending_segments[position];
             let weights = self.ending_weights(i, substep);
@@ -364,8 +367,18 @@ impl Simulation {
             for (end, integral) in self.take_end_integrals(i).into_iter().flatten() {
                 add_end_flux_integral(&self.meshes[i], &mut self.states[i], end, integral);
             }
+            // A viscoelastic wall's part of the same step, by operator splitting.
+            if let Some(wall) = &mut self.viscous_walls[i] {
+                if !wall.step(&self.meshes[i], &mut self.states[i], weights.dt, self.network.fluid.density_kg_m3) {
+                    return Err(SimulationError::NonFinite {
+                        time_s: time,
+                        segment: self.network.segments[i].name.clone(),
+                    });
+                }
+            }
         }
         self.advance_couplings(substep);
+        Ok(())
     }
 
     /// The weights of segment `i`'s step that ends with `substep` (it started `stride − 1`

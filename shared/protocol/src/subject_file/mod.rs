@@ -234,9 +234,24 @@ mod tests {
         subject.network.systemic_arterial_radius_scale = 1.5f64.sqrt();
         subject.network.venous_k2_scale = 5.0 / 9.0;
         subject.network.coronary_contraction_volume_m3 = 7e-6;
+        subject.network.wall_viscosity_scale = 1.5;
         let text = serde_json::to_string_pretty(&subject_to_json(&subject)).unwrap();
         assert_eq!(subject_from_json(&text).unwrap(), subject);
         assert_eq!(subject_from_value(&subject_to_json(&subject)).unwrap(), subject, "the tree reads as its text does");
+    }
+
+    #[test]
+    fn a_network_section_from_before_the_viscoelastic_option_reads_as_elastic_and_a_bad_factor_is_named() {
+        let mut subject = Subject::baseline();
+        subject.network.systemic_arterial_radius_scale = 1.1;
+        let mut value = subject_to_json(&subject);
+        value["network"].as_object_mut().unwrap().remove("wall_viscosity_scale");
+        let read = subject_from_value(&value).unwrap();
+        assert_eq!(read.network.wall_viscosity_scale, 0.0);
+        assert_eq!(read, subject);
+        value["network"]["wall_viscosity_scale"] = json!(-1.0);
+        let text = subject_from_value(&value).unwrap_err().to_string();
+        assert!(text.contains("network.wall_viscosity_scale: -1 is outside"), "{text}");
     }
 
     #[test]

@@ -236,8 +236,17 @@ pub(super) fn read_network(r: &mut Reader, top: Object) -> NetworkConstants {
     let names = NetworkConstants::default().entries().map(|(name, _)| name);
     r.known_keys(map, "network", &names);
     let contraction = range(0.0, 1e-4, "m³, up to 100 mL");
+    let viscosity = range(0.0, 10.0, "a factor of MS2015's wall viscosity, 0 (elastic) to 10");
     let values = names.map(|name| {
-        let allowed = if name == "coronary_contraction_volume_m3" { contraction } else { FACTOR };
+        // Files from before the viscoelastic option have no wall_viscosity_scale: elastic.
+        if name == "wall_viscosity_scale" && map.is_some_and(|m| !m.contains_key(name)) {
+            return (name, 0.0);
+        }
+        let allowed = match name {
+            "coronary_contraction_volume_m3" => contraction,
+            "wall_viscosity_scale" => viscosity,
+            _ => FACTOR,
+        };
         (name, r.within(map, name, "network", allowed))
     });
     // Every name is there (a missing one is a problem already, read as NaN).
