@@ -53,7 +53,7 @@ fn a_smoke_study_runs_end_to_end_through_the_farm_and_the_final_stage() {
         .expect("coordinator run starts");
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "coordinator run failed:\n{stderr}\n{}", String::from_utf8_lossy(&output.stdout));
-    assert!(stderr.contains("simulations done: 16 succeeded, 0 failed"), "{stderr}");
+    assert!(stderr.contains("simulations done: 18 succeeded, 0 failed"), "{stderr}");
     assert!(
         stderr.contains("every invariant holds")
             || String::from_utf8_lossy(&output.stdout).contains("every invariant holds")

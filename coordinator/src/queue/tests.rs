@@ -326,10 +326,14 @@ async fn a_study_s_model_knobs_are_the_baseline_its_subjects_are_drawn_around() 
     let factors: Vec<f64> = subject.beds.values().map(|b| b.arterial_compliance / 2.0).collect();
     assert_eq!(factors.len(), 49);
     assert!(factors.iter().all(|f| (0.7..1.3).contains(f)), "{factors:?}");
-    // The same draws as without knobs, around the other baseline.
+    // The same draws as without knobs, around the other baseline (whose own C_art factor is
+    // the calibration's).
     let plain = population::Sampler::new(population_spec(&study).unwrap()).unwrap().sample(5, 0).unwrap().subject;
+    let baseline = anatomy::Subject::baseline();
     for (terminal, bed) in &plain.beds {
-        assert_eq!(subject.beds[terminal].arterial_compliance, 2.0 * bed.arterial_compliance, "{terminal}");
+        let draw = bed.arterial_compliance / baseline.bed_scaling(terminal).arterial_compliance;
+        let with_knob = subject.beds[terminal].arterial_compliance / 2.0;
+        assert!((with_knob - draw).abs() <= 1e-12 * draw, "{terminal}: {with_knob} against {draw}");
         assert_eq!(subject.beds[terminal].resistance, bed.resistance, "{terminal}");
     }
     let mut bad = study.clone();

@@ -5,8 +5,41 @@
 //! acceptance statistics. Values are in the units of their names (mmHg, mL, s).
 
 use std::collections::BTreeMap;
+use std::sync::OnceLock;
 
 use crate::{Subject, Tables};
+
+/// The calibration of issue 29 that [`Subject::baseline`] carries on top of
+/// [`Subject::literature`]: wave 2's point 6 (`docs/calibration/wave-2/design.csv`, evaluation
+/// calibration-3c40aba8), the least implausible evaluated point of the history match over both
+/// waves (largest implausibility 2.77; docs/model.md, "History matching"), checked on 500
+/// subjects of seed 1225 (`coordinator/studies/calibration-check-29.toml`). No point lies in every
+/// band (outcome 2 of the issue); this one misses the fewest by the least.
+pub const CALIBRATION: [(&str, f64); 8] = [
+    ("systemic_arterial_radius_scale", 1.1554362462184007),
+    ("source_resistance_s_per_ml", 0.000641578900592025),
+    ("lv_max_elastance_mmhg_per_ml", 4.033755608572933),
+    ("lv_unstressed_volume_ml", 11.727142556359244),
+    ("resistance_scale", 0.6735450430540607),
+    ("bed_arterial_compliance_scale", 2.7624418128858084),
+    ("aortic_valve_area_cm2", 6.533616703050771),
+    ("radial_share_of_forearm_flow", 0.08289323885867818),
+];
+
+/// [`Subject::literature`] with [`CALIBRATION`] set, made once. The tables and the knobs are
+/// compiled in, and a test checks that they make a valid subject.
+pub(crate) fn calibrated_baseline() -> &'static Subject {
+    static BASELINE: OnceLock<Subject> = OnceLock::new();
+    BASELINE.get_or_init(|| {
+        let tables = Tables::load().expect("the compiled-in tables load");
+        let mut subject = Subject::literature();
+        for (name, value) in CALIBRATION {
+            let knob = knob(name).expect("every calibrated knob exists");
+            (knob.set)(&mut subject, &tables, value);
+        }
+        subject
+    })
+}
 
 const MMHG: f64 = 133.322_387_415;
 const ML: f64 = 1.0e-6;
@@ -375,6 +408,25 @@ mod tests {
             assert_ne!(subject, Subject::baseline(), "{} changes nothing", k.name);
         }
         assert_eq!(Subject::baseline_with(&tables, &BTreeMap::new()).unwrap(), Subject::baseline());
+    }
+
+    #[test]
+    fn the_baseline_is_the_literature_subject_with_the_calibration_and_valid() {
+        let tables = Tables::load().unwrap();
+        let baseline = Subject::baseline();
+        assert!(baseline.problems().is_empty(), "{:?}", baseline.problems());
+        for (name, value) in CALIBRATION {
+            let k = knob(name).unwrap();
+            assert!((k.low..=k.high).contains(&value), "{name}: {value} outside its knob's range");
+            let read = k.value(&baseline, &tables);
+            assert!((read - value).abs() <= 1e-12 * value.abs(), "{name}: {read} against {value}");
+        }
+        // Every other knob is the literature subject's.
+        let literature = Subject::literature();
+        for k in KNOBS.iter().filter(|k| CALIBRATION.iter().all(|(name, _)| *name != k.name)) {
+            assert_eq!(k.value(&baseline, &tables), k.value(&literature, &tables), "{}", k.name);
+        }
+        assert_ne!(baseline, literature);
     }
 
     #[test]

@@ -17,7 +17,7 @@ mod subject;
 mod tables;
 
 pub use build::{adult_circulation, network_segments, ElementLengths, Mesh, LVOT, RVOT};
-pub use knobs::{knob, knob_names, Knob, KNOBS};
+pub use knobs::{knob, knob_names, Knob, CALIBRATION, KNOBS};
 pub use subject::{
     BedScaling, CoronaryLayerScaling, HeartParameters, NetworkConstants, Pressures, SegmentScaling, Subject, Valves,
     MAX_BEATS,

@@ -230,8 +230,17 @@ pub struct Subject {
 }
 
 impl Subject {
-    /// The baseline adult: HR 75, eleven regular beats.
+    /// The baseline adult: HR 75, eleven regular beats; [`Subject::literature`] with the
+    /// calibration of issue 29 ([`crate::CALIBRATION`], docs/model.md "History matching") — the
+    /// subject every study's population perturbs unless its `[model]` knobs say otherwise.
     pub fn baseline() -> Subject {
+        crate::knobs::calibrated_baseline().clone()
+    }
+
+    /// The baseline before issue 29's calibration: the literature's starting values with the
+    /// calibrations of the closed-loop issue and of issue 12 (docs/model.md: "Calibration of the
+    /// baseline", "Calibration of the population"), the baseline of data/vdb-4242.
+    pub fn literature() -> Subject {
         // K_s in s/mL: p = … E (V − V0)(1 − K_s q).
         let chamber = |max: f64, min: f64, v0_ml: f64, initial_ml: f64, shape, ks_s_per_ml: f64| ChamberSpec {
             max_elastance_pa_m3: elastance(max),

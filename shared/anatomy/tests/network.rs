@@ -53,8 +53,10 @@ fn sensor_path_lengths_of_the_baseline() {
 fn the_network_constants_scale_their_groups_alone_and_the_coronary_layers_keep_their_bed() {
     let tables = Tables::load().unwrap();
     let mesh = Mesh::PAPER_TRAIN;
-    let baseline = adult_circulation(&tables, &Subject::baseline(), &mesh).unwrap();
-    let mut subject = Subject::baseline();
+    // From the literature subject, whose network constants are the tables' (the baseline's
+    // calibration scales the radii already).
+    let baseline = adult_circulation(&tables, &Subject::literature(), &mesh).unwrap();
+    let mut subject = Subject::literature();
     subject.network.systemic_arterial_radius_scale = 1.2;
     subject.network.venous_k1_scale = 3.0;
     subject.network.venous_k2_scale = 0.5;

@@ -50,5 +50,13 @@ fn the_baseline_meets_its_calibration_targets_and_matches_its_golden_summary() {
             assert!((now - stored).abs() <= tolerance, "{key}: {now} vs golden {stored}");
         }
     }
-    assert!(misses.is_empty(), "baseline misses its targets:\n{}", misses.join("\n"));
+    // The calibrated baseline (issue 29's point, docs/model.md "History matching") misses two of
+    // the closed-loop issue's targets, by the amounts docs/model.md reports; any other miss, or
+    // either of these two coming back into its band unnoticed, fails here.
+    let missed: Vec<&str> = misses.iter().map(|m| m.split(' ').next().unwrap_or("")).collect();
+    assert_eq!(missed, KNOWN_MISSES, "the baseline's misses changed:\n{}", misses.join("\n"));
 }
+
+/// The targets the calibrated baseline misses (docs/model.md, "History matching": aortic SBP
+/// 106–107 mmHg against 110–130, PEP 43 ms against 50–110).
+const KNOWN_MISSES: [&str; 2] = ["aortic_sbp_mmhg", "pep_ms"];

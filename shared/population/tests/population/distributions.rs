@@ -96,10 +96,13 @@ fn draws() -> &'static Draws {
                 d.valves[k][3].push(valve.closing_rate_per_pa_s / base.closing_rate_per_pa_s);
             }
 
-            let bed = s.bed_scaling(&beds[index as usize % beds.len()]);
-            d.bed_compliance.push(bed.arterial_compliance);
-            d.bed_compliance.push(bed.venous_compliance);
-            d.bed_resistance.push(bed.resistance);
+            // Each bed's factors on the baseline's own (the calibrated baseline has C_art × 2.76
+            // in every bed and its forearm beds' resistances split).
+            let terminal = &beds[index as usize % beds.len()];
+            let (bed, mean) = (s.bed_scaling(terminal), baseline.bed_scaling(terminal));
+            d.bed_compliance.push(bed.arterial_compliance / mean.arterial_compliance);
+            d.bed_compliance.push(bed.venous_compliance / mean.venous_compliance);
+            d.bed_resistance.push(bed.resistance / mean.resistance);
             if index < 1000 {
                 for terminal in ["left_anterior_descending", "left_circumflex", "right_coronary"] {
                     for layer in &s.bed_scaling(terminal).coronary_layers {

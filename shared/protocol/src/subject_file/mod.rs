@@ -230,7 +230,9 @@ mod tests {
         let mut coronary = BedScaling::default();
         coronary.coronary_layers[1] = CoronaryLayerScaling { r1: 1.1, r2: 0.9, v01: 1.05, v02: 0.95 };
         subject.beds.insert("right_coronary".into(), coronary);
-        assert!(subject_to_json(&subject).get("network").is_none(), "the tables' constants are not written");
+        let literature = subject_to_json(&Subject::literature());
+        assert!(literature.get("network").is_none(), "the tables' constants are not written");
+        assert_eq!(subject_from_value(&literature).unwrap(), Subject::literature());
         subject.network.systemic_arterial_radius_scale = 1.5f64.sqrt();
         subject.network.venous_k2_scale = 5.0 / 9.0;
         subject.network.coronary_contraction_volume_m3 = 7e-6;
