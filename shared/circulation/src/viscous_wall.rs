@@ -46,6 +46,8 @@ pub(crate) struct ViscousWall {
     volumes: Vec<f64>,
     area: Vec<f64>,
     flow: Vec<f64>,
+    /// g = Γ/(A0 √A) at the points.
+    g: Vec<f64>,
     lower: Vec<f64>,
     diagonal: Vec<f64>,
     upper: Vec<f64>,
@@ -87,6 +89,7 @@ impl ViscousWall {
             volumes,
             area: vec![0.0; n],
             flow: vec![0.0; n],
+            g: vec![0.0; n],
             lower: vec![0.0; n],
             diagonal: vec![0.0; n],
             upper: vec![0.0; n],
@@ -114,18 +117,15 @@ impl ViscousWall {
                 let k = e * points + q;
                 self.area[k] = area;
                 self.flow[k] = area * velocity;
-                // g = Γ/(A0 √A) at the point (kept in `lower` until the rows are built).
-                self.lower[k] = self.gamma_over_area0[k] / area.sqrt();
+                self.g[k] = self.gamma_over_area0[k] / area.sqrt();
             }
         }
         // Face coefficients g/Δx, then the rows of (I − Δt L) Q_new = Q_old with
         // (L Q)_k = A_k/(ρ V_k) · [a_{k+½}(Q_{k+1} − Q_k) − a_{k−½}(Q_k − Q_{k−1})].
         let mut before = 0.0;
         for k in 0..n {
-            // a_{k+½} = ½(g_k + g_{k+1}) / (x_{k+1} − x_k), before row k overwrites g_k; g_{k+1}
-            // is still there.
-            let after =
-                if k + 1 < n { 0.5 * (self.lower[k] + self.lower[k + 1]) * self.inverse_spacing[k] } else { 0.0 };
+            // a_{k+½} = ½(g_k + g_{k+1}) / (x_{k+1} − x_k).
+            let after = if k + 1 < n { 0.5 * (self.g[k] + self.g[k + 1]) * self.inverse_spacing[k] } else { 0.0 };
             let r = dt * self.area[k] / (density * self.volumes[k]);
             self.lower[k] = -r * before;
             self.upper[k] = -r * after;

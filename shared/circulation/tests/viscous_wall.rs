@@ -15,6 +15,12 @@ const FREQUENCY: f64 = 10.0;
 const GAMMA: f64 = 0.6;
 const PROBES: [f64; 2] = [0.2, 0.5];
 
+/// An untapered vessel of the test's radius and wave speed.
+fn uniform_tube(name: &str, length: f64) -> circulation::SegmentSpec {
+    let wall = WallLaw::WaveSpeed { inlet_m_s: WAVE_SPEED, outlet_m_s: WAVE_SPEED };
+    circulation::SegmentSpec::new(name, length, RADIUS, RADIUS, wall)
+}
+
 /// A 10 Hz sine of flow, 1 mL/s in amplitude, into a 1.2 m vessel with a reflection-free outlet.
 fn vessel(viscosity: Option<WallViscosity>, elements: usize) -> circulation::Network {
     let period = 1.0 / FREQUENCY;
@@ -23,13 +29,7 @@ fn vessel(viscosity: Option<WallViscosity>, elements: usize) -> circulation::Net
     let values = time_s.iter().map(|&t| 1.0e-6 * (2.0 * std::f64::consts::PI * t / period).sin()).collect();
     let inflow =
         BoundaryKind::Flow(TimeTable { time_s, values, periodic: true, interpolation: Interpolation::CubicSpline });
-    let mut tube = circulation::SegmentSpec::new(
-        "tube",
-        1.2,
-        RADIUS,
-        RADIUS,
-        WallLaw::WaveSpeed { inlet_m_s: WAVE_SPEED, outlet_m_s: WAVE_SPEED },
-    );
+    let mut tube = uniform_tube("tube", 1.2);
     tube.order = 3;
     tube.elements = elements;
     tube.wall_viscosity = viscosity;
@@ -108,13 +108,7 @@ fn a_wave_in_a_viscoelastic_tube_decays_as_the_kelvin_voigt_theory_says() {
 #[test]
 fn a_negative_or_non_finite_wall_viscosity_is_refused_naming_the_segment() {
     for bad in [WallViscosity { b0_kg_s: -0.1, b1_kg_m_s: 0.0 }, WallViscosity { b0_kg_s: 0.4, b1_kg_m_s: f64::NAN }] {
-        let mut tube = circulation::SegmentSpec::new(
-            "stiff_tube",
-            0.1,
-            RADIUS,
-            RADIUS,
-            WallLaw::WaveSpeed { inlet_m_s: WAVE_SPEED, outlet_m_s: WAVE_SPEED },
-        );
+        let mut tube = uniform_tube("stiff_tube", 0.1);
         tube.wall_viscosity = Some(bad);
         let error = NetworkBuilder::new("bad", Fluid::blood())
             .segment(tube)

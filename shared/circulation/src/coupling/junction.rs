@@ -311,13 +311,11 @@ impl Coupling for Junction {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tube_law::{TubeLaw, TubeLawExponent, WallReference};
 
     const DENSITY: f64 = 1060.0;
 
     fn end(area0: f64, wave_speed0: f64, outgoing: f64) -> EndTrace {
-        let reference = WallReference { area_m2: area0, wave_speed_m_s: wave_speed0, pressure_pa: 666.611937075 };
-        EndTrace { law: TubeLaw::new(reference, TubeLawExponent::One, DENSITY), outgoing }
+        crate::coupling::test_end(area0, wave_speed0, 666.611937075, outgoing)
     }
 
     fn total_pressure(trace: &EndTrace, state: &EndState) -> f64 {

@@ -59,6 +59,15 @@ impl EndTrace {
     }
 }
 
+/// An end with a uniform b = 1 wall (A0, c0, P0) in blood of 1060 kg/m³ and outgoing
+/// characteristic `outgoing`: the couplings' unit tests' ends.
+#[cfg(test)]
+pub(crate) fn test_end(area0: f64, wave_speed0: f64, pressure0: f64, outgoing: f64) -> EndTrace {
+    use crate::tube_law::{TubeLawExponent, WallReference};
+    let reference = WallReference { area_m2: area0, wave_speed_m_s: wave_speed0, pressure_pa: pressure0 };
+    EndTrace { law: TubeLaw::new(reference, TubeLawExponent::One, 1060.0), outgoing }
+}
+
 /// The upwind state at one end: area and outward velocity.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct EndState {

@@ -106,13 +106,11 @@ impl Coupling for SegmentValve {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tube_law::{TubeLaw, TubeLawExponent, WallReference};
 
     const DENSITY: f64 = 1060.0;
 
     fn end(area0: f64, wave_speed0: f64, outgoing: f64) -> EndTrace {
-        let reference = WallReference { area_m2: area0, wave_speed_m_s: wave_speed0, pressure_pa: 10_665.0 };
-        EndTrace { law: TubeLaw::new(reference, TubeLawExponent::One, DENSITY), outgoing }
+        crate::coupling::test_end(area0, wave_speed0, 10_665.0, outgoing)
     }
 
     fn aortic() -> ValveSpec {
