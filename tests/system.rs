@@ -2,6 +2,7 @@
 
 mod calibrate;
 mod calibration_tools;
+mod database_tools;
 mod farm;
 mod run;
 mod study;
