@@ -142,3 +142,68 @@ fn an_interrupted_run_stops_its_farm_and_the_rerun_resumes() {
     assert_eq!(processes_naming(&needle), Vec::<u32>::new());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A study whose `[population]` overrides are wrong is refused by `coordinator run` before it
+/// starts anything: the error names the file and each bad field, and no output folder or
+/// database is created. A good `k2` override is taken (it once was refused by a second list).
+#[test]
+fn a_bad_population_override_is_refused_before_any_process_starts() {
+    let dir = scratch_dir("bad-override");
+    std::fs::create_dir_all(&dir).unwrap();
+    let study = dir.join("bad.toml");
+    std::fs::write(
+        &study,
+        format!(
+            "{STUDY}[population]\nk2 = {{ mean = 1.0, percent = -5.0 }}\nlenght_common = {{ mean = 1.0, percent = 5.0 }}\n\
+             aortic_stiffening = {{ mean = 1.0, percent = 5.0 }}\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let output = Command::new(coordinator_binary())
+        .args(["run", study.to_str().unwrap(), "--no-analysis", "--out", out.to_str().unwrap()])
+        .env("PULSEFARM_WORKER_BIN", worker_binary())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    for needle in [
+        study.to_str().unwrap(),
+        "population.lenght_common: not a field of population::PopulationSpec",
+        "population.aortic_stiffening: expected { low = …, high = … } (a uniform)",
+        "k2: the relative SD must be non-negative and finite, got -5 %",
+    ] {
+        assert!(stderr.contains(needle), "{needle:?} not in:\n{stderr}");
+    }
+    assert!(!stderr.contains("local worker"), "nothing started: {stderr}");
+    assert!(!out.exists(), "no output folder for a refused study");
+
+    // The same study with a good k2 override runs, and every subject has the k2 it says: a
+    // spread of 0 % leaves the factor at its mean.
+    let good = dir.join("good.toml");
+    std::fs::write(&good, format!("{STUDY}[population]\nk2 = {{ mean = 1.0, percent = 0.0 }}\n")).unwrap();
+    let output = Command::new(coordinator_binary())
+        .args(["run", good.to_str().unwrap(), "--no-analysis", "--local-workers", "1", "--out", out.to_str().unwrap()])
+        .env("PULSEFARM_WORKER_BIN", worker_binary())
+        .args(["--slots-per-worker", "2"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    let export = dir.join("export");
+    let output = Command::new(coordinator_binary())
+        .args(["export", "--no-waveforms", "--db"])
+        .arg(out.join("farm.sqlite"))
+        .arg("--out")
+        .arg(&export)
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let table = std::fs::read_to_string(export.join("subjects.csv")).unwrap();
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let k2 = header.iter().position(|c| *c == "k2").expect("a k2 column");
+    let values: Vec<f64> = lines.map(|l| l.split(',').nth(k2).unwrap().parse().unwrap()).collect();
+    assert_eq!(values, vec![1.0; 6], "{table}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

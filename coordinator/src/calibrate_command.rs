@@ -84,8 +84,7 @@ fn parse_knob(text: &str) -> Result<(String, f64), String> {
 }
 
 fn read_study(path: &Path) -> Result<StudyFile, String> {
-    let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    StudyFile::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
+    coordinator::queue::read_study_file(path)
 }
 
 /// What the baseline with the evaluation's knobs gave: its summary (every number), the

@@ -24,7 +24,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use protocol::farm::{StatusView, StudyFile};
+use protocol::farm::StatusView;
 
 #[derive(Args)]
 pub struct RunArgs {
@@ -470,8 +470,7 @@ fn run_or_error(args: RunArgs, interrupts: &Interrupts) -> Result<(), Stopped> {
                 .to_string(),
         ));
     }
-    let text = fs::read_to_string(&args.study).map_err(|e| format!("{}: {e}", args.study.display()))?;
-    let study = StudyFile::from_toml(&text).map_err(|e| format!("{}: {e}", args.study.display()))?;
+    let study = coordinator::queue::read_study_file(&args.study)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&study.name));
     fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let db = out.join("farm.sqlite");

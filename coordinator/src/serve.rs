@@ -13,7 +13,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
-use protocol::farm::StudyFile;
 
 use crate::queue::{self, Created, QueueSettings, Store, SystemClock, TestStudy};
 use crate::{app, log, AppState};
@@ -122,9 +121,7 @@ pub fn load_or_create_token(db: &Path) -> Result<String, ServeError> {
 
 async fn create_or_check_study(store: &Store, options: &ServeOptions) -> Result<(), ServeError> {
     let created = if let Some(path) = &options.study {
-        let text = std::fs::read_to_string(path).map_err(io(path))?;
-        let mut study =
-            StudyFile::from_toml(&text).map_err(|e| ServeError::Study(format!("{}: {e}", path.display())))?;
+        let mut study = queue::read_study_file(path).map_err(ServeError::Study)?;
         if let Some(max_attempts) = options.max_attempts {
             study.max_attempts = max_attempts;
         }

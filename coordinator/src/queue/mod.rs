@@ -43,8 +43,8 @@ pub use reap::{grant_grace, reap, Reaped, EXPIRED_ERROR};
 pub use release::release;
 pub use store::{Store, MIGRATOR};
 pub use study::{
-    create_study, create_test_study, load_study, population_id, population_spec, study_sampler, variables_json,
-    Created, StudyKind, TestStudy,
+    check_study, create_study, create_test_study, load_study, population_id, population_spec, read_study_file,
+    study_sampler, variables_json, Created, StudyKind, TestStudy,
 };
 
 /// An instant: milliseconds since the Unix epoch (UTC).

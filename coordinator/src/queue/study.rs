@@ -62,6 +62,22 @@ pub fn study_sampler(study: &StudyFile) -> Result<Sampler, QueueError> {
     Sampler::with_baseline(spec, tables, baseline).map_err(|e| QueueError::Study(format!("the population: {e}")))
 }
 
+/// A study file read, parsed and checked for everything the farm will sample from it: its
+/// `[population]` overrides and its `[model]` knobs (`study_sampler` builds them). The one door of
+/// every command that takes a study file, so that a bad one is refused, naming the file and the
+/// field, before any process starts or any database is created.
+pub fn read_study_file(path: &std::path::Path) -> Result<StudyFile, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let study = StudyFile::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    check_study(&study).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(study)
+}
+
+/// Whether a study can be sampled: its population spec and its baseline with the knobs.
+pub fn check_study(study: &StudyFile) -> Result<(), String> {
+    study_sampler(study).map(|_| ()).map_err(|e| e.to_string())
+}
+
 /// The population spec with the study's overrides and beat count applied.
 pub fn population_spec(study: &StudyFile) -> Result<PopulationSpec, QueueError> {
     let mut spec = PopulationSpec { beats: study.beats as usize, ..PopulationSpec::default() };
