@@ -212,7 +212,8 @@ fn pp_drivers_names_a_missing_file_and_a_file_that_is_not_an_export() {
 
 /// The tables' own summary (shared/anatomy/data/summary.csv) of one quantity, mL/mmHg.
 fn summary(quantity: &str) -> f64 {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/anatomy/data/summary.csv");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ sits in the repository");
+    let path = root.join("shared/anatomy/data/summary.csv");
     let text = std::fs::read_to_string(path).unwrap();
     let line = text.lines().find(|l| l.starts_with(&format!("{quantity},"))).unwrap();
     line.split(',').nth(1).unwrap().parse().unwrap()
