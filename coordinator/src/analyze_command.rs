@@ -218,11 +218,11 @@ fn load_dataset(args: &AnalyzeArgs) -> Result<(Dataset, String), String> {
 }
 
 /// The fits' progress: a bar with ETA on a terminal (the ETA counts only fits done in this run).
-struct ProgressBar(coordinator::progress::Progress);
+struct FitProgress(coordinator::progress::Progress);
 
-impl ProgressBar {
+impl FitProgress {
     fn new() -> Self {
-        ProgressBar(coordinator::progress::Progress::new(
+        FitProgress(coordinator::progress::Progress::new(
             "analyze [{bar:25}] {pos}/{len} fits  {elapsed_precise} elapsed, ETA {eta}",
         ))
     }
@@ -332,7 +332,7 @@ fn analyze_or_error(args: AnalyzeArgs) -> Result<(), String> {
         eprintln!("analyze: resuming from {} ({} fits done)", log_path.display(), previous.len());
     }
     announce_cost(&models, &options);
-    let mut bar = ProgressBar::new();
+    let mut bar = FitProgress::new();
     let mut handle = |done: &CompletedWork| -> Result<(), String> {
         log.write_all(record_line(&done.record).as_bytes()).map_err(|e| format!("{}: {e}", log_path.display()))?;
         if let (Some(file), Some(key)) = (&done.model_file, analysis::grid::ModelKey::parse(&done.record.model)) {
@@ -419,7 +419,7 @@ fn on_farm(
     models: &[analysis::runner::PlannedModel],
     options: &EvaluationOptions,
     previous: Vec<analysis::work::ResultRecord>,
-    bar: &mut ProgressBar,
+    bar: &mut FitProgress,
     handle: &mut dyn FnMut(&CompletedWork) -> Result<(), String>,
 ) -> Result<Vec<analysis::work::ResultRecord>, String> {
     let mut farm =

@@ -54,17 +54,15 @@ pub struct RunArgs {
     no_analysis: bool,
 }
 
-/// What went wrong, as a sentence for the terminal.
-type RunError = String;
-
-/// How a run ended early: a failure, or a signal that stopped it (the farm stopped cleanly).
+/// How a run ended early: a failure (what went wrong, as a sentence for the terminal), or a
+/// signal that stopped it (the farm stopped cleanly).
 enum Stopped {
-    Failed(RunError),
+    Failed(String),
     Interrupted(i32),
 }
 
-impl From<RunError> for Stopped {
-    fn from(message: RunError) -> Self {
+impl From<String> for Stopped {
+    fn from(message: String) -> Self {
         Stopped::Failed(message)
     }
 }
@@ -78,7 +76,7 @@ struct Interrupts {
 }
 
 impl Interrupts {
-    fn install() -> Result<Self, RunError> {
+    fn install() -> Result<Self, String> {
         let interrupts = Interrupts { last: Arc::new(AtomicUsize::new(0)), count: Arc::new(AtomicUsize::new(0)) };
         for signal in [libc::SIGINT, libc::SIGTERM] {
             let (last, count) = (Arc::clone(&interrupts.last), Arc::clone(&interrupts.count));
@@ -134,7 +132,7 @@ pub(crate) fn owned(command: &mut Command) -> &mut Command {
 }
 
 /// This binary and the `worker` binary beside it (or `PULSEFARM_WORKER_BIN`).
-pub(crate) fn binaries() -> Result<(PathBuf, PathBuf), RunError> {
+pub(crate) fn binaries() -> Result<(PathBuf, PathBuf), String> {
     let me = std::env::current_exe().map_err(|e| format!("cannot locate the coordinator binary: {e}"))?;
     let worker = match std::env::var_os("PULSEFARM_WORKER_BIN") {
         Some(path) => PathBuf::from(path),
@@ -151,7 +149,7 @@ pub(crate) fn binaries() -> Result<(PathBuf, PathBuf), RunError> {
 
 /// A log opened for appending (a rerun keeps what the earlier runs wrote), under a line that
 /// says when this run started.
-pub(crate) fn log_file(path: &Path) -> Result<Stdio, RunError> {
+pub(crate) fn log_file(path: &Path) -> Result<Stdio, String> {
     let mut file = fs::OpenOptions::new()
         .create(true)
         .append(true)
@@ -171,7 +169,7 @@ pub(crate) fn spawn_worker(
     slots: Option<usize>,
     spool: &Path,
     log: &Path,
-) -> Result<Child, RunError> {
+) -> Result<Child, String> {
     let mut command = Command::new(worker_bin);
     command.arg("--url").arg(url).arg("--token-file").arg(token_file).arg("--spool").arg(spool);
     if let Some(slots) = slots {

@@ -4,14 +4,14 @@
 
 use std::time::Duration;
 
-pub struct ProgressBar {
+pub struct RunProgress {
     bar: indicatif::ProgressBar,
 }
 
 /// Positions of the bar: a fraction is drawn to 0.1 %.
 const STEPS: u64 = 1000;
 
-impl ProgressBar {
+impl RunProgress {
     pub fn new(label: &str) -> Self {
         let bar = indicatif::ProgressBar::new(STEPS);
         let style = indicatif::ProgressStyle::with_template(
@@ -22,7 +22,7 @@ impl ProgressBar {
         bar.set_style(style);
         bar.set_prefix(label.to_string());
         bar.enable_steady_tick(Duration::from_millis(500));
-        ProgressBar { bar }
+        RunProgress { bar }
     }
 
     pub fn update(&mut self, fraction: f64) {
@@ -45,7 +45,7 @@ impl ProgressBar {
     }
 }
 
-impl Drop for ProgressBar {
+impl Drop for RunProgress {
     fn drop(&mut self) {
         self.finish();
     }

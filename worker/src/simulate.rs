@@ -11,7 +11,7 @@ use clap::builder::PossibleValue;
 use clap::{Args, ValueEnum};
 use simulate::{run_subject, Preset, RunSettings, SubjectRun};
 
-use crate::progress::ProgressBar;
+use crate::progress::RunProgress;
 
 /// A preset on the command line, by the names `simulate` gives them.
 #[derive(Clone, Copy)]
@@ -93,7 +93,7 @@ pub fn simulate_into(
 ) -> Result<(Vec<(&'static str, f64)>, f64), String> {
     fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let started = Instant::now();
-    let mut bar = ProgressBar::new(label);
+    let mut bar = RunProgress::new(label);
     let durations: Vec<f64> = subject.beats.iter().map(|b| b.duration_s).collect();
     let total_s: f64 = durations.iter().sum();
     let result = run_subject(subject, settings, &mut |f| {

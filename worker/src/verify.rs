@@ -9,7 +9,7 @@ use std::time::Instant;
 use clap::Args;
 use verification::cases::{run_case, CaseName, CaseOptions, CaseReport, SiteWaveform};
 
-use crate::progress::ProgressBar;
+use crate::progress::RunProgress;
 
 #[derive(Args)]
 pub struct VerifyArgs {
@@ -36,7 +36,7 @@ pub fn run(args: VerifyArgs) -> Result<ExitCode, String> {
     fs::create_dir_all(&args.out).map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     let options = CaseOptions { time_step_s: args.time_step, cycles: args.cycles, sample_interval_s: None };
     let started = Instant::now();
-    let mut bar = ProgressBar::new(case.as_str());
+    let mut bar = RunProgress::new(case.as_str());
     let report = run_case(case, options, &mut |f| bar.update(f));
     bar.finish();
     let report = report.map_err(|e| format!("case {} failed: {e}", case.as_str()))?;

@@ -36,23 +36,23 @@ pub fn write_file(table: &Table, path: &Path, gzip: bool) -> Result<(), ExportEr
 }
 
 /// A buffered file writer, plain or gzip; `finish` flushes it (and ends the gzip stream).
-pub(super) struct Writer(WriterKind);
+pub(super) struct CsvWriter(WriterKind);
 
 enum WriterKind {
     Plain(std::io::BufWriter<std::fs::File>),
     Gzip(flate2::write::GzEncoder<std::io::BufWriter<std::fs::File>>),
 }
 
-pub(super) fn writer(path: &Path, gzip: bool) -> std::io::Result<Writer> {
+pub(super) fn writer(path: &Path, gzip: bool) -> std::io::Result<CsvWriter> {
     let file = std::io::BufWriter::new(std::fs::File::create(path)?);
-    Ok(Writer(if gzip {
+    Ok(CsvWriter(if gzip {
         WriterKind::Gzip(flate2::GzBuilder::new().mtime(0).write(file, flate2::Compression::best()))
     } else {
         WriterKind::Plain(file)
     }))
 }
 
-impl Writer {
+impl CsvWriter {
     pub(super) fn finish(self) -> std::io::Result<()> {
         match self.0 {
             WriterKind::Plain(mut file) => file.flush(),
@@ -61,7 +61,7 @@ impl Writer {
     }
 }
 
-impl Write for Writer {
+impl Write for CsvWriter {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
         match &mut self.0 {
             WriterKind::Plain(file) => file.write(buf),

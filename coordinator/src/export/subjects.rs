@@ -10,13 +10,13 @@ use super::{Column, Table};
 use crate::queue::{load_study, population_id, QueueError, Store, StudyKind};
 
 /// How a numeric column reads its value from a stored result (none: missing).
-type Reader = Box<dyn Fn(&SimulateResult) -> Option<f64>>;
+type ColumnReader = Box<dyn Fn(&SimulateResult) -> Option<f64>>;
 
 /// (column, reader) of every numeric column, in the layout's order: HR, the targets, each
 /// sensor's PTTs and PATs, each pair's differences, MBP, what the filters read, the cost and the
 /// path lengths.
-fn numeric_columns() -> Vec<(String, Reader)> {
-    let mut columns: Vec<(String, Reader)> = vec![("hr_bpm".to_string(), Box::new(|r| Some(r.hr_bpm)))];
+fn numeric_columns() -> Vec<(String, ColumnReader)> {
+    let mut columns: Vec<(String, ColumnReader)> = vec![("hr_bpm".to_string(), Box::new(|r| Some(r.hr_bpm)))];
     for target in Target::ALL {
         let value = move |r: &SimulateResult| match target {
             Target::AorticPulseWaveVelocity => r.targets.apwv_m_s,
@@ -40,7 +40,7 @@ fn numeric_columns() -> Vec<(String, Reader)> {
             columns.push((ppg_sensors::pair_column(&pair, feature), Box::new(reader)));
         }
     }
-    let summary = |key: &'static str| -> Reader { Box::new(move |r| r.summary.get(key).copied()) };
+    let summary = |key: &'static str| -> ColumnReader { Box::new(move |r| r.summary.get(key).copied()) };
     columns.push(("mbp_mmhg".to_string(), summary(keys::AORTIC_MBP_MMHG)));
     // What the acceptance filters read (so the published data can be filtered again), and what
     // the subject cost.

@@ -31,7 +31,7 @@ pub(crate) fn column_name_problem(name: &str) -> Option<DatasetProblem> {
         .then(|| DatasetProblem::UnknownTimingColumn { column: name.to_string() })
 }
 
-struct Header {
+struct ColumnHeader {
     names: Vec<String>,
     subject: usize,
     split: usize,
@@ -41,7 +41,7 @@ struct Header {
     provenance: Vec<(String, usize)>,
 }
 
-fn read_header(names: Vec<String>, problems: &mut Vec<DatasetProblem>) -> Option<Header> {
+fn read_header(names: Vec<String>, problems: &mut Vec<DatasetProblem>) -> Option<ColumnHeader> {
     let names: Vec<String> = names.iter().map(|name| current_name(name)).collect();
     for (i, name) in names.iter().enumerate() {
         if names[..i].contains(name) {
@@ -61,7 +61,7 @@ fn read_header(names: Vec<String>, problems: &mut Vec<DatasetProblem>) -> Option
         .iter()
         .filter_map(|column| position(column).map(|field| (column.to_string(), field)))
         .collect();
-    Some(Header {
+    Some(ColumnHeader {
         provenance,
         subject: position("subject")?,
         split: position("split")?,
@@ -181,7 +181,7 @@ where
 
 /// The dataset being read, row by row, with every problem met so far.
 struct Lowering {
-    header: Header,
+    header: ColumnHeader,
     problems: Vec<DatasetProblem>,
     subjects: Vec<String>,
     splits: Vec<Split>,
@@ -193,7 +193,7 @@ struct Lowering {
 }
 
 impl Lowering {
-    fn new(header: Header, problems: Vec<DatasetProblem>) -> Lowering {
+    fn new(header: ColumnHeader, problems: Vec<DatasetProblem>) -> Lowering {
         Lowering {
             values: vec![Vec::new(); header.numeric.len()],
             provenance: vec![Vec::new(); header.provenance.len()],

@@ -7,7 +7,7 @@
 use crate::dataset::Dataset;
 use crate::grid::ModelKey;
 use crate::model_data::{MissingColumn, ModelData};
-use crate::seeds::{distinct_indices, model_seed, Stream};
+use crate::seeds::{distinct_indices, model_seed, SeedPurpose};
 use crate::work::{execute, CompletedWork, ResultRecord, WorkItem, WorkKind};
 use learn::bootstrap::QuantileRule;
 use learn::FitOptions;
@@ -130,7 +130,7 @@ pub fn replicate_kinds(model: &PlannedModel, options: &EvaluationOptions) -> Vec
     let left_out = match options.jackknife {
         JackknifeChoice::Full => (0..n).collect(),
         JackknifeChoice::Partial { reps, .. } => {
-            distinct_indices(n, reps, model_seed(options.study_seed, &model.key.name(), Stream::JackknifeChoice))
+            distinct_indices(n, reps, model_seed(options.study_seed, &model.key.name(), SeedPurpose::JackknifeChoice))
         }
     };
     kinds.extend(
@@ -157,23 +157,23 @@ pub fn total_items(models: &[PlannedModel], options: &EvaluationOptions) -> usiz
 
 /// Why a run stopped.
 #[derive(Clone, Debug, PartialEq)]
-pub enum RunError {
+pub enum FitRunError {
     /// The caller's handler refused a finished item (e.g. its log could not be written).
     Handler(String),
     /// The thread pool could not be started.
     Pool(String),
 }
 
-impl std::fmt::Display for RunError {
+impl std::fmt::Display for FitRunError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            RunError::Handler(message) => write!(f, "stopped: {message}"),
-            RunError::Pool(message) => write!(f, "the fits' thread pool did not start: {message}"),
+            FitRunError::Handler(message) => write!(f, "stopped: {message}"),
+            FitRunError::Pool(message) => write!(f, "the fits' thread pool did not start: {message}"),
         }
     }
 }
 
-impl std::error::Error for RunError {}
+impl std::error::Error for FitRunError {}
 
 /// Runs every item not in `previous` on `threads` workers, in two phases (point fits, then the
 /// reps, which may warm-start from them). Returns all records, previous ones included.
@@ -185,7 +185,7 @@ pub fn run(
     previous: Vec<ResultRecord>,
     progress: &mut dyn FnMut(usize, usize),
     handle: &mut dyn FnMut(&CompletedWork) -> Result<(), String>,
-) -> Result<Vec<ResultRecord>, RunError> {
+) -> Result<Vec<ResultRecord>, FitRunError> {
     let done: HashSet<(String, WorkKind)> = previous.iter().map(|r| (r.model.clone(), r.kind)).collect();
     let mut records = previous;
     let total = total_items(models, options);
@@ -262,12 +262,12 @@ fn run_phase(
     total: usize,
     progress: &mut dyn FnMut(usize, usize),
     handle: &mut dyn FnMut(&CompletedWork) -> Result<(), String>,
-) -> Result<(), RunError> {
+) -> Result<(), FitRunError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.max(1).min(items.len().max(1)))
         .thread_name(|i| format!("fit-{i}"))
         .build()
-        .map_err(|e| RunError::Pool(e.to_string()))?;
+        .map_err(|e| FitRunError::Pool(e.to_string()))?;
     let stop = AtomicBool::new(false);
     let (sender, receiver) = mpsc::channel::<CompletedWork>();
     pool.in_place_scope(|scope| {
@@ -284,7 +284,7 @@ fn run_phase(
         for completed in receiver {
             if let Err(message) = handle(&completed) {
                 stop.store(true, Ordering::Relaxed);
-                return Err(RunError::Handler(message));
+                return Err(FitRunError::Handler(message));
             }
             records.push(completed.record);
             *finished += 1;

@@ -15,9 +15,9 @@ pub fn mix(value: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The random streams one model draws from; each gets its own seed.
+/// What a seed of one model is for: each random stream the model draws from gets its own seed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Stream {
+pub enum SeedPurpose {
     /// The active-set draw of the fit on the full training set.
     PointActiveSet,
     /// Bootstrap resamples of the training set (rep = bootstrap rep).
@@ -31,8 +31,8 @@ pub enum Stream {
 }
 
 /// The seed of one stream of one model: `mix(study seed ⊕ mix(FNV(name)) ⊕ stream)`.
-pub fn model_seed(study_seed: u64, model_name: &str, stream: Stream) -> u64 {
-    mix(study_seed ^ mix(fnv1a(model_name.as_bytes())) ^ mix(stream as u64 + 1))
+pub fn model_seed(study_seed: u64, model_name: &str, purpose: SeedPurpose) -> u64 {
+    mix(study_seed ^ mix(fnv1a(model_name.as_bytes())) ^ mix(purpose as u64 + 1))
 }
 
 /// `count` distinct indices below `n` (all of `0..n` when `count ≥ n`), by a partial
@@ -63,11 +63,11 @@ mod tests {
     fn seeds_are_stable_and_distinct() {
         assert_eq!(fnv1a(b""), 0xcbf2_9ce4_8422_2325);
         assert_eq!(fnv1a(b"a"), 0xaf63_dc4c_8601_ec8c, "the published FNV-1a test vector");
-        let a = model_seed(1, "PTT_LCA/ff/aPWV", Stream::TrainingResample);
-        assert_eq!(a, model_seed(1, "PTT_LCA/ff/aPWV", Stream::TrainingResample));
-        assert_ne!(a, model_seed(1, "PTT_LCA/ff/aPWV", Stream::TestResample));
-        assert_ne!(a, model_seed(2, "PTT_LCA/ff/aPWV", Stream::TrainingResample));
-        assert_ne!(a, model_seed(1, "PTT_LCA/p/aPWV", Stream::TrainingResample));
+        let a = model_seed(1, "PTT_LCA/ff/aPWV", SeedPurpose::TrainingResample);
+        assert_eq!(a, model_seed(1, "PTT_LCA/ff/aPWV", SeedPurpose::TrainingResample));
+        assert_ne!(a, model_seed(1, "PTT_LCA/ff/aPWV", SeedPurpose::TestResample));
+        assert_ne!(a, model_seed(2, "PTT_LCA/ff/aPWV", SeedPurpose::TrainingResample));
+        assert_ne!(a, model_seed(1, "PTT_LCA/p/aPWV", SeedPurpose::TrainingResample));
     }
 
     #[test]

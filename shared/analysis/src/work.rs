@@ -11,7 +11,7 @@
 use crate::dataset::Dataset;
 use crate::grid::ModelKey;
 use crate::model_data::ModelData;
-use crate::seeds::{mix, model_seed, Stream};
+use crate::seeds::{mix, model_seed, SeedPurpose};
 use learn::{FitOptions, Hyperparameters, ModelFile};
 use serde::{Deserialize, Serialize};
 
@@ -107,8 +107,8 @@ pub fn bootstrap_indices(
     n_test: usize,
 ) -> (Vec<usize>, Vec<usize>) {
     let train =
-        learn::bootstrap::resample_indices(n_train, model_seed(study_seed, model, Stream::TrainingResample), rep);
-    let test = learn::bootstrap::resample_indices(n_test, model_seed(study_seed, model, Stream::TestResample), rep);
+        learn::bootstrap::resample_indices(n_train, model_seed(study_seed, model, SeedPurpose::TrainingResample), rep);
+    let test = learn::bootstrap::resample_indices(n_test, model_seed(study_seed, model, SeedPurpose::TestResample), rep);
     (train, test)
 }
 
@@ -116,8 +116,8 @@ pub fn bootstrap_indices(
 /// the draw allows, the one left-out row and not a fresh active set makes the difference.
 pub fn active_set_seed(study_seed: u64, model: &str, kind: WorkKind) -> u64 {
     match kind {
-        WorkKind::Point | WorkKind::Jackknife { .. } => model_seed(study_seed, model, Stream::PointActiveSet),
-        WorkKind::Bootstrap { rep } => mix(model_seed(study_seed, model, Stream::ReplicateActiveSet) ^ mix(rep)),
+        WorkKind::Point | WorkKind::Jackknife { .. } => model_seed(study_seed, model, SeedPurpose::PointActiveSet),
+        WorkKind::Bootstrap { rep } => mix(model_seed(study_seed, model, SeedPurpose::ReplicateActiveSet) ^ mix(rep)),
     }
 }
 

@@ -70,9 +70,9 @@ impl fmt::Display for NetworkFileError {
 
 impl std::error::Error for NetworkFileError {}
 
-struct Problems(Vec<NetworkProblem>);
+struct NetworkProblems(Vec<NetworkProblem>);
 
-impl Problems {
+impl NetworkProblems {
     fn add(&mut self, location: impl Into<String>, message: impl Into<String>) {
         self.0.push(NetworkProblem { location: location.into(), message: message.into() });
     }
@@ -96,7 +96,7 @@ pub fn parse_network_file(text: &str) -> Result<NetworkFile, NetworkFileError> {
     let mut table: Table = text.parse().map_err(|e: toml::de::Error| NetworkFileError {
         problems: vec![NetworkProblem { location: "file".into(), message: e.to_string().trim().to_string() }],
     })?;
-    let mut problems = Problems(Vec::new());
+    let mut problems = NetworkProblems(Vec::new());
     let header = read_header(&mut table, &mut problems);
     let (fluid, defaults) = read_fluid_and_defaults(&mut table, &mut problems);
     let mut builder = NetworkBuilder::new(&header.name, fluid.unwrap_or(Fluid::blood()));
@@ -125,7 +125,7 @@ pub fn parse_network_file(text: &str) -> Result<NetworkFile, NetworkFileError> {
     if let Some(run) = &run {
         check_run(run, &mut all);
     }
-    let Header { description, source, .. } = header;
+    let FileHeader { description, source, .. } = header;
     match network {
         Some(network) if all.is_empty() => Ok(NetworkFile { network, description, source, probes, run }),
         _ => Err(NetworkFileError { problems: all }),
@@ -133,14 +133,14 @@ pub fn parse_network_file(text: &str) -> Result<NetworkFile, NetworkFileError> {
 }
 
 /// The file's top-level strings.
-struct Header {
+struct FileHeader {
     name: String,
     description: Option<String>,
     source: Option<String>,
 }
 
-fn read_header(table: &mut Table, problems: &mut Problems) -> Header {
-    let string_key = |table: &mut Table, key: &str, problems: &mut Problems| match table.remove(key) {
+fn read_header(table: &mut Table, problems: &mut NetworkProblems) -> FileHeader {
+    let string_key = |table: &mut Table, key: &str, problems: &mut NetworkProblems| match table.remove(key) {
         Some(Value::String(s)) => Some(s),
         Some(other) => {
             problems.add("file", format!("`{key}` must be a string, got {}", other.type_str()));
@@ -159,11 +159,11 @@ fn read_header(table: &mut Table, problems: &mut Problems) -> Header {
     });
     let description = string_key(table, "description", problems);
     let source = string_key(table, "source", problems);
-    Header { name, description, source }
+    FileHeader { name, description, source }
 }
 
 /// The [fluid] table (required; γ = 9 unless given) and the segments' [defaults].
-fn read_fluid_and_defaults(table: &mut Table, problems: &mut Problems) -> (Option<Fluid>, RawDefaults) {
+fn read_fluid_and_defaults(table: &mut Table, problems: &mut NetworkProblems) -> (Option<Fluid>, RawDefaults) {
     let fluid = match table.remove("fluid") {
         Some(value) => problems.read::<RawFluid>("fluid", value),
         None => {
@@ -187,7 +187,7 @@ fn add_segments(
     mut builder: NetworkBuilder,
     table: &mut Table,
     defaults: &RawDefaults,
-    problems: &mut Problems,
+    problems: &mut NetworkProblems,
 ) -> NetworkBuilder {
     for (i, value) in entries(table, "segments", problems) {
         let location = entry_location("segment", i, &value);
@@ -198,7 +198,7 @@ fn add_segments(
     builder
 }
 
-fn add_junctions(mut builder: NetworkBuilder, table: &mut Table, problems: &mut Problems) -> NetworkBuilder {
+fn add_junctions(mut builder: NetworkBuilder, table: &mut Table, problems: &mut NetworkProblems) -> NetworkBuilder {
     for (i, value) in entries(table, "junctions", problems) {
         let location = entry_location("junction", i, &value);
         if let Some(raw) = problems.read::<RawJunction>(&location, value) {
@@ -217,7 +217,7 @@ fn add_junctions(mut builder: NetworkBuilder, table: &mut Table, problems: &mut 
 
 /// Each boundary is located by its `end` ("segment:inlet"), which is taken out of the table
 /// before the rest is read as a boundary kind.
-fn add_boundaries(mut builder: NetworkBuilder, table: &mut Table, problems: &mut Problems) -> NetworkBuilder {
+fn add_boundaries(mut builder: NetworkBuilder, table: &mut Table, problems: &mut NetworkProblems) -> NetworkBuilder {
     for (i, mut value) in entries(table, "boundaries", problems) {
         let end = value.as_table_mut().and_then(|t| t.remove("end"));
         let location = match &end {
@@ -240,7 +240,7 @@ fn add_boundaries(mut builder: NetworkBuilder, table: &mut Table, problems: &mut
     builder
 }
 
-fn read_probes(table: &mut Table, problems: &mut Problems) -> Vec<ProbeSpec> {
+fn read_probes(table: &mut Table, problems: &mut NetworkProblems) -> Vec<ProbeSpec> {
     let mut probes = Vec::new();
     for (i, value) in entries(table, "probes", problems) {
         let location = entry_location("probe", i, &value);
@@ -252,7 +252,7 @@ fn read_probes(table: &mut Table, problems: &mut Problems) -> Vec<ProbeSpec> {
 }
 
 /// The array-of-tables `key`, each entry with its index.
-fn entries(table: &mut Table, key: &str, problems: &mut Problems) -> Vec<(usize, Value)> {
+fn entries(table: &mut Table, key: &str, problems: &mut NetworkProblems) -> Vec<(usize, Value)> {
     match table.remove(key) {
         Some(Value::Array(items)) => items.into_iter().enumerate().collect(),
         Some(other) => {
@@ -300,7 +300,7 @@ fn lower_segment(raw: RawSegment, defaults: &RawDefaults) -> SegmentSpec {
     spec
 }
 
-fn lower_boundary(raw: RawBoundaryKind, location: &str, problems: &mut Problems) -> Option<BoundaryKind> {
+fn lower_boundary(raw: RawBoundaryKind, location: &str, problems: &mut NetworkProblems) -> Option<BoundaryKind> {
     Some(match raw {
         RawBoundaryKind::Flow { time_s, flow_m3_s, periodic, interpolation } => BoundaryKind::Flow(TimeTable {
             time_s,

@@ -10,8 +10,9 @@
 //!
 //! Underneath: [`random`] is the generator (SplitMix64 keys, xoshiro256** streams, exact
 //! inverse-CDF normals, all bit-identical across machines, no external crate);
-//! [`pink_noise`] the 1/f beat-duration sequence; [`paths`] the arterial path lengths
-//! that check the length distribution against the paper's sensor distances.
+//! [`pink_noise`] the 1/f beat-duration sequence. (The sensors' path lengths, which check the
+//! length distribution against the paper's distances, are `anatomy`'s `Subject::path_length_m`
+//! at `ppg_sensors`' positions: the population's tests read them there.)
 //!
 //! Decisions where the paper is silent or ambiguous, each documented where it is made:
 //! σ of the beat durations is in seconds; the sample of durations is rescaled to exactly the
@@ -20,7 +21,6 @@
 //!
 //! No I/O, no clock, no environment, no global random state.
 
-pub mod paths;
 pub mod pink_noise;
 pub mod random;
 mod sampler;

@@ -20,7 +20,8 @@ pub use result::{
     Acceptance, AcceptanceReason, BrachialProbe, Differences, JobResult, NoopResult, Provenance, SimulateResult,
     SiteTimings, SiteWaveform, Targets, Timing, ValidationProblem, Waveforms, MAX_SAMPLES, MAX_SITES, MIN_SAMPLES,
 };
-pub use study::{Discretization, PopulationOverride, StudyFile, StudyFileError};
+pub use study::{PopulationOverride, StudyFile, StudyFileError};
+use simulate::Preset;
 pub use views::{
     AcceptanceSummary, AttemptView, Example, ExampleSite, Examples, FailureGroup, Histogram, Histograms, JobCounts,
     JobInfo, JobView, StatusView, StudySummary, WorkerState, WorkerView, WorkersSummary,
@@ -107,7 +108,7 @@ pub struct SimulateSpec {
     pub subject_index: u64,
     pub split: Split,
     #[serde(with = "study::preset_name")]
-    pub discretization: Discretization,
+    pub discretization: Preset,
     pub beats: u32,
     /// An override of the discretization's Δt (smoke runs), else null.
     pub time_step_s: Option<f64>,

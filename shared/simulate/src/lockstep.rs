@@ -20,7 +20,7 @@ use circulation::{BatchSimulation, LaneStatus, SegmentId, Simulation, MAX_LANES}
 use crate::run::{lockstep_attempt, lockstep_substeps, switch, with_failures, BeatRun, RetryableError, Switch};
 use crate::settings::{RunSettings, TimeStepping};
 use crate::sites::SITES;
-use crate::{run_subject, RunError, SubjectRun};
+use crate::{run_subject, SubjectRunError, SubjectRun};
 
 /// Runs every subject and returns their results in order. With a lockstep preset
 /// ([`TimeStepping::Lockstep`]) they run in batches of `lanes` (1 … [`MAX_LANES`]; 4 fill one
@@ -31,8 +31,8 @@ pub fn run_subjects(
     settings: &RunSettings,
     lanes: usize,
     progress: &mut dyn FnMut(usize, f64),
-) -> Vec<Result<SubjectRun, RunError>> {
-    let mut results: Vec<Option<Result<SubjectRun, RunError>>> = (0..subjects.len()).map(|_| None).collect();
+) -> Vec<Result<SubjectRun, SubjectRunError>> {
+    let mut results: Vec<Option<Result<SubjectRun, SubjectRunError>>> = (0..subjects.len()).map(|_| None).collect();
     let mut ended = |i: usize, result| results[i] = Some(result);
     run_subjects_as_they_end(
         subjects,
@@ -56,7 +56,7 @@ pub struct SubjectEvents<'a> {
     /// Subject i's progress, a fraction of its beats.
     pub progress: &'a mut dyn FnMut(usize, f64),
     /// Subject i's result, once, as soon as it has one (lanes end at their own times).
-    pub ended: &'a mut dyn FnMut(usize, Result<SubjectRun, RunError>),
+    pub ended: &'a mut dyn FnMut(usize, Result<SubjectRun, SubjectRunError>),
 }
 
 /// [`run_subjects`], each result handed over as soon as its subject ends, and subjects dropped
@@ -72,7 +72,7 @@ pub fn run_subjects_as_they_end(subjects: &[Subject], settings: &RunSettings, la
         return;
     };
     let prepared = Tables::shared()
-        .map_err(RunError::Tables)
+        .map_err(SubjectRunError::Tables)
         .and_then(|tables| Ok((tables, lockstep_substeps(tables, settings)?)));
     let (tables, substeps) = match prepared {
         Ok(prepared) => prepared,
@@ -137,7 +137,7 @@ struct Lockstep<'a> {
     lanes: usize,
     wanted: &'a dyn Fn(usize) -> bool,
     /// Hears each subject's result as soon as it has one.
-    ended: &'a mut dyn FnMut(usize, Result<SubjectRun, RunError>),
+    ended: &'a mut dyn FnMut(usize, Result<SubjectRun, SubjectRunError>),
 }
 
 impl Lockstep<'_> {
@@ -219,7 +219,7 @@ impl Lockstep<'_> {
         match taken {
             Ok(simulation) => Some(simulation),
             Err(message) => {
-                self.fail(i, RetryableError::from(RunError::Settings(message)));
+                self.fail(i, RetryableError::from(SubjectRunError::Settings(message)));
                 None
             }
         }
@@ -407,7 +407,7 @@ impl Lockstep<'_> {
     }
 
     fn retry(&mut self, occupant: Occupant, error: circulation::SimulationError) {
-        let failure = RunError::Simulation(error).describe_steps(&occupant.plans);
+        let failure = SubjectRunError::Simulation(error).describe_steps(&occupant.plans);
         self.fail(occupant.subject, failure);
     }
 
@@ -424,7 +424,7 @@ impl Lockstep<'_> {
         } else if context.is_empty() {
             (self.ended)(i, Err(error));
         } else {
-            (self.ended)(i, Err(RunError::Retried { error: Box::new(error), runs: tries.failed + 1, context }));
+            (self.ended)(i, Err(SubjectRunError::Retried { error: Box::new(error), runs: tries.failed + 1, context }));
         }
     }
 

@@ -14,7 +14,7 @@ use crate::sites::SITES;
 
 /// Why a run could not be done.
 #[derive(Clone, Debug, PartialEq)]
-pub enum RunError {
+pub enum SubjectRunError {
     Network(InvalidNetwork),
     Simulation(SimulationError),
     Tables(String),
@@ -22,28 +22,28 @@ pub enum RunError {
     /// Every run of a fast preset failed: the last run's error, how many runs there were and the
     /// steps the last one took.
     Retried {
-        error: Box<RunError>,
+        error: Box<SubjectRunError>,
         runs: u32,
         context: String,
     },
 }
 
-impl std::fmt::Display for RunError {
+impl std::fmt::Display for SubjectRunError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            RunError::Network(e) => write!(f, "the subject's network is invalid: {e}"),
-            RunError::Simulation(e) => write!(f, "{e}"),
-            RunError::Tables(e) => write!(f, "the network tables: {e}"),
-            RunError::Settings(e) => write!(f, "{e}"),
-            RunError::Retried { error, runs: 1, context } => write!(f, "{error} ({context})"),
-            RunError::Retried { error, runs, context } => {
+            SubjectRunError::Network(e) => write!(f, "the subject's network is invalid: {e}"),
+            SubjectRunError::Simulation(e) => write!(f, "{e}"),
+            SubjectRunError::Tables(e) => write!(f, "the network tables: {e}"),
+            SubjectRunError::Settings(e) => write!(f, "{e}"),
+            SubjectRunError::Retried { error, runs: 1, context } => write!(f, "{error} ({context})"),
+            SubjectRunError::Retried { error, runs, context } => {
                 write!(f, "{error} (the last of {runs} runs, each at half the steps of the one before, {context})")
             }
         }
     }
 }
 
-impl std::error::Error for RunError {}
+impl std::error::Error for SubjectRunError {}
 
 /// A finished run.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,21 +73,21 @@ pub fn run_subject(
     subject: &Subject,
     settings: &RunSettings,
     progress: &mut dyn FnMut(f64),
-) -> Result<SubjectRun, RunError> {
+) -> Result<SubjectRun, SubjectRunError> {
     check_beats(subject)?;
-    let tables = Tables::shared().map_err(RunError::Tables)?;
-    let network = adult_circulation(tables, subject, &settings.mesh).map_err(RunError::Network)?;
+    let tables = Tables::shared().map_err(SubjectRunError::Tables)?;
+    let network = adult_circulation(tables, subject, &settings.mesh).map_err(SubjectRunError::Network)?;
     match settings.time_stepping {
         TimeStepping::Fixed { time_step_s } => {
             if !(time_step_s > 0.0 && time_step_s <= settings.sample_interval_s) {
-                return Err(RunError::Settings(format!(
+                return Err(SubjectRunError::Settings(format!(
                     "the time step must be positive and at most the sampling interval, got {time_step_s} s"
                 )));
             }
             let simulation =
-                Simulation::new(&network, SimulationSettings::new(time_step_s, None)).map_err(RunError::Simulation)?;
+                Simulation::new(&network, SimulationSettings::new(time_step_s, None)).map_err(SubjectRunError::Simulation)?;
             let mut run =
-                run_beats(simulation, subject, settings, Vec::new(), progress).map_err(RunError::Simulation)?;
+                run_beats(simulation, subject, settings, Vec::new(), progress).map_err(SubjectRunError::Simulation)?;
             run.element_steps_per_s = network.total_elements() as f64 / time_step_s;
             Ok(run)
         }
@@ -109,11 +109,11 @@ pub fn run_subject(
                         .with_time_scheme(settle.scheme)
                         .with_local_time_stepping(local),
                 )
-                .map_err(RunError::Simulation)?;
+                .map_err(SubjectRunError::Simulation)?;
                 let (switches, starts) =
                     phase_switches(subject, [&settle, &previous, &record], &plans, SubstepPlan::Local(local), &network);
                 let mut run = run_beats(simulation, subject, settings, switches, progress)
-                    .map_err(|error| RunError::Simulation(error).describe_steps(&plans))?;
+                    .map_err(|error| SubjectRunError::Simulation(error).describe_steps(&plans))?;
                 run.element_steps_per_s = average_work(subject, &plans, starts);
                 Ok(run)
             })?;
@@ -124,7 +124,7 @@ pub fn run_subject(
             let outcome = with_retries(retries, |scale| {
                 let attempt = lockstep_attempt(tables, subject, settings, &substeps, scale)?;
                 let mut run = run_beats(attempt.simulation, subject, settings, attempt.switches, progress)
-                    .map_err(|error| RunError::Simulation(error).describe_steps(&attempt.plans))?;
+                    .map_err(|error| SubjectRunError::Simulation(error).describe_steps(&attempt.plans))?;
                 run.element_steps_per_s = attempt.element_steps_per_s;
                 Ok(run)
             })?;
@@ -167,12 +167,12 @@ fn phase_switches(
 /// The substeps every subject of a lockstep run shares: the baseline subject's cheapest plans,
 /// for the settling phase on its orders and for the record phase, which the beat before the
 /// last shares (a batch changes a lane's step, never its substeps, without a change of mesh).
-pub(crate) fn lockstep_substeps(tables: &Tables, settings: &RunSettings) -> Result<[Vec<u32>; 2], RunError> {
+pub(crate) fn lockstep_substeps(tables: &Tables, settings: &RunSettings) -> Result<[Vec<u32>; 2], SubjectRunError> {
     let TimeStepping::Lockstep { bounds, settle, record, max_substeps, .. } = settings.time_stepping else {
-        return Err(RunError::Settings(format!("{} does not run in lockstep", settings.preset)));
+        return Err(SubjectRunError::Settings(format!("{} does not run in lockstep", settings.preset)));
     };
     let baseline = Subject::baseline();
-    let network = adult_circulation(tables, &baseline, &settings.mesh).map_err(RunError::Network)?;
+    let network = adult_circulation(tables, &baseline, &settings.mesh).map_err(SubjectRunError::Network)?;
     let settle_network = phase_network(tables, &baseline, settings, &settle, &network)?;
     let local = LocalTimeStepping { bounds, max_substeps };
     Ok([plan(&settle_network, &local, &settle, 1.0)?.substeps, plan(&network, &local, &record, 1.0)?.substeps])
@@ -193,17 +193,17 @@ pub(crate) fn lockstep_attempt(
     settings: &RunSettings,
     substeps: &[Vec<u32>; 2],
     scale: f64,
-) -> Result<LockstepAttempt, RunError> {
+) -> Result<LockstepAttempt, SubjectRunError> {
     check_beats(subject)?;
     let TimeStepping::Lockstep { bounds, settle, previous, record, .. } = settings.time_stepping else {
-        return Err(RunError::Settings(format!("{} does not run in lockstep", settings.preset)));
+        return Err(SubjectRunError::Settings(format!("{} does not run in lockstep", settings.preset)));
     };
-    let network = adult_circulation(tables, subject, &settings.mesh).map_err(RunError::Network)?;
+    let network = adult_circulation(tables, subject, &settings.mesh).map_err(SubjectRunError::Network)?;
     let settle_network = phase_network(tables, subject, settings, &settle, &network)?;
     let phase_plan = |network: &Network, phase: &Phase, substeps: &[u32]| {
         let stable = time_step_for_substeps(network, &bounds, phase.scheme, substeps, phase.largest_step_s)
             .ok_or_else(|| {
-                RunError::Settings(format!(
+                SubjectRunError::Settings(format!(
                     "the lockstep plan does not fit this subject's network ({} segments, the plan {})",
                     network.segments.len(),
                     substeps.len()
@@ -213,7 +213,7 @@ pub(crate) fn lockstep_attempt(
         let work: f64 =
             network.segments.iter().zip(substeps).map(|(s, &r)| (s.elements as u64 * r as u64) as f64).sum();
         let segment_steps: f64 = substeps.iter().map(|&r| r as f64).sum();
-        Ok::<_, RunError>(TimeStepPlan {
+        Ok::<_, SubjectRunError>(TimeStepPlan {
             time_step_s,
             element_steps_per_s: work / time_step_s,
             segment_steps_per_s: segment_steps / time_step_s,
@@ -229,10 +229,10 @@ pub(crate) fn lockstep_attempt(
         &settle_network,
         SimulationSettings::new(plans[0].time_step_s, None).with_time_scheme(settle.scheme),
     )
-    .map_err(RunError::Simulation)?;
+    .map_err(SubjectRunError::Simulation)?;
     simulation
         .change_time_step_with_substeps(plans[0].time_step_s, settle.scheme, &substeps[0])
-        .map_err(RunError::Simulation)?;
+        .map_err(SubjectRunError::Simulation)?;
     let (switches, starts) = phase_switches(
         subject,
         [&settle, &previous, &record],
@@ -244,9 +244,9 @@ pub(crate) fn lockstep_attempt(
     Ok(LockstepAttempt { simulation, switches, plans, element_steps_per_s })
 }
 
-fn check_beats(subject: &Subject) -> Result<(), RunError> {
+fn check_beats(subject: &Subject) -> Result<(), SubjectRunError> {
     if subject.beats.len() < 2 {
-        return Err(RunError::Settings(format!(
+        return Err(SubjectRunError::Settings(format!(
             "a run needs at least two beats, the subject has {}",
             subject.beats.len()
         )));
@@ -260,7 +260,7 @@ fn check_beats(subject: &Subject) -> Result<(), RunError> {
 pub(crate) fn with_retries<T>(
     retries: u32,
     mut attempt: impl FnMut(f64) -> Result<T, RetryableError>,
-) -> Result<(T, u32, Option<String>), RunError> {
+) -> Result<(T, u32, Option<String>), SubjectRunError> {
     let mut first_failure = None;
     let mut scale = 1.0;
     for failed in 0..=retries {
@@ -272,7 +272,7 @@ pub(crate) fn with_retries<T>(
             }
             Err(RetryableError { error, context, .. }) if context.is_empty() => return Err(error),
             Err(RetryableError { error, context, .. }) => {
-                return Err(RunError::Retried { error: Box::new(error), runs: failed + 1, context })
+                return Err(SubjectRunError::Retried { error: Box::new(error), runs: failed + 1, context })
             }
         }
     }
@@ -283,22 +283,22 @@ pub(crate) fn with_retries<T>(
 /// that did not converge), and the steps it ran at.
 #[derive(Debug)]
 pub(crate) struct RetryableError {
-    pub error: RunError,
+    pub error: SubjectRunError,
     pub retryable: bool,
     pub context: String,
 }
 
-impl From<RunError> for RetryableError {
-    fn from(error: RunError) -> Self {
+impl From<SubjectRunError> for RetryableError {
+    fn from(error: SubjectRunError) -> Self {
         RetryableError { error, retryable: false, context: String::new() }
     }
 }
 
-impl RunError {
+impl SubjectRunError {
     pub(crate) fn describe_steps(self, plans: &[TimeStepPlan; 3]) -> RetryableError {
         let retryable = matches!(
             self,
-            RunError::Simulation(SimulationError::NonFinite { .. } | SimulationError::NotConverged { .. })
+            SubjectRunError::Simulation(SimulationError::NonFinite { .. } | SimulationError::NotConverged { .. })
         );
         let context = format!(
             "with network steps of {:.3e} s (settling), {:.3e} s (beat before the last) and {:.3e} s (last beat)",
@@ -315,21 +315,21 @@ fn phase_network(
     settings: &RunSettings,
     phase: &Phase,
     own: &Network,
-) -> Result<Network, RunError> {
+) -> Result<Network, SubjectRunError> {
     match phase.orders {
         None => Ok(own.clone()),
         Some((artery_order, vein_order)) => {
             let mesh = anatomy::Mesh { artery_order, vein_order, ..settings.mesh };
-            adult_circulation(tables, subject, &mesh).map_err(RunError::Network)
+            adult_circulation(tables, subject, &mesh).map_err(SubjectRunError::Network)
         }
     }
 }
 
 /// The cheapest plan of a phase, its largest step scaled by `scale` (retries halve it).
-fn plan(network: &Network, local: &LocalTimeStepping, phase: &Phase, scale: f64) -> Result<TimeStepPlan, RunError> {
+fn plan(network: &Network, local: &LocalTimeStepping, phase: &Phase, scale: f64) -> Result<TimeStepPlan, SubjectRunError> {
     let largest = phase.largest_step_s * scale;
     plan_time_steps(network, &local.bounds, phase.scheme, largest, local.max_substeps)
-        .ok_or_else(|| RunError::Settings(format!("no time step plan: the largest step {largest} s must be positive")))
+        .ok_or_else(|| SubjectRunError::Settings(format!("no time step plan: the largest step {largest} s must be positive")))
 }
 
 /// When the second and third phases start: `lead_s` before the beat before the last and before
@@ -517,7 +517,7 @@ mod tests {
 
     fn failure(retryable: bool) -> RetryableError {
         RetryableError {
-            error: RunError::Simulation(SimulationError::NonFinite { time_s: 0.1, segment: "s".into() }),
+            error: SubjectRunError::Simulation(SimulationError::NonFinite { time_s: 0.1, segment: "s".into() }),
             retryable,
             context: "at a step".into(),
         }

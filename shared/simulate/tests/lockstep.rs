@@ -6,7 +6,7 @@ use anatomy::Subject;
 use population::{sample_subject, PopulationSpec};
 use std::cell::Cell;
 
-use simulate::{run_subject, run_subjects, run_subjects_as_they_end, Preset, RunError, SubjectEvents, SubjectRun};
+use simulate::{run_subject, run_subjects, run_subjects_as_they_end, Preset, SubjectRunError, SubjectEvents, SubjectRun};
 
 /// A sampled subject cut to its first `beats` beats (a short run, the same physics).
 fn sampled(seed: u64, index: u64, beats: usize) -> Subject {
@@ -15,7 +15,7 @@ fn sampled(seed: u64, index: u64, beats: usize) -> Subject {
     subject
 }
 
-fn same(a: &Result<SubjectRun, RunError>, b: &Result<SubjectRun, RunError>) -> bool {
+fn same(a: &Result<SubjectRun, SubjectRunError>, b: &Result<SubjectRun, SubjectRunError>) -> bool {
     match (a, b) {
         (Ok(a), Ok(b)) => {
             let bits = |run: &SubjectRun| {
@@ -38,7 +38,7 @@ fn slow_tests_enabled() -> bool {
 }
 
 /// Runs the subjects alone and in batches of each width; every result must be the same.
-fn check_batches_against_alone(subjects: &[Subject], widths: &[usize]) -> Vec<Result<SubjectRun, RunError>> {
+fn check_batches_against_alone(subjects: &[Subject], widths: &[usize]) -> Vec<Result<SubjectRun, SubjectRunError>> {
     let settings = Preset::LockstepTrain.settings();
     let alone: Vec<_> = subjects.iter().map(|s| run_subject(s, &settings, &mut |_| {})).collect();
     for &lanes in widths {
@@ -63,8 +63,8 @@ fn subjects_in_lockstep_batches_are_bit_for_bit_their_runs_alone() {
     // for good, while the other runs on.
     let subjects = vec![sampled(2026, 0, 3), sampled(2026, 6, 1), sampled(4242, 113, 3), sampled(2026, 1, 3)];
     let alone = check_batches_against_alone(&subjects, &[2]);
-    assert!(matches!(alone[1], Err(RunError::Settings(_))), "{:?}", alone[1].as_ref().err());
-    assert!(matches!(alone[2], Err(RunError::Retried { runs: 4, .. })), "{:?}", alone[2].as_ref().err());
+    assert!(matches!(alone[1], Err(SubjectRunError::Settings(_))), "{:?}", alone[1].as_ref().err());
+    assert!(matches!(alone[2], Err(SubjectRunError::Retried { runs: 4, .. })), "{:?}", alone[2].as_ref().err());
     assert_eq!(alone.iter().filter(|r| r.is_ok()).count(), 2);
 }
 

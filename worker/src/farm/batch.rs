@@ -261,7 +261,8 @@ mod tests {
     use crate::farm::fake_coordinator::{Answer, FakeCoordinator};
     use crate::farm::spool::Spool;
     use crate::farm::work::Identity;
-    use protocol::farm::{Discretization, Split};
+    use protocol::farm::Split;
+    use simulate::Preset;
     use serde_json::json;
 
     fn fake() -> FakeCoordinator {
@@ -281,7 +282,7 @@ mod tests {
     }
 
     /// A simulation job whose subject file is not one: it fails as soon as it is prepared.
-    fn lease(job_id: i64, discretization: Discretization) -> Lease {
+    fn lease(job_id: i64, discretization: Preset) -> Lease {
         let spec = SimulateSpec {
             study: "unit".into(),
             subject_index: job_id as u64,
@@ -308,7 +309,7 @@ mod tests {
         let slot = Arc::new(tokio::sync::Semaphore::new(1)).acquire_owned().await.unwrap();
         run_batch(
             Arc::clone(&farm),
-            vec![lease(1, Discretization::LockstepTrain), lease(2, Discretization::FastTrain)],
+            vec![lease(1, Preset::LockstepTrain), lease(2, Preset::FastTrain)],
             slot,
         )
         .await;
@@ -325,7 +326,7 @@ mod tests {
     async fn after_a_batch_panicked_its_unfinished_job_runs_alone_and_reports_its_own_end() {
         let fake = fake();
         let farm = farm(&fake, "panicked");
-        let lease = lease(7, Discretization::LockstepTrain);
+        let lease = lease(7, Preset::LockstepTrain);
         let log = JobLog::for_job(lease.job_id, "w-1");
         let member = Member { lease, log, cancel: CancelFlag::default(), beat: BeatCounter::default() };
         // The lane's outcome never comes (its sender went with the panicking computation).

@@ -7,7 +7,7 @@ use std::time::Instant;
 use protocol::farm::{
     JobResult, NoopResult, NoopSpec, Provenance, SimulateResult, SimulateSpec, SiteWaveform, Waveforms, MAX_BODY_BYTES,
 };
-use simulate::{run_subject, RunError, RunSettings, SubjectRun};
+use simulate::{run_subject, SubjectRunError, RunSettings, SubjectRun};
 
 use super::compute::{BeatCounter, CancelFlag};
 use super::log::JobLog;
@@ -109,7 +109,7 @@ impl ProgressReport {
 /// A simulation's end as the job's outcome: its stored result, or a failure that says whether
 /// another worker could do better. `wall_time_s`: what the run cost (its provenance's).
 pub fn simulation_outcome(
-    run: Result<SubjectRun, RunError>,
+    run: Result<SubjectRun, SubjectRunError>,
     spec: &SimulateSpec,
     subject: &anatomy::Subject,
     settings: &RunSettings,
@@ -120,7 +120,7 @@ pub fn simulation_outcome(
         Ok(run) => run,
         // The tables are compiled into the binary; failing to read them is this installation's
         // problem, not the subject's: another worker may succeed.
-        Err(RunError::Tables(e)) => {
+        Err(SubjectRunError::Tables(e)) => {
             return WorkOutcome::Failed { permanent: false, error: format!("the network tables: {e}") }
         }
         Err(e) => return WorkOutcome::permanent(format!("the simulation failed: {e}")),
@@ -240,7 +240,8 @@ pub fn noop_result(spec: &NoopSpec, identity: &Identity) -> WorkOutcome {
 mod tests {
     use super::*;
     use crate::farm::compute::{ComputePool, TaskEnd};
-    use protocol::farm::{Discretization, Split};
+    use protocol::farm::Split;
+    use simulate::Preset;
 
     fn identity() -> Identity {
         Identity { worker_id: "w-1".into(), host: "h".into(), code_version: "0.1.0".into() }
@@ -252,7 +253,7 @@ mod tests {
             study: "unit".into(),
             subject_index: 0,
             split: Split::Train,
-            discretization: Discretization::PaperTrain,
+            discretization: Preset::PaperTrain,
             beats: 2,
             time_step_s: Some(1e-5),
             subject: protocol::subject_to_json(&anatomy::Subject::baseline()),
@@ -295,7 +296,7 @@ mod tests {
             return;
         }
         let subject = crate::simulate::with_beats(anatomy::Subject::baseline(), 2).unwrap();
-        let settings = crate::simulate::run_settings(Discretization::PaperTrain, Some(1e-5)).unwrap();
+        let settings = crate::simulate::run_settings(Preset::PaperTrain, Some(1e-5)).unwrap();
         let run = simulate::run_subject(&subject, &settings, &mut |_| {}).unwrap();
         let provenance = Provenance {
             code_version: "0.1.0".into(),

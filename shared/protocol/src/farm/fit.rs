@@ -5,14 +5,14 @@
 //! `analysis::work::execute`, and posts a [`FitResult`]: one [`FitOutput`] per item, in order.
 //!
 //! A failed fit is not a failed job: it is a record with an `error` (as in-process), so the
-//! interval of that model lists it under Problems. A failed job is a worker that could not run
+//! interval of that model lists it under ValidationProblems. A failed job is a worker that could not run
 //! the batch at all (the dataset unavailable or not matching its fingerprint).
 
 use analysis::work::{ResultRecord, WorkItem, WorkKind};
 use learn::{FitOptions, ModelFile};
 use serde::{Deserialize, Serialize};
 
-use super::result::{Problems, Provenance};
+use super::result::{ValidationProblems, Provenance};
 
 /// The `discretization` a fit result's provenance carries (its `time_step_s` and `beats` are 0,
 /// its `elements` the number of fits).
@@ -75,7 +75,7 @@ pub struct FitOutput {
     pub model_file: Option<ModelFile>,
 }
 
-pub(super) fn validate_fit(problems: &mut Problems, result: &FitResult) {
+pub(super) fn validate_fit(problems: &mut ValidationProblems, result: &FitResult) {
     super::result::validate_provenance(problems, &result.provenance);
     if result.fits.is_empty() {
         problems.push("result.fits", "no fits");
@@ -133,7 +133,7 @@ pub(super) fn validate_fit(problems: &mut Problems, result: &FitResult) {
 }
 
 /// Shape and finiteness; the file's own consistency check (α recomputed) runs where it is read.
-fn validate_model_file(problems: &mut Problems, path: &str, file: &ModelFile) {
+fn validate_model_file(problems: &mut ValidationProblems, path: &str, file: &ModelFile) {
     let d = file.input_names.len();
     if file.training_inputs.len() != file.training_targets.len() || file.training_inputs.len() != file.alpha.len() {
         problems.push(
@@ -160,7 +160,7 @@ impl FitResult {
     /// Every problem of the result on its own (what [`super::JobResult::validate`] lists for a fit
     /// result), each with its JSON path.
     pub fn problems(&self) -> Vec<super::ValidationProblem> {
-        let mut problems = Problems::default();
+        let mut problems = ValidationProblems::default();
         validate_fit(&mut problems, self);
         problems.0
     }
@@ -168,7 +168,7 @@ impl FitResult {
     /// Whether the result answers `spec`: one output per item, each for that item's model and fit.
     /// Every mismatch, by JSON path.
     pub fn problems_against(&self, spec: &FitSpec) -> Vec<super::ValidationProblem> {
-        let mut problems = Problems::default();
+        let mut problems = ValidationProblems::default();
         if self.fits.len() != spec.items.len() {
             problems.push("result.fits", format!("{} fits for the job's {} items", self.fits.len(), spec.items.len()));
         }

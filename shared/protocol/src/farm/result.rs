@@ -109,9 +109,9 @@ impl std::fmt::Display for ValidationProblem {
 
 /// Collects problems as a validation walks the result.
 #[derive(Default)]
-pub(super) struct Problems(pub(super) Vec<ValidationProblem>);
+pub(super) struct ValidationProblems(pub(super) Vec<ValidationProblem>);
 
-impl Problems {
+impl ValidationProblems {
     pub(super) fn push(&mut self, path: impl Into<String>, problem: impl Into<String>) {
         self.0.push(ValidationProblem { path: path.into(), problem: problem.into() });
     }
@@ -162,7 +162,7 @@ impl JobResult {
 
     /// Every problem of the result, each with its JSON path under `result`; empty when valid.
     pub fn validate(&self) -> Vec<ValidationProblem> {
-        let mut problems = Problems::default();
+        let mut problems = ValidationProblems::default();
         match self {
             JobResult::Noop(result) => validate_provenance(&mut problems, &result.provenance),
             JobResult::Simulate(result) => validate_simulate(&mut problems, result),
@@ -172,7 +172,7 @@ impl JobResult {
     }
 }
 
-pub(super) fn validate_provenance(problems: &mut Problems, provenance: &Provenance) {
+pub(super) fn validate_provenance(problems: &mut ValidationProblems, provenance: &Provenance) {
     problems.finite(|| "result.provenance.wall_time_s".into(), provenance.wall_time_s);
     problems.finite(|| "result.provenance.time_step_s".into(), provenance.time_step_s);
     if provenance.wall_time_s < 0.0 {
@@ -187,7 +187,7 @@ pub(super) fn validate_provenance(problems: &mut Problems, provenance: &Provenan
     }
 }
 
-fn validate_simulate(problems: &mut Problems, result: &SimulateResult) {
+fn validate_simulate(problems: &mut ValidationProblems, result: &SimulateResult) {
     validate_provenance(problems, &result.provenance);
     for (name, value) in &result.summary {
         problems.finite(|| format!("result.summary.{name}"), *value);
@@ -238,7 +238,7 @@ fn validate_simulate(problems: &mut Problems, result: &SimulateResult) {
     }
 }
 
-fn validate_waveforms(problems: &mut Problems, waveforms: &Waveforms) {
+fn validate_waveforms(problems: &mut ValidationProblems, waveforms: &Waveforms) {
     let interval = waveforms.sample_interval_s;
     if !(interval.is_finite() && interval > 0.0) {
         problems.push("result.waveforms.sample_interval_s", format!("{interval} is not a positive finite interval"));

@@ -6,12 +6,10 @@
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
+use simulate::Preset;
 
-/// The solver settings of a split: a [`simulate::Preset`], named as `simulate` names it
-/// (`paper-train`, `paper-test`, `fast-train`, `fast-test`).
-pub type Discretization = simulate::Preset;
-
-/// Serde for a [`Discretization`] as its preset name.
+/// Serde for a split's discretization, a [`simulate::Preset`], as the preset's name
+/// (`paper-train`, …, `lockstep-test`: `simulate::Preset::name`).
 pub(crate) mod preset_name {
     use serde::{Deserialize, Deserializer, Serializer};
 
@@ -84,9 +82,9 @@ pub struct StudyFile {
     /// Beats per subject (≥ 2; the last is analysed).
     pub beats: u32,
     #[serde(with = "preset_name")]
-    pub train_discretization: Discretization,
+    pub train_discretization: Preset,
     #[serde(with = "preset_name")]
-    pub test_discretization: Discretization,
+    pub test_discretization: Preset,
     #[serde(default = "default_max_attempts")]
     pub max_attempts: u32,
     /// An override of both discretizations' Δt (smoke runs; fixed-step presets only).
@@ -251,7 +249,7 @@ impl StudyFile {
     /// The run settings of a split's preset, with the study's time step if it has one: the
     /// problem otherwise (one check for study files, the command line and farm jobs:
     /// [`simulate::RunSettings::with_time_step`]).
-    pub fn run_settings(&self, preset: Discretization) -> Result<simulate::RunSettings, String> {
+    pub fn run_settings(&self, preset: Preset) -> Result<simulate::RunSettings, String> {
         let settings = preset.settings();
         match self.time_step_s {
             Some(dt) => settings.with_time_step(dt).map_err(|e| format!("time_step_s: {e}")),

@@ -125,7 +125,7 @@ fn simulate_spec_and_results_round_trip() {
         study: "demo".into(),
         subject_index: 3,
         split: Split::Train,
-        discretization: Discretization::PaperTrain,
+        discretization: Preset::PaperTrain,
         beats: 11,
         time_step_s: None,
         subject: serde_json::json!({"format": "pulsefarm-subject/1"}),
@@ -269,7 +269,7 @@ fn differing_fields_are_named() {
     let mut other = stored.clone();
     assert!(stored.differing_fields(&other).is_empty());
     other.seed = 1;
-    other.test_discretization = Discretization::PaperTrain;
+    other.test_discretization = Preset::PaperTrain;
     other.population.remove("aortic_stiffening");
     other.population.insert("valve".into(), PopulationOverride::RelativeNormal { mean: 1.0, percent: 5.0 });
     assert_eq!(
@@ -297,7 +297,7 @@ fn a_time_step_that_cannot_run_is_refused_before_any_job_exists() {
     let study = StudyFile::from_toml(&fast).unwrap();
     assert_eq!(
         (study.train_discretization, study.test_discretization),
-        (Discretization::FastTrain, Discretization::FastTest)
+        (Preset::FastTrain, Preset::FastTest)
     );
     round_trip(&study);
     let Err(StudyFileError::Invalid(problems)) =
@@ -395,10 +395,10 @@ fn only_simulations_of_one_lockstep_preset_without_a_step_override_run_in_one_ba
         time_step_s,
         subject: serde_json::json!({}),
     };
-    let lockstep = spec(Discretization::LockstepTrain, None);
-    assert!(lockstep.runs_in_lockstep_with(&spec(Discretization::LockstepTrain, None)));
-    assert!(!lockstep.runs_in_lockstep_with(&spec(Discretization::LockstepTest, None)));
-    assert!(!lockstep.runs_in_lockstep_with(&spec(Discretization::LockstepTrain, Some(1e-5))));
-    let fast = spec(Discretization::FastTrain, None);
+    let lockstep = spec(Preset::LockstepTrain, None);
+    assert!(lockstep.runs_in_lockstep_with(&spec(Preset::LockstepTrain, None)));
+    assert!(!lockstep.runs_in_lockstep_with(&spec(Preset::LockstepTest, None)));
+    assert!(!lockstep.runs_in_lockstep_with(&spec(Preset::LockstepTrain, Some(1e-5))));
+    let fast = spec(Preset::FastTrain, None);
     assert!(!fast.runs_in_lockstep_with(&fast.clone()), "fast-train chooses each subject's own plan");
 }

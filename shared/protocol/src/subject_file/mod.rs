@@ -10,7 +10,7 @@ use anatomy::{BedScaling, CoronaryLayerScaling, NetworkConstants, Subject};
 use circulation::lumped_models::{ChamberSpec, ValveSpec};
 use serde_json::{json, Map, Value};
 
-use reader::{range, Reader, FACTOR};
+use reader::{range, SubjectFileReader, FACTOR};
 use sections::{read_beats, read_beds, read_heart, read_network, read_pressures, read_segments};
 
 pub const SUBJECT_FORMAT: &str = "pulsefarm-subject/1";
@@ -151,7 +151,7 @@ pub fn subject_from_json(text: &str) -> Result<Subject, SubjectFileError> {
 /// [`subject_from_json`] on a tree already parsed (a farm job's `subject`, which arrives inside
 /// the lease's JSON): the same checks, without turning it back into text.
 pub fn subject_from_value(root: &Value) -> Result<Subject, SubjectFileError> {
-    let mut r = Reader { problems: Vec::new() };
+    let mut r = SubjectFileReader { problems: Vec::new() };
     let top = r.object(Some(root), "subject");
     r.known_keys(
         top,

@@ -64,11 +64,11 @@ fn closest<'a>(key: &str, known: &[&'a str]) -> Option<&'a str> {
 }
 
 /// Reads values out of the tree, recording every problem with its path.
-pub(super) struct Reader {
+pub(super) struct SubjectFileReader {
     pub problems: Vec<String>,
 }
 
-impl Reader {
+impl SubjectFileReader {
     /// Refuses keys of an object that the format does not have (a misspelt key beside the real
     /// one would otherwise be ignored), suggesting the closest known key.
     pub fn known_keys(&mut self, map: Option<&Map<String, Value>>, path: &str, known: &[&str]) {

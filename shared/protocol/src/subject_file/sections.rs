@@ -7,7 +7,7 @@ use anatomy::{BedScaling, CoronaryLayerScaling, HeartParameters, NetworkConstant
 use circulation::lumped_models::{ActivationShape, BeatSpec, ChamberSpec, PericardiumSpec, ValveSpec};
 use serde_json::{Map, Value};
 
-use super::reader::{above_zero, kind, range, Reader, CHAMBER_VOLUME, ELASTANCE, FACTOR, PRESSURE};
+use super::reader::{above_zero, kind, range, SubjectFileReader, CHAMBER_VOLUME, ELASTANCE, FACTOR, PRESSURE};
 use super::{CHAMBERS, VALVES};
 
 type Object<'a> = Option<&'a Map<String, Value>>;
@@ -25,7 +25,7 @@ const CHAMBER_KEYS: [&str; 10] = [
     "onset_fraction",
 ];
 
-fn read_chamber(r: &mut Reader, map: Option<&Map<String, Value>>, path: &str) -> ChamberSpec {
+fn read_chamber(r: &mut SubjectFileReader, map: Option<&Map<String, Value>>, path: &str) -> ChamberSpec {
     r.known_keys(map, path, &CHAMBER_KEYS);
     let exponent = range(0.1, 100.0, "an exponent of the activation's Hill functions");
     let fraction = above_zero(2.0, "a fraction of the beat");
@@ -48,7 +48,7 @@ fn read_chamber(r: &mut Reader, map: Option<&Map<String, Value>>, path: &str) ->
 const VALVE_KEYS: [&str; 5] =
     ["max_area_m2", "min_area_m2", "effective_length_m", "opening_rate_per_pa_s", "closing_rate_per_pa_s"];
 
-fn read_valve(r: &mut Reader, map: Option<&Map<String, Value>>, path: &str) -> ValveSpec {
+fn read_valve(r: &mut SubjectFileReader, map: Option<&Map<String, Value>>, path: &str) -> ValveSpec {
     r.known_keys(map, path, &VALVE_KEYS);
     let rate = range(1e-4, 100.0, "1/(Pa·s)");
     ValveSpec {
@@ -74,7 +74,7 @@ const PRESSURE_KEYS: [&str; 11] = [
     "initial_pulmonary_venous_bed_pa",
 ];
 
-pub(super) fn read_heart(r: &mut Reader, top: Object) -> HeartParameters {
+pub(super) fn read_heart(r: &mut SubjectFileReader, top: Object) -> HeartParameters {
     let heart = r.object(top.and_then(|t| t.get("heart")), "heart");
     r.known_keys(
         heart,
@@ -130,7 +130,7 @@ pub(super) fn read_heart(r: &mut Reader, top: Object) -> HeartParameters {
     }
 }
 
-pub(super) fn read_beats(r: &mut Reader, top: Object) -> Vec<BeatSpec> {
+pub(super) fn read_beats(r: &mut SubjectFileReader, top: Object) -> Vec<BeatSpec> {
     let mut beats = Vec::new();
     match top.and_then(|t| t.get("beats")) {
         Some(Value::Array(items)) => {
@@ -151,7 +151,7 @@ pub(super) fn read_beats(r: &mut Reader, top: Object) -> Vec<BeatSpec> {
     beats
 }
 
-pub(super) fn read_segments(r: &mut Reader, top: Object) -> BTreeMap<String, SegmentScaling> {
+pub(super) fn read_segments(r: &mut SubjectFileReader, top: Object) -> BTreeMap<String, SegmentScaling> {
     let mut segments = BTreeMap::new();
     if let Some(map) = top.and_then(|t| t.get("segments")).and_then(|v| r.object(Some(v), "segments")) {
         for (name, value) in map {
@@ -170,7 +170,7 @@ pub(super) fn read_segments(r: &mut Reader, top: Object) -> BTreeMap<String, Seg
     segments
 }
 
-pub(super) fn read_beds(r: &mut Reader, top: Object) -> BTreeMap<String, BedScaling> {
+pub(super) fn read_beds(r: &mut SubjectFileReader, top: Object) -> BTreeMap<String, BedScaling> {
     let mut beds = BTreeMap::new();
     if let Some(map) = top.and_then(|t| t.get("beds")).and_then(|v| r.object(Some(v), "beds")) {
         for (name, value) in map {
@@ -209,7 +209,7 @@ pub(super) fn read_beds(r: &mut Reader, top: Object) -> BTreeMap<String, BedScal
     beds
 }
 
-pub(super) fn read_pressures(r: &mut Reader, top: Object) -> Pressures {
+pub(super) fn read_pressures(r: &mut SubjectFileReader, top: Object) -> Pressures {
     let pressures_map = r.object(top.and_then(|t| t.get("pressures")), "pressures");
     r.known_keys(pressures_map, "pressures", &PRESSURE_KEYS);
     let mut pressure = |key: &str| r.within(pressures_map, key, "pressures", PRESSURE);
@@ -230,7 +230,7 @@ pub(super) fn read_pressures(r: &mut Reader, top: Object) -> Pressures {
 
 /// The optional `network` section (the reconstruction's group constants): absent, the tables as
 /// they stand ([`NetworkConstants::default`]), so files written before it read as they did.
-pub(super) fn read_network(r: &mut Reader, top: Object) -> NetworkConstants {
+pub(super) fn read_network(r: &mut SubjectFileReader, top: Object) -> NetworkConstants {
     let Some(value) = top.and_then(|t| t.get("network")) else { return NetworkConstants::default() };
     let map = r.object(Some(value), "network");
     let names = NetworkConstants::default().entries().map(|(name, _)| name);
