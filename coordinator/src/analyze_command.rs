@@ -375,7 +375,7 @@ struct LocalWorkers(Vec<std::process::Child>);
 impl Drop for LocalWorkers {
     fn drop(&mut self) {
         for child in &self.0 {
-            crate::run_command::terminate(child);
+            crate::supervision::terminate(child);
         }
         for child in &mut self.0 {
             let _ = child.wait();
@@ -388,14 +388,14 @@ fn start_local_workers(args: &AnalyzeArgs, serving: &coordinator::fit_farm::Serv
     if args.local_workers == 0 {
         return Ok(workers);
     }
-    let (_, worker_bin) = crate::run_command::binaries()?;
+    let (_, worker_bin) = crate::supervision::binaries()?;
     let logs = args.out.join("logs");
     fs::create_dir_all(&logs).map_err(|e| format!("{}: {e}", logs.display()))?;
     for i in 0..args.local_workers {
         let log = logs.join(format!("fit-worker-{i}.log"));
         let spool = args.out.join("spool").join(format!("fit-worker-{i}"));
         let (url, token_file) = (&serving.url, &serving.token_file);
-        workers.0.push(crate::run_command::spawn_worker(
+        workers.0.push(crate::supervision::spawn_worker(
             &worker_bin,
             url,
             token_file,

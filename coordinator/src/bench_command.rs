@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::Args;
 
-use crate::serve_command::runtime;
+use crate::runtime;
 
 #[derive(Args)]
 pub struct BenchArgs {

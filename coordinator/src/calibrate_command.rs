@@ -108,7 +108,7 @@ fn baseline_check(study: &StudyFile, dir: &Path) -> Result<Baseline, String> {
         let subject_path = dir.join("baseline-subject.json");
         let json = serde_json::to_string_pretty(&protocol::subject_to_json(&baseline)).expect("a subject serialises");
         fs::write(&subject_path, json + "\n").map_err(|e| format!("{}: {e}", subject_path.display()))?;
-        let (_, worker) = crate::run_command::binaries()?;
+        let (_, worker) = crate::supervision::binaries()?;
         eprintln!("calibrate: the baseline with these knobs (worker simulate, fast-train)");
         let output = Command::new(&worker)
             .args(["simulate", "--subject"])

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::Args;
 use coordinator::queue::Store;
 
-use crate::serve_command::runtime;
+use crate::runtime;
 
 #[derive(Args)]
 pub struct CheckArgs {

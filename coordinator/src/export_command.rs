@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use clap::{Args, ValueEnum};
 use coordinator::queue::Store;
 
-use crate::serve_command::runtime;
+use crate::runtime;
 
 #[derive(Clone, Copy, ValueEnum)]
 enum ExportFormat {

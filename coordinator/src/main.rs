@@ -19,6 +19,7 @@ mod migrate_command;
 mod predict_command;
 mod run_command;
 mod serve_command;
+mod supervision;
 
 use std::process::ExitCode;
 
@@ -124,4 +125,10 @@ fn main() -> ExitCode {
         Command::Predict(args) => predict_command::predict(args),
         Command::BenchQueue(args) => bench_command::bench(args),
     }
+}
+
+/// The async runtime of the commands that talk to a database (serve, check, export, migrate,
+/// bench).
+pub(crate) fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread().enable_all().build().expect("the tokio runtime starts")
 }

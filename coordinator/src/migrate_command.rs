@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use clap::Args;
 use coordinator::queue::{QueueSettings, Store};
 
-use crate::serve_command::runtime;
+use crate::runtime;
 
 #[derive(Args)]
 pub struct MigrateArgs {

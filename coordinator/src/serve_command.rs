@@ -163,11 +163,6 @@ fn serve_options(args: ServeArgs) -> Result<ServeOptions, String> {
     })
 }
 
-/// The async runtime of the commands that talk to a database.
-pub fn runtime() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_multi_thread().enable_all().build().expect("the tokio runtime starts")
-}
-
 pub fn serve(args: ServeArgs) -> ExitCode {
     let options = match serve_options(args) {
         Ok(options) => options,
@@ -179,7 +174,7 @@ pub fn serve(args: ServeArgs) -> ExitCode {
     if let Some(fault) = Some(options.settings.fault).filter(|f| *f != Fault::None) {
         coordinator::log(&format!("TEST FAULT ENABLED: {fault:?} — this queue is deliberately broken"));
     }
-    match runtime().block_on(coordinator::serve::serve(options)) {
+    match crate::runtime().block_on(coordinator::serve::serve(options)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e @ ServeError::AlreadyRunning { .. }) => {
             eprintln!("coordinator: error: {e}");

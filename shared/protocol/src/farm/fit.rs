@@ -5,7 +5,7 @@
 //! `analysis::work::execute`, and posts a [`FitResult`]: one [`FitOutput`] per item, in order.
 //!
 //! A failed fit is not a failed job: it is a record with an `error` (as in-process), so the
-//! interval of that model lists it under ValidationProblems. A failed job is a worker that could not run
+//! interval of that model lists it under Problems. A failed job is a worker that could not run
 //! the batch at all (the dataset unavailable or not matching its fingerprint).
 
 use analysis::work::{ResultRecord, WorkItem, WorkKind};
