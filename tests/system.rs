@@ -2,6 +2,7 @@
 
 mod calibrate;
 mod calibration_tools;
+mod crash_export;
 mod database_tools;
 mod farm;
 mod run;

@@ -222,9 +222,7 @@ pub fn build_manifest(dir: &Path) -> Result<(Manifest, Dataset), String> {
 pub fn write_manifest(dir: &Path) -> Result<Manifest, String> {
     let (manifest, _) = build_manifest(dir)?;
     let text = serde_json::to_string_pretty(&manifest).expect("a manifest serialises") + "\n";
-    let (path, partial) = (dir.join("manifest.json"), dir.join(".manifest.json.partial"));
-    std::fs::write(&partial, text).map_err(|e| format!("{}: {e}", partial.display()))?;
-    std::fs::rename(&partial, &path).map_err(|e| format!("{}: {e}", path.display()))?;
+    crate::durable::write(&dir.join("manifest.json"), text).map_err(|e| e.to_string())?;
     Ok(manifest)
 }
 

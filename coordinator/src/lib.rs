@@ -18,6 +18,7 @@ pub mod api;
 pub mod bench;
 pub mod calibration;
 pub mod database;
+pub mod durable;
 pub mod export;
 pub mod fit_farm;
 pub mod http_server;

@@ -126,34 +126,37 @@ pub struct Exported {
     pub waveforms: Option<(PathBuf, usize)>,
 }
 
-/// Writes `subjects.<ext>` and, with `waveforms`, `waveforms.<ext>` into `out`. The subjects
-/// file appears whole or not at all (written beside it, then renamed).
+/// Writes `subjects.<ext>` and, with `waveforms`, `waveforms.<ext>` into `out`, with
+/// `study.toml` and `subjects.json`. Every file appears whole or not at all, durably
+/// (`crate::durable`), and the subjects file comes last: where it is, every other file of the
+/// export is complete (a published chunk is one whose `subjects.csv.gz` exists). A crash
+/// mid-export leaves the previous files or none, and a rerun writes them all again.
 pub async fn export(store: &Store, out: &Path, format: Format, waveforms: bool) -> Result<Exported, ExportError> {
     std::fs::create_dir_all(out).map_err(|error| ExportError::Io { path: out.to_path_buf(), error })?;
-    let subjects_file = out.join(format!("subjects.{}", format.extension()));
-    let partial = out.join(format!(".subjects.{}.partial", format.extension()));
+    let durable = |e: crate::durable::WriteError| ExportError::Io { path: e.path, error: e.error };
     let table = subjects_table(store).await?;
-    match format {
-        Format::Csv | Format::CsvGzip => csv::write_file(&table, &partial, format == Format::CsvGzip)?,
-        Format::Parquet => parquet::write_file(&table, &partial)?,
-    }
-    std::fs::rename(&partial, &subjects_file)
-        .map_err(|error| ExportError::Io { path: subjects_file.clone(), error })?;
-    let sidecar = out.join("subjects.json");
-    let description: serde_json::Map<String, serde_json::Value> =
-        table.metadata.iter().map(|(k, v)| (k.clone(), serde_json::Value::String(v.clone()))).collect();
-    let text = serde_json::to_string_pretty(&description).expect("a map of strings serialises") + "\n";
-    std::fs::write(&sidecar, text).map_err(|error| ExportError::Io { path: sidecar, error })?;
-    if let Some(StudyKind::Simulate(study)) = load_study(store).await? {
-        let file = out.join("study.toml");
-        std::fs::write(&file, study.to_toml()).map_err(|error| ExportError::Io { path: file, error })?;
-    }
     let waveforms = if waveforms {
         let file = out.join(format!("waveforms.{}", format.extension()));
-        let rows = export_waveforms(store, &file, format).await?;
+        let partial = crate::durable::partial_path(&file);
+        let rows = export_waveforms(store, &partial, format).await?;
+        crate::durable::commit(&partial, &file).map_err(durable)?;
         Some((file, rows))
     } else {
         None
     };
+    if let Some(StudyKind::Simulate(study)) = load_study(store).await? {
+        crate::durable::write(&out.join("study.toml"), study.to_toml()).map_err(durable)?;
+    }
+    let description: serde_json::Map<String, serde_json::Value> =
+        table.metadata.iter().map(|(k, v)| (k.clone(), serde_json::Value::String(v.clone()))).collect();
+    let text = serde_json::to_string_pretty(&description).expect("a map of strings serialises") + "\n";
+    crate::durable::write(&out.join("subjects.json"), text).map_err(durable)?;
+    let subjects_file = out.join(format!("subjects.{}", format.extension()));
+    let partial = crate::durable::partial_path(&subjects_file);
+    match format {
+        Format::Csv | Format::CsvGzip => csv::write_file(&table, &partial, format == Format::CsvGzip)?,
+        Format::Parquet => parquet::write_file(&table, &partial)?,
+    }
+    crate::durable::commit(&partial, &subjects_file).map_err(durable)?;
     Ok(Exported { subjects_file, subjects: table.rows(), waveforms })
 }

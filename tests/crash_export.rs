@@ -1,0 +1,109 @@
+//! Crash consistency of `coordinator export` (issue 33, item 2): the export of a real farm
+//! database, with waveforms, killed with SIGKILL at 60 random moments. After each kill every
+//! file under its final name is whole — absent, or byte for byte the uninterrupted export's — and
+//! where the subjects file is, every other file is too (it is written last); the rerun into the
+//! same folder gives the uninterrupted export, and the farm's database still passes its check.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+use crate::{coordinator_binary, scratch_dir, worker_binary};
+
+/// Three subjects of two beats at fast-train: a farm database with waveforms in seconds.
+const STUDY: &str = "name = \"crash-export\"\nseed = 11\ntrain_subjects = 2\ntest_subjects = 1\nbeats = 2\n\
+    train_discretization = \"fast-train\"\ntest_discretization = \"fast-train\"\n";
+
+const FILES: [&str; 4] = ["study.toml", "subjects.json", "subjects.csv", "waveforms.csv"];
+
+fn export(db: &Path, out: &Path) -> Command {
+    let mut command = Command::new(coordinator_binary());
+    command.args(["export", "--format", "csv", "--db"]).arg(db).arg("--out").arg(out);
+    command.stdout(Stdio::null()).stderr(Stdio::null());
+    command
+}
+
+/// A small deterministic generator for the kill times (the test's own; no dependency).
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+#[test]
+fn an_export_killed_anywhere_leaves_whole_files_and_its_rerun_completes_it() {
+    let dir = scratch_dir("crash-export");
+    std::fs::create_dir_all(&dir).unwrap();
+    let study = dir.join("study.toml");
+    std::fs::write(&study, STUDY).unwrap();
+    let farm = dir.join("farm");
+    let run = Command::new(coordinator_binary())
+        .args(["run", study.to_str().unwrap(), "--no-analysis", "--local-workers", "1", "--slots-per-worker", "2"])
+        .arg("--out")
+        .arg(&farm)
+        .env("PULSEFARM_WORKER_BIN", worker_binary())
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let db = farm.join("farm.sqlite");
+
+    let reference = dir.join("reference");
+    let started = Instant::now();
+    assert!(export(&db, &reference).status().unwrap().success());
+    let duration = started.elapsed();
+    let expected: Vec<Vec<u8>> = FILES.iter().map(|f| std::fs::read(reference.join(f)).unwrap()).collect();
+    assert!(expected[3].len() > 100_000, "the waveforms take a while to write: {} bytes", expected[3].len());
+
+    let mut rng = SplitMix(33);
+    let (mut killed, mut with_subjects, mut without_any) = (0, 0, 0);
+    for point in 0..60 {
+        let out = dir.join(format!("killed-{point}"));
+        // Half the kills into an empty folder, half over an earlier complete export.
+        if point % 2 == 1 {
+            assert!(export(&db, &out).status().unwrap().success());
+        }
+        let delay = duration.mul_f64(1.2 * rng.uniform());
+        let mut child = export(&db, &out).spawn().unwrap();
+        std::thread::sleep(delay);
+        if child.try_wait().unwrap().is_none() {
+            killed += 1;
+        }
+        let _ = child.kill();
+        child.wait().unwrap();
+        let present: Vec<bool> = FILES.iter().map(|f| out.join(f).exists()).collect();
+        for (file, (&there, bytes)) in FILES.iter().zip(present.iter().zip(&expected)) {
+            if there {
+                let found = std::fs::read(out.join(file)).unwrap();
+                assert!(found == *bytes, "kill {point} after {delay:?}: {file} is not whole ({} bytes)", found.len());
+            }
+        }
+        if present[2] {
+            with_subjects += 1;
+            assert!(present.iter().all(|&p| p), "kill {point}: the subjects file before the others: {present:?}");
+        }
+        if present.iter().all(|&p| !p) {
+            without_any += 1;
+        }
+        // The rerun completes it, into the same folder.
+        assert!(export(&db, &out).status().unwrap().success(), "kill {point}: the rerun failed");
+        for (file, bytes) in FILES.iter().zip(&expected) {
+            assert!(std::fs::read(out.join(file)).unwrap() == *bytes, "kill {point}: the rerun's {file} differs");
+        }
+        let names: Vec<String> =
+            std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        assert!(names.iter().all(|n| !n.ends_with(".partial")), "kill {point}: a partial file stays: {names:?}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    // The kills hit the export at work, not only before or after it.
+    assert!(killed >= 30, "{killed} of 60 kills found the export running");
+    assert!(without_any >= 5 && with_subjects >= 5, "kills before and after the first file: {without_any}, {with_subjects}");
+    let check = Command::new(coordinator_binary()).args(["check", "--finished", "--db"]).arg(&db).output().unwrap();
+    assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stdout));
+    let _ = std::fs::remove_dir_all(&dir);
+}
