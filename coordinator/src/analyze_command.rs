@@ -248,10 +248,7 @@ fn resume_log(path: &Path, header: &LogHeader) -> Result<(Vec<analysis::work::Re
     for record in &previous {
         clean.push_str(&record_line(record));
     }
-    let temporary = path.with_extension("jsonl.tmp");
-    fs::write(&temporary, clean)
-        .and_then(|_| fs::rename(&temporary, path))
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+    coordinator::durable::write(path, clean).map_err(|e| e.to_string())?;
     let file = OpenOptions::new().append(true).open(path).map_err(|e| format!("{}: {e}", path.display()))?;
     Ok((previous, file))
 }
@@ -261,7 +258,8 @@ fn write_file(out: &Path, relative: &str, bytes: &[u8]) -> Result<(), String> {
     if let Some(parent) = path.parent() {
         fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
     }
-    fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))
+    // Whole or absent (a table, a figure, a model file): a killed run leaves no part of one.
+    coordinator::durable::write(&path, bytes).map_err(|e| e.to_string())
 }
 
 /// `--train-subjects N`: the dataset with its first N accepted training subjects.

@@ -242,12 +242,10 @@ fn append_to_log(log: &Path, study: &StudyFile, counts: &AcceptanceCounts, misse
     file.write_all(text.as_bytes()).map_err(|e| format!("{}: {e}", log.display()))
 }
 
-/// Writes `path` by a temporary file beside it and a rename, so that a report exists whole or not
-/// at all (a design resumes from the reports that exist).
+/// Writes `path` whole or not at all, durably (`coordinator::durable`): a design resumes from the
+/// reports that exist.
 fn write_atomically(path: &Path, text: &[u8]) -> Result<(), String> {
-    let temporary = path.with_extension("partial");
-    fs::write(&temporary, text).map_err(|e| format!("{}: {e}", temporary.display()))?;
-    fs::rename(&temporary, path).map_err(|e| format!("{}: {e}", path.display()))
+    coordinator::durable::write(path, text).map_err(|e| e.to_string())
 }
 
 /// One evaluation in `out/<its name>/`: its report, and whether its baseline ran. `source` names
