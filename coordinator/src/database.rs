@@ -107,14 +107,15 @@ fn chunk_dirs(dir: &Path) -> Result<Vec<PathBuf>, String> {
 /// (`brachial_<arm>_<sbp|dbp>_mmhg`, `reflection_coefficient`) with `pulse::acceptance`.
 fn split_counts(dataset: &Dataset, split: analysis::Split) -> Result<SplitCounts, String> {
     let column = |name: &str| dataset.column(name).ok_or_else(|| format!("the dataset has no column `{name}`"));
+    use analysis::layout;
     let [ls, ld, rs, rd, rf, wall, hr] = [
-        "brachial_left_sbp_mmhg",
-        "brachial_left_dbp_mmhg",
-        "brachial_right_sbp_mmhg",
-        "brachial_right_dbp_mmhg",
-        "reflection_coefficient",
-        "wall_time_s",
-        "hr_bpm",
+        layout::BRACHIAL_LEFT_SBP,
+        layout::BRACHIAL_LEFT_DBP,
+        layout::BRACHIAL_RIGHT_SBP,
+        layout::BRACHIAL_RIGHT_DBP,
+        layout::REFLECTION_COEFFICIENT,
+        layout::WALL_TIME,
+        layout::HEART_RATE,
     ]
     .map(column);
     let (ls, ld, rs, rd, rf, wall, hr) = (ls?, ld?, rs?, rd?, rf?, wall?, hr?);
@@ -207,9 +208,9 @@ pub fn build_manifest(dir: &Path) -> Result<(Manifest, Dataset), String> {
     let manifest = Manifest {
         format: MANIFEST_FORMAT.to_string(),
         name,
-        seed: provenance("seed"),
-        population_id: provenance("population_id"),
-        code_version: provenance("code_version"),
+        seed: provenance(analysis::layout::SEED),
+        population_id: provenance(analysis::layout::POPULATION_ID),
+        code_version: provenance(analysis::layout::CODE_VERSION),
         train,
         test,
         chunks,

@@ -1,6 +1,7 @@
 //! The dataset table: one row per subject, from the jobs and their results.
 
 use analysis::grid::Target;
+use analysis::layout;
 use ppg_sensors::{Feature, Origin, PAIRS, SENSORS};
 use protocol::farm::{JobResult, SimulateResult};
 use pulse::haemodynamics::keys;
@@ -16,7 +17,7 @@ type ColumnReader = Box<dyn Fn(&SimulateResult) -> Option<f64>>;
 /// sensor's PTTs and PATs, each pair's differences, MBP, what the filters read, the cost and the
 /// path lengths.
 fn numeric_columns() -> Vec<(String, ColumnReader)> {
-    let mut columns: Vec<(String, ColumnReader)> = vec![("hr_bpm".to_string(), Box::new(|r| Some(r.hr_bpm)))];
+    let mut columns: Vec<(String, ColumnReader)> = vec![(layout::HEART_RATE.to_string(), Box::new(|r| Some(r.hr_bpm)))];
     for target in Target::ALL {
         let value = move |r: &SimulateResult| match target {
             Target::AorticPulseWaveVelocity => r.targets.apwv_m_s,
@@ -41,23 +42,23 @@ fn numeric_columns() -> Vec<(String, ColumnReader)> {
         }
     }
     let summary = |key: &'static str| -> ColumnReader { Box::new(move |r| r.summary.get(key).copied()) };
-    columns.push(("mbp_mmhg".to_string(), summary(keys::AORTIC_MBP_MMHG)));
+    columns.push((layout::AORTIC_MEAN_PRESSURE.to_string(), summary(keys::AORTIC_MBP_MMHG)));
     // What the acceptance filters read (so the published data can be filtered again), and what
     // the subject cost.
-    for key in [
-        keys::BRACHIAL_LEFT_SBP_MMHG,
-        keys::BRACHIAL_LEFT_DBP_MMHG,
-        keys::BRACHIAL_RIGHT_SBP_MMHG,
-        keys::BRACHIAL_RIGHT_DBP_MMHG,
+    for (column, key) in [
+        (layout::BRACHIAL_LEFT_SBP, keys::BRACHIAL_LEFT_SBP_MMHG),
+        (layout::BRACHIAL_LEFT_DBP, keys::BRACHIAL_LEFT_DBP_MMHG),
+        (layout::BRACHIAL_RIGHT_SBP, keys::BRACHIAL_RIGHT_SBP_MMHG),
+        (layout::BRACHIAL_RIGHT_DBP, keys::BRACHIAL_RIGHT_DBP_MMHG),
     ] {
-        columns.push((key.to_string(), summary(key)));
+        columns.push((column.to_string(), summary(key)));
     }
-    columns.push(("reflection_coefficient".to_string(), Box::new(|r| r.acceptance.reflection_coefficient)));
-    columns.push(("wall_time_s".to_string(), Box::new(|r| Some(r.provenance.wall_time_s))));
-    columns.push(("time_step_s".to_string(), Box::new(|r| Some(r.provenance.time_step_s))));
+    columns.push((layout::REFLECTION_COEFFICIENT.to_string(), Box::new(|r| r.acceptance.reflection_coefficient)));
+    columns.push((layout::WALL_TIME.to_string(), Box::new(|r| Some(r.provenance.wall_time_s))));
+    columns.push((layout::TIME_STEP.to_string(), Box::new(|r| Some(r.provenance.time_step_s))));
     for sensor in SENSORS {
         let reader = move |r: &SimulateResult| r.path_length_cm.get(sensor.key).copied();
-        columns.push((format!("{}_path_length_cm", sensor.key), Box::new(reader)));
+        columns.push((layout::path_length(sensor.key), Box::new(reader)));
     }
     columns
 }
@@ -103,16 +104,16 @@ pub async fn subjects_table(store: &Store) -> Result<Table, QueueError> {
         results.push(result.as_deref().map(|text| stored_result(*index, text)).transpose()?.flatten());
     }
     let mut table = Table::default();
-    table.push("subject", Column::Integer(rows.iter().map(|r| r.0).collect()));
-    table.push("split", Column::Text(rows.iter().map(|r| r.1.clone()).collect()));
+    table.push(layout::SUBJECT, Column::Integer(rows.iter().map(|r| r.0).collect()));
+    table.push(layout::SPLIT, Column::Text(rows.iter().map(|r| r.1.clone()).collect()));
     let accepted = results.iter().map(|r| r.as_ref().is_some_and(|r| r.acceptance.accepted));
-    table.push("accepted", Column::Boolean(accepted.collect()));
+    table.push(layout::ACCEPTED, Column::Boolean(accepted.collect()));
     // Whether the subject has a result (a permanent failure or a job not yet run has none), and
     // which criteria rejected it: one flag each, false without a result.
-    table.push("simulated", Column::Boolean(results.iter().map(Option::is_some).collect()));
+    table.push(layout::SIMULATED, Column::Boolean(results.iter().map(Option::is_some).collect()));
     for criterion in pulse::acceptance::CRITERIA {
         let rejected = results.iter().map(|r| r.as_ref().is_some_and(|r| r.acceptance.rejected_by(criterion)));
-        table.push(format!("rejected_{criterion}"), Column::Boolean(rejected.collect()));
+        table.push(layout::rejected(criterion), Column::Boolean(rejected.collect()));
     }
     for (name, read) in numeric_columns() {
         let values = results.iter().map(|r| r.as_ref().and_then(|r| read(r))).collect();
@@ -125,9 +126,9 @@ pub async fn subjects_table(store: &Store) -> Result<Table, QueueError> {
     // Provenance (analysis::PROVENANCE_COLUMNS): what lets chunks of one database be merged, and
     // refused when they are not one database.
     let constant = |value: String| Column::Text(vec![value; rows.len()]);
-    table.push("seed", constant(study.as_ref().map(|s| s.seed.to_string()).unwrap_or_default()));
-    table.push("population_id", constant(study.as_ref().map(population_id).unwrap_or_default()));
-    table.push("code_version", Column::Text(rows.iter().map(|r| r.4.clone().unwrap_or_default()).collect()));
+    table.push(layout::SEED, constant(study.as_ref().map(|s| s.seed.to_string()).unwrap_or_default()));
+    table.push(layout::POPULATION_ID, constant(study.as_ref().map(population_id).unwrap_or_default()));
+    table.push(layout::CODE_VERSION, Column::Text(rows.iter().map(|r| r.4.clone().unwrap_or_default()).collect()));
     table.metadata = metadata(&table, study.as_ref(), &rows);
     Ok(table)
 }
@@ -143,7 +144,7 @@ fn metadata(
     code_versions.dedup();
     let count = |split: &str| rows.iter().filter(|r| r.1 == split).count().to_string();
     vec![
-        ("format".into(), DATASET_FORMAT.into()),
+        ("format".into(), layout::FORMAT.into()),
         ("study".into(), study.map(|s| s.name.clone()).unwrap_or_default()),
         ("seed".into(), study.map(|s| s.seed.to_string()).unwrap_or_default()),
         ("population_id".into(), study.map(population_id).unwrap_or_default()),
@@ -160,6 +161,3 @@ fn metadata(
     ]
 }
 
-/// The dataset layout's name and version: 2 has integer ids, the acceptance flags and
-/// underscore pair names (`LCA_Fem`); 1 (`LCA-Fem`, no flags) is still read by `analyze`.
-pub const DATASET_FORMAT: &str = "pulsefarm-dataset/2";

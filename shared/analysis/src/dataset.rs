@@ -5,17 +5,25 @@
 //! column at once; writing gives the layout back, numbers in shortest round-trip form.
 
 use crate::dataset_problems::{DatasetError, DatasetProblem};
+use crate::grid::Target;
+use crate::layout;
 use ppg_sensors::timing_columns;
 use std::collections::{BTreeMap, HashMap};
 
 /// The columns every dataset must hold besides the timings and sampled parameters.
-pub const IDENTITY_COLUMNS: [&str; 3] = ["subject", "split", "accepted"];
+pub const IDENTITY_COLUMNS: [&str; 3] = [layout::SUBJECT, layout::SPLIT, layout::ACCEPTED];
 /// Optional text columns that say where the rows came from: the study's seed, its population id
 /// (what must agree for chunks to be one database) and the code version of the workers that
 /// simulated them. A dataset holds one value of each (empty cells aside).
-pub const PROVENANCE_COLUMNS: [&str; 3] = ["seed", "population_id", "code_version"];
+pub const PROVENANCE_COLUMNS: [&str; 3] = [layout::SEED, layout::POPULATION_ID, layout::CODE_VERSION];
 /// HR and the four targets, in the layout's order.
-pub const MEASURE_COLUMNS: [&str; 5] = ["hr_bpm", "apwv_m_s", "dbp_mmhg", "sbp_mmhg", "sv_ml"];
+pub const MEASURE_COLUMNS: [&str; 5] = [
+    layout::HEART_RATE,
+    Target::AorticPulseWaveVelocity.column(),
+    Target::DiastolicPressure.column(),
+    Target::SystolicPressure.column(),
+    Target::StrokeVolume.column(),
+];
 
 /// Which of the paper's two databases a subject belongs to (`train` or `test` in the dataset,
 /// the farm's database and its wire format).

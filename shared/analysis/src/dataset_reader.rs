@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 
 use crate::dataset::{Dataset, Split, IDENTITY_COLUMNS, MEASURE_COLUMNS, PROVENANCE_COLUMNS};
 use crate::dataset_problems::{DatasetError, DatasetProblem};
+use crate::layout;
 use ppg_sensors::{timing_columns, PAIRS};
 
 /// A column of the first layout under its current name: `LCA-Fem_ptt_ff_ms` → `LCA_Fem_ptt_ff_ms`.
@@ -21,7 +22,7 @@ fn current_name(name: &str) -> String {
 
 /// A flag column of the export (`simulated`, `rejected_<criterion>`): `true`/`false`, read as 1/0.
 fn is_flag_column(name: &str) -> bool {
-    name == "simulated" || name.starts_with("rejected_")
+    name == layout::SIMULATED || name.starts_with(layout::REJECTED_PREFIX)
 }
 
 /// A column name that is shaped like a timing (`…_ptt_…_ms`, `…_pat_…_ms`) but is not a layout name.
@@ -63,9 +64,9 @@ fn read_header(names: Vec<String>, problems: &mut Vec<DatasetProblem>) -> Option
         .collect();
     Some(ColumnHeader {
         provenance,
-        subject: position("subject")?,
-        split: position("split")?,
-        accepted: position("accepted")?,
+        subject: position(layout::SUBJECT)?,
+        split: position(layout::SPLIT)?,
+        accepted: position(layout::ACCEPTED)?,
         numeric,
         names,
     })
@@ -106,7 +107,7 @@ fn parse_split(text: &str, line: usize, problems: &mut Vec<DatasetProblem>) -> S
         "train" => Split::Train,
         "test" => Split::Test,
         "" => {
-            problems.push(DatasetProblem::Empty { line, column: "split".into() });
+            problems.push(DatasetProblem::Empty { line, column: layout::SPLIT.into() });
             Split::Train
         }
         other => {
@@ -121,7 +122,7 @@ fn parse_accepted(text: &str, line: usize, problems: &mut Vec<DatasetProblem>) -
         "true" | "1" => true,
         "false" | "0" => false,
         "" => {
-            problems.push(DatasetProblem::Empty { line, column: "accepted".into() });
+            problems.push(DatasetProblem::Empty { line, column: layout::ACCEPTED.into() });
             false
         }
         other => {
@@ -218,7 +219,7 @@ impl Lowering {
         }
         let subject = record[header.subject].trim();
         if subject.is_empty() {
-            problems.push(DatasetProblem::Empty { line, column: "subject".into() });
+            problems.push(DatasetProblem::Empty { line, column: layout::SUBJECT.into() });
         }
         self.subjects.push(subject.to_string());
         self.lines.push(line);

@@ -3,6 +3,7 @@
 //! (Fig. 5: HR, SV, CO, aPWV, MBP, PP, DBP, SBP).
 
 use crate::dataset::{Dataset, Split};
+use crate::layout;
 use crate::grid::{InputCombination, Setup, Target};
 use crate::runner::PlannedModel;
 use crate::summary::ModelSummary;
@@ -153,14 +154,20 @@ pub fn histogram_figure_svg(dataset: &Dataset) -> String {
         rows.iter().map(|&r| column.and_then(|c| c[r])).collect()
     };
     let (hr, sv, apwv, dbp, sbp) =
-        (values("hr_bpm"), values("sv_ml"), values("apwv_m_s"), values("dbp_mmhg"), values("sbp_mmhg"));
+        (
+        values(layout::HEART_RATE),
+        values(Target::StrokeVolume.column()),
+        values(Target::AorticPulseWaveVelocity.column()),
+        values(Target::DiastolicPressure.column()),
+        values(Target::SystolicPressure.column()),
+    );
     let combine = |a: &[Option<f64>], b: &[Option<f64>], f: &dyn Fn(f64, f64) -> f64| -> Vec<Option<f64>> {
         a.iter().zip(b).map(|(a, b)| Some(f((*a)?, (*b)?))).collect()
     };
     let co = combine(&hr, &sv, &|hr, sv| hr * sv / 1000.0);
     let pp = combine(&sbp, &dbp, &|s, d| s - d);
-    let mbp = match dataset.column("mbp_mmhg") {
-        Some(_) => values("mbp_mmhg"),
+    let mbp = match dataset.column(layout::AORTIC_MEAN_PRESSURE) {
+        Some(_) => values(layout::AORTIC_MEAN_PRESSURE),
         None => combine(&dbp, &sbp, &|d, s| d + (s - d) / 3.0),
     };
     let metrics: [(&str, &str, Vec<Option<f64>>); 8] = [

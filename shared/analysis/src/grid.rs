@@ -180,7 +180,7 @@ impl Target {
         }
     }
 
-    pub fn column(self) -> &'static str {
+    pub const fn column(self) -> &'static str {
         match self {
             Target::AorticPulseWaveVelocity => "apwv_m_s",
             Target::DiastolicPressure => "dbp_mmhg",
@@ -226,7 +226,7 @@ impl Setup {
 
     /// The dataset column of an input in this setup.
     pub fn column(&self, input: Input) -> String {
-        let Some(feature) = input.feature() else { return "hr_bpm".to_string() };
+        let Some(feature) = input.feature() else { return crate::layout::HEART_RATE.to_string() };
         match self {
             Setup::TransitTime { site } => ppg_sensors::site_column(site, Origin::ValveOpening, feature),
             Setup::ArrivalTime { site } => ppg_sensors::site_column(site, Origin::RWave, feature),

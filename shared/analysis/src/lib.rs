@@ -24,6 +24,7 @@ mod dataset_reader;
 pub mod diagnostics;
 pub mod figures;
 pub mod grid;
+pub mod layout;
 pub mod model_data;
 pub mod outputs;
 pub mod paper_statements;
