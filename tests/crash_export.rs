@@ -1,8 +1,10 @@
-//! Crash consistency of `coordinator export` (issue 33, item 2): the export of a real farm
-//! database, with waveforms, killed with SIGKILL at 60 random moments. After each kill every
-//! file under its final name is whole — absent, or byte for byte the uninterrupted export's — and
+//! Crash consistency of `coordinator export` and `coordinator manifest` (issue 33, item 2). The
+//! export of a real farm database, with waveforms, killed with SIGKILL at 60 random moments:
+//! after each kill every file under its final name is whole — absent, or byte for byte the uninterrupted export's — and
 //! where the subjects file is, every other file is too (it is written last); the rerun into the
-//! same folder gives the uninterrupted export, and the farm's database still passes its check.
+//! same folder gives the uninterrupted export, and the farm's database still passes its check. The
+//! manifest of a copy of data/vdb-4242's chunks, killed at 50 random moments: `manifest.json` is
+//! absent or the uninterrupted one's bytes, and the rerun's `--check` passes.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -105,5 +107,59 @@ fn an_export_killed_anywhere_leaves_whole_files_and_its_rerun_completes_it() {
     assert!(without_any >= 5 && with_subjects >= 5, "kills before and after the first file: {without_any}, {with_subjects}");
     let check = Command::new(coordinator_binary()).args(["check", "--finished", "--db"]).arg(&db).output().unwrap();
     assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stdout));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_manifest_killed_anywhere_is_whole_or_absent_and_its_rerun_checks() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
+    let dir = scratch_dir("crash-manifest");
+    let database = dir.join("database");
+    std::fs::create_dir_all(&database).unwrap();
+    for entry in std::fs::read_dir(root.join("data/vdb-4242")).unwrap() {
+        let chunk = entry.unwrap().path();
+        if chunk.join("subjects.csv.gz").is_file() {
+            let copy = database.join(chunk.file_name().unwrap());
+            std::fs::create_dir_all(&copy).unwrap();
+            for file in ["subjects.csv.gz", "study.toml", "run.json"] {
+                std::fs::copy(chunk.join(file), copy.join(file)).unwrap();
+            }
+        }
+    }
+    let manifest = |extra: &[&str]| {
+        let mut command = Command::new(coordinator_binary());
+        command.arg("manifest").arg(&database).args(extra).stdout(Stdio::null()).stderr(Stdio::null());
+        command
+    };
+    let started = Instant::now();
+    assert!(manifest(&[]).status().unwrap().success());
+    let duration = started.elapsed();
+    let path = database.join("manifest.json");
+    let expected = std::fs::read(&path).unwrap();
+    let mut rng = SplitMix(34);
+    let (mut killed, mut absent) = (0, 0);
+    for point in 0..50 {
+        // Half the kills over the manifest already there, half with none.
+        if point % 2 == 0 {
+            std::fs::remove_file(&path).unwrap();
+        }
+        let delay = duration.mul_f64(1.2 * rng.uniform());
+        let mut child = manifest(&[]).spawn().unwrap();
+        std::thread::sleep(delay);
+        if child.try_wait().unwrap().is_none() {
+            killed += 1;
+        }
+        let _ = child.kill();
+        child.wait().unwrap();
+        match std::fs::read(&path) {
+            Ok(found) => assert!(found == expected, "kill {point} after {delay:?}: manifest.json is not whole"),
+            Err(_) => absent += 1,
+        }
+        assert!(manifest(&[]).status().unwrap().success(), "kill {point}: the rerun failed");
+        assert!(std::fs::read(&path).unwrap() == expected, "kill {point}: the rerun's manifest differs");
+        assert!(manifest(&["--check"]).status().unwrap().success(), "kill {point}: --check fails");
+        assert!(!database.join(".manifest.json.partial").exists(), "kill {point}: a partial file stays");
+    }
+    assert!(killed >= 20 && absent >= 5, "{killed} kills found it running, {absent} left no manifest");
     let _ = std::fs::remove_dir_all(&dir);
 }
