@@ -1,0 +1,116 @@
+//! Bounded fuzzing of the dataset CSV reader (issue 33, item 1): `Dataset::from_csv` on valid
+//! datasets of the export's layout mutated at random — bytes replaced by random or by
+//! CSV-significant ones, inserted, deleted, a span duplicated, the text cut — and at the cell
+//! level (a cell swapped for a non-number, a non-finite number, an empty cell, a split or flag
+//! that is not one, a subject twice). The property: the reader returns without a panic, and a
+//! refusal lists its problems, each naming its line or its column. Keyed by a fixed seed.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use analysis::dataset::{IDENTITY_COLUMNS, MEASURE_COLUMNS};
+use analysis::Dataset;
+use random_streams::Xoshiro256StarStar;
+
+const SYNTAX: &[u8] = b",\n\r\"0123456789.-+eE tf";
+const CELLS: [&str; 10] = ["", "x", "nan", "inf", "-inf", "1e999", "train", "test", "maybe", "0"];
+
+struct Cases(Xoshiro256StarStar);
+
+impl Cases {
+    fn below(&mut self, n: usize) -> usize {
+        (self.0.next_u64() % n.max(1) as u64) as usize
+    }
+
+    fn unit(&mut self) -> f64 {
+        (self.0.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A valid dataset of `rows` subjects: the identity columns, HR and targets, every timing, a
+/// sampled parameter and the provenance.
+fn valid_csv(cases: &mut Cases, rows: usize) -> String {
+    let mut names: Vec<String> = IDENTITY_COLUMNS.iter().chain(MEASURE_COLUMNS.iter()).map(|s| s.to_string()).collect();
+    let numeric_from = IDENTITY_COLUMNS.len();
+    names.extend(ppg_sensors::timing_columns());
+    names.push("arterial_stiffness".into());
+    names.extend(["seed", "population_id", "code_version"].map(String::from));
+    let mut text = names.join(",") + "\n";
+    for row in 0..rows {
+        let mut cells = vec![row.to_string(), ["train", "test"][row % 2].to_string(), (row % 3 == 0).to_string()];
+        for _ in numeric_from..names.len() - 3 {
+            cells.push(format!("{}", 50.0 + 100.0 * cases.unit()));
+        }
+        cells.extend(["7".to_string(), "00ff00ff00ff00ff".to_string(), "0.1.0 (git abc1234)".to_string()]);
+        text += &(cells.join(",") + "\n");
+    }
+    text
+}
+
+fn mutate_bytes(cases: &mut Cases, input: &str) -> String {
+    let mut bytes = input.as_bytes().to_vec();
+    for _ in 0..1 + cases.below(4) {
+        let at = cases.below(bytes.len() + 1);
+        match cases.below(6) {
+            0 if at < bytes.len() => bytes[at] = cases.0.next_u64() as u8,
+            1 if at < bytes.len() => bytes[at] = SYNTAX[cases.below(SYNTAX.len())],
+            2 => bytes.insert(at, SYNTAX[cases.below(SYNTAX.len())]),
+            3 if at < bytes.len() => {
+                let end = (at + 1 + cases.below(24)).min(bytes.len());
+                bytes.drain(at..end);
+            }
+            4 => {
+                let end = (at + 1 + cases.below(200)).min(bytes.len());
+                let span = bytes[at.min(end)..end].to_vec();
+                bytes.splice(at..at, span);
+            }
+            _ => bytes.truncate(at),
+        }
+    }
+    String::from_utf8_lossy(&bytes).into_owned()
+}
+
+/// One cell of a data line replaced (or a line repeated: the same subject twice).
+fn mutate_cell(cases: &mut Cases, input: &str) -> String {
+    let mut lines: Vec<String> = input.lines().map(str::to_string).collect();
+    let line = 1 + cases.below(lines.len() - 1);
+    if cases.below(8) == 0 {
+        let copy = lines[line].clone();
+        lines.push(copy);
+    } else {
+        let mut cells: Vec<String> = lines[line].split(',').map(str::to_string).collect();
+        let at = cases.below(cells.len());
+        cells[at] = CELLS[cases.below(CELLS.len())].to_string();
+        lines[line] = cells.join(",");
+    }
+    lines.join("\n") + "\n"
+}
+
+#[test]
+fn the_dataset_reader_never_panics_and_names_where_each_problem_is() {
+    let mut cases = {
+        let mut seed = 0x4441_5441;
+        Cases(Xoshiro256StarStar::from_splitmix_seed(&mut seed))
+    };
+    let (mut accepted, mut refused, mut panics) = (0, 0, Vec::new());
+    let total = 1500;
+    for number in 0..total {
+        let valid = valid_csv(&mut cases, 2 + number % 5);
+        let case = if number % 2 == 0 { mutate_bytes(&mut cases, &valid) } else { mutate_cell(&mut cases, &valid) };
+        match catch_unwind(AssertUnwindSafe(|| Dataset::from_csv(&case))) {
+            Ok(Ok(_)) => accepted += 1,
+            Ok(Err(error)) => {
+                refused += 1;
+                assert!(!error.problems.is_empty(), "case {number}: a refusal without problems");
+                let message = error.to_string();
+                assert!(
+                    message.contains("line") || message.contains("column") || message.contains("header"),
+                    "case {number}: a refusal that names no line or column: {message}"
+                );
+            }
+            Err(_) => panics.push(format!("case {number}: {case:?}")),
+        }
+    }
+    assert!(panics.is_empty(), "{} panics:\n{}", panics.len(), panics.join("\n"));
+    assert!(refused > total / 4 && accepted > 0, "{accepted} accepted, {refused} refused");
+    println!("dataset CSV: {total} cases, {accepted} accepted, {refused} refused, no panic");
+}
