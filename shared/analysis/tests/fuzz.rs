@@ -1,13 +1,20 @@
-//! Bounded fuzzing of the dataset CSV reader (issue 33, item 1): `Dataset::from_csv` on valid
-//! datasets of the export's layout mutated at random — bytes replaced by random or by
-//! CSV-significant ones, inserted, deleted, a span duplicated, the text cut — and at the cell
-//! level (a cell swapped for a non-number, a non-finite number, an empty cell, a split or flag
-//! that is not one, a subject twice). The property: the reader returns without a panic, and a
-//! refusal lists its problems, each naming its line or its column. Keyed by a fixed seed.
+//! Bounded fuzzing of the final stage's readers at the boundary (issue 33, item 1), keyed by a
+//! fixed seed:
+//! - the dataset CSV, `Dataset::from_csv`, on valid datasets of the export's layout mutated at
+//!   random — bytes replaced by random or by CSV-significant ones, inserted, deleted, a span
+//!   duplicated, the text cut — and at the cell level (a non-number, a non-finite number, an
+//!   empty cell, a split or flag that is not one, a subject twice). A refusal lists its
+//!   problems, each naming its line, its column or the header;
+//! - the results log that `analyze` resumes from, `results_log::read_log`, on the first records
+//!   of data/vdb-4242's committed log mutated at the byte level and cut at random points (what a
+//!   killed run leaves).
+//!
+//! The property of both: the reader returns without a panic, and a refusal says what is wrong.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use analysis::dataset::{IDENTITY_COLUMNS, MEASURE_COLUMNS};
+use analysis::results_log::{read_log, LogHeader};
 use analysis::Dataset;
 use random_streams::Xoshiro256StarStar;
 
@@ -113,4 +120,46 @@ fn the_dataset_reader_never_panics_and_names_where_each_problem_is() {
     assert!(panics.is_empty(), "{} panics:\n{}", panics.len(), panics.join("\n"));
     assert!(refused > total / 4 && accepted > 0, "{accepted} accepted, {refused} refused");
     println!("dataset CSV: {total} cases, {accepted} accepted, {refused} refused, no panic");
+}
+
+#[test]
+fn the_results_log_reader_never_panics_on_damaged_logs() {
+    use std::io::Read;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("..");
+    let file = std::fs::File::open(root.join("data/vdb-4242/results/results.jsonl.gz")).unwrap();
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(file).read_to_string(&mut text).unwrap();
+    // The header and its first eight records: a log of a few hundred kilobytes.
+    let log: String = text.split_inclusive('\n').take(9).collect();
+    let header: LogHeader = serde_json::from_str(log.lines().next().unwrap()).unwrap();
+    assert_eq!(read_log(&log, &header).unwrap().len(), 8, "the seed input reads whole");
+    let mut cases = {
+        let mut seed = 0x4c4f_47;
+        Cases(Xoshiro256StarStar::from_splitmix_seed(&mut seed))
+    };
+    let (mut read, mut refused, mut panics) = (0, 0, Vec::new());
+    let total = 600;
+    for number in 0..total {
+        let case = if number % 3 == 0 {
+            // Cut anywhere (a killed writer), on a character boundary.
+            let mut at = cases.below(log.len());
+            while !log.is_char_boundary(at) {
+                at -= 1;
+            }
+            log[..at].to_string()
+        } else {
+            mutate_bytes(&mut cases, &log)
+        };
+        match catch_unwind(AssertUnwindSafe(|| read_log(&case, &header))) {
+            Ok(Ok(_)) => read += 1,
+            Ok(Err(error)) => {
+                refused += 1;
+                assert!(!error.to_string().trim().is_empty(), "case {number}: an empty refusal");
+            }
+            Err(_) => panics.push(format!("case {number}: {} bytes", case.len())),
+        }
+    }
+    assert!(panics.is_empty(), "{} panics:\n{}", panics.len(), panics.join("\n"));
+    assert!(read > 0 && refused > 0, "{read} read, {refused} refused");
+    println!("results log: {total} cases, {read} read, {refused} refused, no panic");
 }
