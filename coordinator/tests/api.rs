@@ -418,3 +418,127 @@ async fn a_lease_request_for_no_jobs_or_more_than_a_batch_holds_is_refused_by_fi
     assert_eq!(status, StatusCode::OK, "{body}");
     assert_eq!(body["status"], "leased", "{body}");
 }
+
+/// Byte- and value-level mutations for the body fuzzing below.
+struct Mutations(u64);
+
+impl Mutations {
+    fn below(&mut self, n: usize) -> usize {
+        ((common::uniform(&mut self.0) * n as f64) as usize).min(n.saturating_sub(1))
+    }
+
+    fn bytes(&mut self, input: &[u8]) -> Vec<u8> {
+        const SYNTAX: &[u8] = b"{}[]\":,-+.eE0123456789 \\nu";
+        let mut bytes = input.to_vec();
+        for _ in 0..1 + self.below(3) {
+            let at = self.below(bytes.len() + 1);
+            match self.below(5) {
+                0 if at < bytes.len() => bytes[at] = (common::uniform(&mut self.0) * 256.0) as u8,
+                1 if at < bytes.len() => bytes[at] = SYNTAX[self.below(SYNTAX.len())],
+                2 => bytes.insert(at, SYNTAX[self.below(SYNTAX.len())]),
+                3 if at < bytes.len() => {
+                    let end = (at + 1 + self.below(12)).min(bytes.len());
+                    bytes.drain(at..end);
+                }
+                _ => bytes.truncate(at),
+            }
+        }
+        bytes
+    }
+
+    /// One field of a JSON object (at any depth) swapped for a value of another kind.
+    fn value(&mut self, body: &Value) -> Value {
+        let swaps = [
+            json!(null),
+            json!(-1),
+            json!(1e300),
+            json!(18446744073709551615u64),
+            json!(""),
+            json!("\u{1b}[31m"),
+            json!([]),
+            json!({}),
+            json!(true),
+            json!("x".repeat(10_000)),
+        ];
+        let mut body = body.clone();
+        let mut node = &mut body;
+        loop {
+            let Some(object) = node.as_object_mut() else { break };
+            let keys: Vec<String> = object.keys().cloned().collect();
+            let key = keys[self.below(keys.len())].clone();
+            if object[&key].is_object() && self.below(2) == 0 {
+                node = object.get_mut(&key).unwrap();
+                continue;
+            }
+            object.insert(key, swaps[self.below(swaps.len())].clone());
+            break;
+        }
+        body
+    }
+}
+
+/// Bounded fuzzing of every body a worker sends (issue 33, item 1): valid lease, heartbeat,
+/// complete, fail and release bodies, mutated at the byte level (bytes replaced, inserted,
+/// deleted, the text cut) or at the value level (a field at any depth swapped for another kind:
+/// null, a negative, huge or out-of-range number, an empty, escape-laden or 10 kB string, an
+/// array, an object, a bool), 900 cases against one farm. No answer is a 5xx, every refusal is
+/// the API's error body (a code and a message), and the queue's invariants hold at the end.
+#[tokio::test]
+async fn mutated_worker_bodies_get_a_4xx_or_a_valid_answer_and_the_queue_stays_sound() {
+    let farm = Farm::noop(200).await;
+    let mut mutations = Mutations(0x4854_5450);
+    let (mut job, mut token, _) = farm.lease("fuzz").await;
+    let (mut refused, mut answered) = (0, 0);
+    for case in 0..900 {
+        let (uri, body) = match case % 5 {
+            0 => ("/api/v1/lease".to_string(), json!({"worker_id": "fuzz", "host": "h", "version": "0.1.0", "slots": 1})),
+            1 => (format!("/api/v1/jobs/{job}/heartbeat"), json!({"lease_token": token, "beat": 3})),
+            2 => (format!("/api/v1/jobs/{job}/complete"), json!({"lease_token": token, "result": noop_result("fuzz")})),
+            3 => (
+                format!("/api/v1/jobs/{job}/fail"),
+                json!({"lease_token": token, "permanent": false, "error": "e", "log_tail": "t"}),
+            ),
+            _ => (format!("/api/v1/jobs/{job}/release"), json!({"lease_token": token})),
+        };
+        let bytes = if case % 2 == 0 {
+            mutations.bytes(body.to_string().as_bytes())
+        } else {
+            mutations.value(&body).to_string().into_bytes()
+        };
+        let (status, answer) = farm.call("POST", &uri, Some(TOKEN), Some(bytes.clone())).await;
+        assert!(status.as_u16() < 500, "case {case}: {status} for {}: {answer}", String::from_utf8_lossy(&bytes));
+        if status.is_success() {
+            answered += 1;
+        } else {
+            refused += 1;
+            let (code, message) = (answer["code"].as_str(), answer["message"].as_str());
+            assert!(
+                code.is_some_and(|c| !c.is_empty()) && message.is_some_and(|m| !m.is_empty()),
+                "case {case}: {status} without the error body: {answer}"
+            );
+        }
+        // Keep a live lease to aim at: when the job has ended or left the lease, take another.
+        let (_, view) = farm.get(&format!("/api/v1/jobs/{job}")).await;
+        if view["job"]["state"] != "leased" {
+            farm.advance(3600);
+            let (status, body) = farm
+                .post("/api/v1/lease", json!({"worker_id": format!("fuzz-{case}"), "host": "h", "version": "0.1.0", "slots": 1}))
+                .await;
+            if status == StatusCode::OK && body["status"] == "leased" {
+                (job, token) = (body["job_id"].as_i64().unwrap(), body["lease_token"].as_str().unwrap().to_string());
+            }
+        }
+    }
+    assert!(refused > 300 && answered > 0, "{refused} refused, {answered} answered");
+    println!("worker bodies: 900 cases, {answered} answered, {refused} refused with a 4xx, no 5xx");
+    // Every invariant of the history holds but one: "a healthy noop job never fails" is the
+    // reliability suite's, whose workers never report a failure; here the fuzz itself sends
+    // valid `fail` bodies, so healthy jobs fail on purpose.
+    let violations: Vec<_> = coordinator::queue::check_invariants(&farm.store, false)
+        .await
+        .unwrap()
+        .into_iter()
+        .filter(|v| v.message != "a healthy noop job failed")
+        .collect();
+    assert!(violations.is_empty(), "{violations:?}");
+}
