@@ -21,6 +21,13 @@ use random_streams::Xoshiro256StarStar;
 const SYNTAX: &[u8] = b",\n\r\"0123456789.-+eE tf";
 const CELLS: [&str; 10] = ["", "x", "nan", "inf", "-inf", "1e999", "train", "test", "maybe", "0"];
 
+/// The number of cases: `default`, or `PULSEFARM_FUZZ_SCALE` times it for a long campaign
+/// (docs/farm-api.md, "Fuzzing").
+fn cases_of(default: usize) -> usize {
+    let scale = std::env::var("PULSEFARM_FUZZ_SCALE").ok().and_then(|s| s.parse::<usize>().ok()).unwrap_or(1);
+    default * scale.max(1)
+}
+
 struct Cases(Xoshiro256StarStar);
 
 impl Cases {
@@ -99,7 +106,7 @@ fn the_dataset_reader_never_panics_and_names_where_each_problem_is() {
         Cases(Xoshiro256StarStar::from_splitmix_seed(&mut seed))
     };
     let (mut accepted, mut refused, mut panics) = (0, 0, Vec::new());
-    let total = 1500;
+    let total = cases_of(1500);
     for number in 0..total {
         let valid = valid_csv(&mut cases, 2 + number % 5);
         let case = if number % 2 == 0 { mutate_bytes(&mut cases, &valid) } else { mutate_cell(&mut cases, &valid) };
@@ -138,7 +145,7 @@ fn the_results_log_reader_never_panics_on_damaged_logs() {
         Cases(Xoshiro256StarStar::from_splitmix_seed(&mut seed))
     };
     let (mut read, mut refused, mut panics) = (0, 0, Vec::new());
-    let total = 600;
+    let total = cases_of(600);
     for number in 0..total {
         let case = if number % 3 == 0 {
             // Cut anywhere (a killed writer), on a character boundary.

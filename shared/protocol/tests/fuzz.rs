@@ -28,6 +28,13 @@ const SYNTAX: &[u8] = b"=[]{}\",:.#\n\\-+eE0123456789 \t'";
 const VALUES: [&str; 12] =
     ["-1", "0", "1e308", "-1e308", "nan", "inf", "\"x\"", "{}", "[]", "18446744073709551616", "1.5", "\"\""];
 
+/// The number of cases: `default`, or `PULSEFARM_FUZZ_SCALE` times it for a long campaign
+/// (docs/farm-api.md, "Fuzzing").
+fn cases_of(default: usize) -> usize {
+    let scale = std::env::var("PULSEFARM_FUZZ_SCALE").ok().and_then(|s| s.parse::<usize>().ok()).unwrap_or(1);
+    default * scale.max(1)
+}
+
 struct Cases(Xoshiro256StarStar);
 
 impl Cases {
@@ -76,10 +83,16 @@ impl Cases {
 }
 
 /// Runs `read` on each case and fails listing the panics (case number and input).
-fn fuzz<E: std::fmt::Display>(target: &str, cases: Vec<String>, read: impl Fn(&str) -> Result<(), E>) {
+fn fuzz<E: std::fmt::Display>(
+    target: &str,
+    cases: impl IntoIterator<Item = String>,
+    read: impl Fn(&str) -> Result<(), E>,
+) {
     let mut panics = Vec::new();
-    let (mut accepted, mut refused) = (0, 0);
-    for (number, case) in cases.iter().enumerate() {
+    let (mut accepted, mut refused, mut total) = (0, 0, 0);
+    for (number, case) in cases.into_iter().enumerate() {
+        total += 1;
+        let case = &case;
         match catch_unwind(AssertUnwindSafe(|| read(case))) {
             Ok(Ok(())) => accepted += 1,
             Ok(Err(error)) => {
@@ -90,22 +103,21 @@ fn fuzz<E: std::fmt::Display>(target: &str, cases: Vec<String>, read: impl Fn(&s
         }
     }
     assert!(panics.is_empty(), "{target}: {} panics:\n{}", panics.len(), panics.join("\n"));
-    assert!(refused > cases.len() / 4, "{target}: the mutations reach the checks ({refused} refused)");
-    println!("{target}: {} cases, {accepted} accepted, {refused} refused, no panic", cases.len());
+    assert!(refused > total / 4, "{target}: the mutations reach the checks ({refused} refused)");
+    println!("{target}: {total} cases, {accepted} accepted, {refused} refused, no panic");
 }
 
 #[test]
 fn the_study_file_reader_never_panics_on_mutated_files() {
     let mut cases = Cases::new(0x5354_5544_59);
-    let mut inputs = Vec::new();
-    for i in 0..4000 {
+    let inputs = (0..cases_of(4000)).map(move |i| {
         let base = STUDIES[i % STUDIES.len()];
-        inputs.push(if i % 4 == 3 {
+        if i % 4 == 3 {
             cases.mutate_value(base)
         } else {
             String::from_utf8_lossy(&cases.mutate_bytes(base.as_bytes())).into_owned()
-        });
-    }
+        }
+    });
     fuzz("study file", inputs, |text| StudyFile::from_toml(text).map(|_| ()));
 }
 
@@ -113,7 +125,7 @@ fn the_study_file_reader_never_panics_on_mutated_files() {
 fn the_subject_file_reader_never_panics_on_mutated_files() {
     let valid = protocol::subject_to_json(&anatomy::Subject::baseline()).to_string();
     let mut cases = Cases::new(0x5355_424a);
-    let inputs: Vec<String> =
-        (0..400).map(|_| String::from_utf8_lossy(&cases.mutate_bytes(valid.as_bytes())).into_owned()).collect();
+    let inputs =
+        (0..cases_of(400)).map(move |_| String::from_utf8_lossy(&cases.mutate_bytes(valid.as_bytes())).into_owned());
     fuzz("subject file", inputs, |text| protocol::subject_from_json(text).map(|_| ()));
 }
