@@ -254,3 +254,40 @@ async fn a_chunk_draws_the_seeds_subjects_from_its_first_index() {
         "chunks of one database share the population id"
     );
 }
+
+/// A full disk (issue 33, item 4): the file being written sits on `/dev/full` (its partial
+/// path is a link there), so every write to it fails with ENOSPC. The export is refused with
+/// an error naming that file and the cause, leaves no subjects file under its name, and once
+/// the space is back (the link gone) the rerun completes; the same for the manifest.
+#[tokio::test]
+async fn a_full_disk_is_an_error_naming_the_file_and_the_rerun_completes() {
+    if !std::path::Path::new("/dev/full").exists() {
+        panic!("this test needs Linux's /dev/full");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let store = database_with_one_result(dir.path()).await;
+    let out = dir.path().join("chunk");
+    std::fs::create_dir_all(&out).unwrap();
+    let partial = out.join(".subjects.csv.gz.partial");
+    std::os::unix::fs::symlink("/dev/full", &partial).unwrap();
+    let error = export(&store, &out, Format::CsvGzip, false).await.unwrap_err().to_string();
+    assert!(error.contains(".subjects.csv.gz.partial") && error.contains("No space left on device"), "{error}");
+    assert!(!out.join("subjects.csv.gz").exists(), "no subjects file under its name");
+    std::fs::remove_file(&partial).unwrap();
+    let exported = export(&store, &out, Format::CsvGzip, false).await.unwrap();
+    assert_eq!(exported.subjects, 3);
+    assert!(!partial.exists());
+
+    // The manifest of a database of that one chunk.
+    let database = dir.path().join("database");
+    std::fs::create_dir_all(&database).unwrap();
+    std::fs::rename(&out, database.join("chunk-00")).unwrap();
+    let partial = database.join(".manifest.json.partial");
+    std::os::unix::fs::symlink("/dev/full", &partial).unwrap();
+    let error = coordinator::database::write_manifest(&database).unwrap_err();
+    assert!(error.contains(".manifest.json.partial") && error.contains("No space left on device"), "{error}");
+    assert!(!database.join("manifest.json").exists());
+    std::fs::remove_file(&partial).unwrap();
+    coordinator::database::write_manifest(&database).unwrap();
+    coordinator::database::check_manifest(&database).unwrap();
+}
