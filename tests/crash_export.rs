@@ -25,16 +25,12 @@ fn export(db: &Path, out: &Path) -> Command {
     command
 }
 
-/// A small deterministic generator for the kill times (the test's own; no dependency).
+/// The kill times' generator: SplitMix64 (`random_streams`), its top 53 bits as a uniform.
 struct SplitMix(u64);
 
 impl SplitMix {
     fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        (random_streams::splitmix64(&mut self.0) >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 
@@ -104,7 +100,10 @@ fn an_export_killed_anywhere_leaves_whole_files_and_its_rerun_completes_it() {
     }
     // The kills hit the export at work, not only before or after it.
     assert!(killed >= 30, "{killed} of 60 kills found the export running");
-    assert!(without_any >= 5 && with_subjects >= 5, "kills before and after the first file: {without_any}, {with_subjects}");
+    assert!(
+        without_any >= 5 && with_subjects >= 5,
+        "kills before and after the first file: {without_any}, {with_subjects}"
+    );
     let check = Command::new(coordinator_binary()).args(["check", "--finished", "--db"]).arg(&db).output().unwrap();
     assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stdout));
     let _ = std::fs::remove_dir_all(&dir);

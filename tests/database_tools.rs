@@ -123,9 +123,12 @@ fn a_farm_killed_again_and_again_loses_nothing_and_its_subjects_replay_to_the_sa
     }
     let first = interrupted[0].to_string();
     let rewrite = Command::new("python3")
-        .args(["-c", "import csv,gzip,sys\nrows=list(csv.DictReader(gzip.open(sys.argv[1],'rt',newline='')))\n\
+        .args([
+            "-c",
+            "import csv,gzip,sys\nrows=list(csv.DictReader(gzip.open(sys.argv[1],'rt',newline='')))\n\
 for r in rows:\n    if r['subject']==sys.argv[3]: r['sv_ml']=str(float(r['sv_ml'])+1e-9)\n\
-w=csv.DictWriter(gzip.open(sys.argv[2],'wt',newline=''),fieldnames=rows[0].keys()); w.writeheader(); w.writerows(rows)"])
+w=csv.DictWriter(gzip.open(sys.argv[2],'wt',newline=''),fieldnames=rows[0].keys()); w.writeheader(); w.writerows(rows)",
+        ])
         .arg(chunk.join("subjects.csv.gz"))
         .arg(tampered.join("subjects.csv.gz"))
         .arg(&first)
@@ -134,7 +137,15 @@ w=csv.DictWriter(gzip.open(sys.argv[2],'wt',newline=''),fieldnames=rows[0].keys(
     assert!(rewrite.status.success(), "{}", text(&rewrite));
     let output = python(
         "replay-subjects.py",
-        &[tampered.to_str().unwrap(), "--out", dir.join("replay-tampered").to_str().unwrap(), "--subjects", "1", "--bin", bin],
+        &[
+            tampered.to_str().unwrap(),
+            "--out",
+            dir.join("replay-tampered").to_str().unwrap(),
+            "--subjects",
+            "1",
+            "--bin",
+            bin,
+        ],
     );
     let report = text(&output);
     assert_eq!(output.status.code(), Some(1), "{report}");

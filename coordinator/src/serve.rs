@@ -13,7 +13,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
-
 use crate::queue::{self, Created, QueueSettings, Store, SystemClock, TestStudy};
 use crate::{app, log, AppState};
 

@@ -491,7 +491,9 @@ async fn mutated_worker_bodies_get_a_4xx_or_a_valid_answer_and_the_queue_stays_s
     let (mut refused, mut answered) = (0, 0);
     for case in 0..900 {
         let (uri, body) = match case % 5 {
-            0 => ("/api/v1/lease".to_string(), json!({"worker_id": "fuzz", "host": "h", "version": "0.1.0", "slots": 1})),
+            0 => {
+                ("/api/v1/lease".to_string(), json!({"worker_id": "fuzz", "host": "h", "version": "0.1.0", "slots": 1}))
+            }
             1 => (format!("/api/v1/jobs/{job}/heartbeat"), json!({"lease_token": token, "beat": 3})),
             2 => (format!("/api/v1/jobs/{job}/complete"), json!({"lease_token": token, "result": noop_result("fuzz")})),
             3 => (
@@ -522,7 +524,10 @@ async fn mutated_worker_bodies_get_a_4xx_or_a_valid_answer_and_the_queue_stays_s
         if view["job"]["state"] != "leased" {
             farm.advance(3600);
             let (status, body) = farm
-                .post("/api/v1/lease", json!({"worker_id": format!("fuzz-{case}"), "host": "h", "version": "0.1.0", "slots": 1}))
+                .post(
+                    "/api/v1/lease",
+                    json!({"worker_id": format!("fuzz-{case}"), "host": "h", "version": "0.1.0", "slots": 1}),
+                )
                 .await;
             if status == StatusCode::OK && body["status"] == "leased" {
                 (job, token) = (body["job_id"].as_i64().unwrap(), body["lease_token"].as_str().unwrap().to_string());

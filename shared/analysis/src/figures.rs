@@ -3,8 +3,8 @@
 //! (Fig. 5: HR, SV, CO, aPWV, MBP, PP, DBP, SBP).
 
 use crate::dataset::{Dataset, Split};
-use crate::layout;
 use crate::grid::{InputCombination, Setup, Target};
+use crate::layout;
 use crate::runner::PlannedModel;
 use crate::summary::ModelSummary;
 use crate::svg::{figure_svg, Panel, PanelContent};
@@ -153,8 +153,7 @@ pub fn histogram_figure_svg(dataset: &Dataset) -> String {
         let column = dataset.column(name);
         rows.iter().map(|&r| column.and_then(|c| c[r])).collect()
     };
-    let (hr, sv, apwv, dbp, sbp) =
-        (
+    let (hr, sv, apwv, dbp, sbp) = (
         values(layout::HEART_RATE),
         values(Target::StrokeVolume.column()),
         values(Target::AorticPulseWaveVelocity.column()),

@@ -108,7 +108,8 @@ pub fn bootstrap_indices(
 ) -> (Vec<usize>, Vec<usize>) {
     let train =
         learn::bootstrap::resample_indices(n_train, model_seed(study_seed, model, SeedPurpose::TrainingResample), rep);
-    let test = learn::bootstrap::resample_indices(n_test, model_seed(study_seed, model, SeedPurpose::TestResample), rep);
+    let test =
+        learn::bootstrap::resample_indices(n_test, model_seed(study_seed, model, SeedPurpose::TestResample), rep);
     (train, test)
 }
 

@@ -20,8 +20,8 @@ pub use result::{
     Acceptance, AcceptanceReason, BrachialProbe, Differences, JobResult, NoopResult, Provenance, SimulateResult,
     SiteTimings, SiteWaveform, Targets, Timing, ValidationProblem, Waveforms, MAX_SAMPLES, MAX_SITES, MIN_SAMPLES,
 };
-pub use study::{PopulationOverride, StudyFile, StudyFileError};
 use simulate::Preset;
+pub use study::{PopulationOverride, StudyFile, StudyFileError};
 pub use views::{
     AcceptanceSummary, AttemptView, Example, ExampleSite, Examples, FailureGroup, Histogram, Histograms, JobCounts,
     JobInfo, JobView, StatusView, StudySummary, WorkerState, WorkerView, WorkersSummary,

@@ -21,7 +21,7 @@ mod sites;
 pub use circulation::MAX_LANES;
 pub use lockstep::{run_subjects, run_subjects_as_they_end, SubjectEvents};
 pub use record::{BeatRecord, ChamberRecord, SiteRecord};
-pub use run::{run_subject, SubjectRunError, SubjectRun};
+pub use run::{run_subject, SubjectRun, SubjectRunError};
 pub use settings::{
     Phase, Preset, RunSettings, TimeStepping, FAST_BOUNDS, FAST_MAX_SUBSTEPS, FAST_PREVIOUS, FAST_RECORD, FAST_RETRIES,
     FAST_SETTLE, SAMPLE_INTERVAL_S, STABILITY_LIMIT,

@@ -20,7 +20,7 @@ use circulation::{BatchSimulation, LaneStatus, SegmentId, Simulation, MAX_LANES}
 use crate::run::{lockstep_attempt, lockstep_substeps, switch, with_failures, BeatRun, RetryableError, Switch};
 use crate::settings::{RunSettings, TimeStepping};
 use crate::sites::SITES;
-use crate::{run_subject, SubjectRunError, SubjectRun};
+use crate::{run_subject, SubjectRun, SubjectRunError};
 
 /// Runs every subject and returns their results in order. With a lockstep preset
 /// ([`TimeStepping::Lockstep`]) they run in batches of `lanes` (1 … [`MAX_LANES`]; 4 fill one

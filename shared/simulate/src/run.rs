@@ -84,8 +84,8 @@ pub fn run_subject(
                     "the time step must be positive and at most the sampling interval, got {time_step_s} s"
                 )));
             }
-            let simulation =
-                Simulation::new(&network, SimulationSettings::new(time_step_s, None)).map_err(SubjectRunError::Simulation)?;
+            let simulation = Simulation::new(&network, SimulationSettings::new(time_step_s, None))
+                .map_err(SubjectRunError::Simulation)?;
             let mut run =
                 run_beats(simulation, subject, settings, Vec::new(), progress).map_err(SubjectRunError::Simulation)?;
             run.element_steps_per_s = network.total_elements() as f64 / time_step_s;
@@ -326,10 +326,16 @@ fn phase_network(
 }
 
 /// The cheapest plan of a phase, its largest step scaled by `scale` (retries halve it).
-fn plan(network: &Network, local: &LocalTimeStepping, phase: &Phase, scale: f64) -> Result<TimeStepPlan, SubjectRunError> {
+fn plan(
+    network: &Network,
+    local: &LocalTimeStepping,
+    phase: &Phase,
+    scale: f64,
+) -> Result<TimeStepPlan, SubjectRunError> {
     let largest = phase.largest_step_s * scale;
-    plan_time_steps(network, &local.bounds, phase.scheme, largest, local.max_substeps)
-        .ok_or_else(|| SubjectRunError::Settings(format!("no time step plan: the largest step {largest} s must be positive")))
+    plan_time_steps(network, &local.bounds, phase.scheme, largest, local.max_substeps).ok_or_else(|| {
+        SubjectRunError::Settings(format!("no time step plan: the largest step {largest} s must be positive"))
+    })
 }
 
 /// When the second and third phases start: `lead_s` before the beat before the last and before

@@ -6,7 +6,9 @@ use anatomy::Subject;
 use population::{sample_subject, PopulationSpec};
 use std::cell::Cell;
 
-use simulate::{run_subject, run_subjects, run_subjects_as_they_end, Preset, SubjectRunError, SubjectEvents, SubjectRun};
+use simulate::{
+    run_subject, run_subjects, run_subjects_as_they_end, Preset, SubjectEvents, SubjectRun, SubjectRunError,
+};
 
 /// A sampled subject cut to its first `beats` beats (a short run, the same physics).
 fn sampled(seed: u64, index: u64, beats: usize) -> Subject {

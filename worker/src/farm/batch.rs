@@ -262,8 +262,8 @@ mod tests {
     use crate::farm::spool::Spool;
     use crate::farm::work::Identity;
     use protocol::farm::Split;
-    use simulate::Preset;
     use serde_json::json;
+    use simulate::Preset;
 
     fn fake() -> FakeCoordinator {
         FakeCoordinator::start(|request| match request.path.rsplit('/').next().unwrap_or_default() {
@@ -307,12 +307,7 @@ mod tests {
         let fake = fake();
         let farm = farm(&fake, "mixed");
         let slot = Arc::new(tokio::sync::Semaphore::new(1)).acquire_owned().await.unwrap();
-        run_batch(
-            Arc::clone(&farm),
-            vec![lease(1, Preset::LockstepTrain), lease(2, Preset::FastTrain)],
-            slot,
-        )
-        .await;
+        run_batch(Arc::clone(&farm), vec![lease(1, Preset::LockstepTrain), lease(2, Preset::FastTrain)], slot).await;
         assert_eq!(fake.requests_to("POST", "/api/v1/jobs/2/release").len(), 1, "the fast-train job is handed back");
         assert!(fake.requests_to("POST", "/api/v1/jobs/2/fail").is_empty());
         let failed = fake.requests_to("POST", "/api/v1/jobs/1/fail");

@@ -7,7 +7,7 @@ use std::time::Instant;
 use protocol::farm::{
     JobResult, NoopResult, NoopSpec, Provenance, SimulateResult, SimulateSpec, SiteWaveform, Waveforms, MAX_BODY_BYTES,
 };
-use simulate::{run_subject, SubjectRunError, RunSettings, SubjectRun};
+use simulate::{run_subject, RunSettings, SubjectRun, SubjectRunError};
 
 use super::compute::{BeatCounter, CancelFlag};
 use super::log::JobLog;

@@ -12,7 +12,7 @@ use analysis::work::{ResultRecord, WorkItem, WorkKind};
 use learn::{FitOptions, ModelFile};
 use serde::{Deserialize, Serialize};
 
-use super::result::{ValidationProblems, Provenance};
+use super::result::{Provenance, ValidationProblems};
 
 /// The `discretization` a fit result's provenance carries (its `time_step_s` and `beats` are 0,
 /// its `elements` the number of fits).

@@ -295,10 +295,7 @@ fn a_time_step_that_cannot_run_is_refused_before_any_job_exists() {
     StudyFile::from_toml(&pilot).unwrap();
     let fast = DEMO.replace("\"paper-train\"", "\"fast-train\"").replace("\"paper-test\"", "\"fast-test\"");
     let study = StudyFile::from_toml(&fast).unwrap();
-    assert_eq!(
-        (study.train_discretization, study.test_discretization),
-        (Preset::FastTrain, Preset::FastTest)
-    );
+    assert_eq!((study.train_discretization, study.test_discretization), (Preset::FastTrain, Preset::FastTest));
     round_trip(&study);
     let Err(StudyFileError::Invalid(problems)) =
         StudyFile::from_toml(&fast.replace("seed = 2019", "seed = 2019\ntime_step_s = 1e-5"))
