@@ -8,7 +8,7 @@
 
 use std::path::Path;
 use std::process::{Command, Stdio};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::{coordinator_binary, scratch_dir, worker_binary};
 
@@ -34,6 +34,20 @@ impl SplitMix {
     }
 }
 
+/// How long a command takes: the median of five successful runs, so that one slow run (a cold
+/// cache, a crowded machine) does not stretch the kill times past the end of the runs that follow.
+fn median_duration(mut command: impl FnMut() -> Command) -> Duration {
+    let mut durations: Vec<Duration> = (0..5)
+        .map(|_| {
+            let started = Instant::now();
+            assert!(command().status().unwrap().success());
+            started.elapsed()
+        })
+        .collect();
+    durations.sort();
+    durations[2]
+}
+
 #[test]
 fn an_export_killed_anywhere_leaves_whole_files_and_its_rerun_completes_it() {
     let dir = scratch_dir("crash-export");
@@ -52,9 +66,7 @@ fn an_export_killed_anywhere_leaves_whole_files_and_its_rerun_completes_it() {
     let db = farm.join("farm.sqlite");
 
     let reference = dir.join("reference");
-    let started = Instant::now();
-    assert!(export(&db, &reference).status().unwrap().success());
-    let duration = started.elapsed();
+    let duration = median_duration(|| export(&db, &reference));
     let expected: Vec<Vec<u8>> = FILES.iter().map(|f| std::fs::read(reference.join(f)).unwrap()).collect();
     assert!(expected[3].len() > 100_000, "the waveforms take a while to write: {} bytes", expected[3].len());
 
@@ -66,7 +78,7 @@ fn an_export_killed_anywhere_leaves_whole_files_and_its_rerun_completes_it() {
         if point % 2 == 1 {
             assert!(export(&db, &out).status().unwrap().success());
         }
-        let delay = duration.mul_f64(1.2 * rng.uniform());
+        let delay = duration.mul_f64(rng.uniform());
         let mut child = export(&db, &out).spawn().unwrap();
         std::thread::sleep(delay);
         if child.try_wait().unwrap().is_none() {
@@ -98,6 +110,7 @@ fn an_export_killed_anywhere_leaves_whole_files_and_its_rerun_completes_it() {
         assert!(names.iter().all(|n| !n.ends_with(".partial")), "kill {point}: a partial file stays: {names:?}");
         let _ = std::fs::remove_dir_all(&out);
     }
+    println!("export {duration:?}: {killed} of 60 kills found it running, {without_any} left no file, {with_subjects} the subjects file");
     // The kills hit the export at work, not only before or after it.
     assert!(killed >= 30, "{killed} of 60 kills found the export running");
     assert!(
@@ -130,9 +143,7 @@ fn a_manifest_killed_anywhere_is_whole_or_absent_and_its_rerun_checks() {
         command.arg("manifest").arg(&database).args(extra).stdout(Stdio::null()).stderr(Stdio::null());
         command
     };
-    let started = Instant::now();
-    assert!(manifest(&[]).status().unwrap().success());
-    let duration = started.elapsed();
+    let duration = median_duration(|| manifest(&[]));
     let path = database.join("manifest.json");
     let expected = std::fs::read(&path).unwrap();
     let mut rng = SplitMix(34);
@@ -142,7 +153,7 @@ fn a_manifest_killed_anywhere_is_whole_or_absent_and_its_rerun_checks() {
         if point % 2 == 0 {
             std::fs::remove_file(&path).unwrap();
         }
-        let delay = duration.mul_f64(1.2 * rng.uniform());
+        let delay = duration.mul_f64(rng.uniform());
         let mut child = manifest(&[]).spawn().unwrap();
         std::thread::sleep(delay);
         if child.try_wait().unwrap().is_none() {
