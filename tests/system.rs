@@ -13,32 +13,38 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-/// The worker binary of the profile this test was built with, built on first use.
+/// The worker binary of the profile this test was built with (see [`workspace_binaries`]).
 fn worker_binary() -> PathBuf {
-    static BINARY: OnceLock<PathBuf> = OnceLock::new();
-    BINARY.get_or_init(|| build_binary("worker")).clone()
+    workspace_binaries().join("worker")
 }
 
 fn coordinator_binary() -> PathBuf {
-    static BINARY: OnceLock<PathBuf> = OnceLock::new();
-    BINARY.get_or_init(|| build_binary("coordinator")).clone()
+    workspace_binaries().join("coordinator")
 }
 
-/// Builds a workspace binary with the profile of this test and returns its path.
-fn build_binary(package: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("the test knows where it is");
-    let profile_dir = exe.parent().and_then(|deps| deps.parent()).expect("target/<profile>/deps");
-    let profile = match profile_dir.file_name().unwrap().to_str().unwrap() {
-        "debug" => "dev".to_string(),
-        other => other.to_string(),
-    };
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let status = Command::new(cargo)
-        .args(["build", "--quiet", "-p", package, "--profile", &profile])
-        .status()
-        .expect("cargo runs");
-    assert!(status.success(), "building {package} failed");
-    profile_dir.join(package)
+/// The directory of the workspace's binaries for the profile of this test, brought up to date
+/// on first use by `cargo test --workspace --no-run` with that profile: the very build of the
+/// README's test command, so that within it this is a no-op, and the binaries have the
+/// workspace's features (a `cargo build -p worker` alone resolves fewer features of serde and
+/// so compiled it, and every crate above it, a second time).
+fn workspace_binaries() -> PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let exe = std::env::current_exe().expect("the test knows where it is");
+        let profile_dir = exe.parent().and_then(|deps| deps.parent()).expect("target/<profile>/deps");
+        let profile = match profile_dir.file_name().unwrap().to_str().unwrap() {
+            "debug" => "dev".to_string(),
+            other => other.to_string(),
+        };
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let status = Command::new(cargo)
+            .args(["test", "--workspace", "--no-run", "--quiet", "--profile", &profile])
+            .status()
+            .expect("cargo runs");
+        assert!(status.success(), "building the workspace's binaries failed");
+        profile_dir.to_path_buf()
+    })
+    .clone()
 }
 
 fn worker(args: &[&str]) -> Output {

@@ -13,8 +13,13 @@ fn main() {
         .filter(|text| !text.is_empty())
         .unwrap_or_else(|| "unknown".to_string());
     println!("cargo:rustc-env=PULSEFARM_GIT_REVISION={revision}");
-    // A new commit moves HEAD (or the branch it names): rebuild to record it.
+    // A new commit moves HEAD (or the branch it names): rebuild to record it. Only the paths that
+    // exist: cargo counts a missing one as changed, which rebuilt the worker on every cargo
+    // command (a checkout without packed refs has no .git/packed-refs).
+    println!("cargo:rerun-if-changed=build.rs");
     for path in ["../.git/HEAD", "../.git/refs/heads", "../.git/packed-refs"] {
-        println!("cargo:rerun-if-changed={path}");
+        if std::path::Path::new(path).exists() {
+            println!("cargo:rerun-if-changed={path}");
+        }
     }
 }

@@ -110,8 +110,13 @@ pub async fn bench_queue(options: &BenchOptions) -> Result<BenchReport, String> 
         let _ = std::fs::remove_file(crate::serve::beside(&options.db, suffix));
     }
     let store = Store::open(&options.db, QueueSettings::default()).await.map_err(|e| e.to_string())?;
-    let study =
-        TestStudy { jobs: options.jobs, payload_bytes: options.payload_bytes, max_attempts: 3, failures: vec![] };
+    let study = TestStudy {
+        jobs: options.jobs,
+        payload_bytes: options.payload_bytes,
+        work_ms: 0,
+        max_attempts: 3,
+        failures: vec![],
+    };
     queue::create_test_study(&store, &study, &SystemClock).await.map_err(|e| e.to_string())?;
     let token = queue::new_token();
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.map_err(|e| e.to_string())?;

@@ -21,14 +21,15 @@ pub struct CheckArgs {
 pub fn check(args: CheckArgs) -> ExitCode {
     let checked = runtime().block_on(async {
         let store = Store::open_for_reading(&args.db).await?;
-        coordinator::queue::check_invariants(&store, args.finished).await
+        let violations = coordinator::queue::check_invariants(&store, args.finished).await?;
+        Ok::<_, coordinator::queue::QueueError>((violations, coordinator::queue::history(&store).await?))
     });
     match checked {
-        Ok(violations) if violations.is_empty() => {
-            println!("{}: every invariant holds", args.db.display());
+        Ok((violations, history)) if violations.is_empty() => {
+            println!("{}: every invariant holds over {history}", args.db.display());
             ExitCode::SUCCESS
         }
-        Ok(violations) => {
+        Ok((violations, _)) => {
             for violation in &violations {
                 println!("{violation}");
             }

@@ -35,6 +35,9 @@ pub struct ServeArgs {
     /// Test-only: the length of each noop job's result payload
     #[arg(long, default_value_t = 0, requires = "test_jobs")]
     test_payload_bytes: u64,
+    /// Test-only: milliseconds each noop job takes, heartbeating (a soak's leases in flight)
+    #[arg(long, default_value_t = 0, requires = "test_jobs")]
+    test_job_ms: u64,
     /// Test-only: noop jobs that fail, as KIND:INDEX[,INDEX…] (KIND retryable, permanent or crash)
     #[arg(long, requires = "test_jobs")]
     test_fail: Vec<String>,
@@ -130,6 +133,7 @@ fn serve_options(args: ServeArgs) -> Result<ServeOptions, String> {
         Some(jobs) => Some(TestStudy {
             jobs,
             payload_bytes: args.test_payload_bytes,
+            work_ms: args.test_job_ms,
             max_attempts: args.max_attempts.unwrap_or(3),
             failures: parse_test_failures(&args.test_fail)?,
         }),

@@ -46,7 +46,7 @@ impl Farm {
 
     async fn noop(jobs: u64) -> Farm {
         let (farm, store) = Farm::open(QueueSettings::default()).await;
-        let study = TestStudy { jobs, payload_bytes: 3, max_attempts: 3, failures: vec![] };
+        let study = TestStudy { jobs, payload_bytes: 3, work_ms: 0, max_attempts: 3, failures: vec![] };
         create_test_study(&store, &study, &Millis(0)).await.unwrap();
         farm
     }

@@ -71,7 +71,12 @@ pub struct Coordinator {
 impl Coordinator {
     /// `coordinator serve --db DIR/farm.sqlite --listen 127.0.0.1:PORT ARGS…`, ready to answer.
     pub fn serve(dir: &Path, args: &[&str]) -> Coordinator {
-        let db = dir.join("farm.sqlite");
+        Coordinator::serve_at(dir, &dir.join("farm.sqlite"), args)
+    }
+
+    /// [`Coordinator::serve`] with the database elsewhere than DIR (its logs stay in DIR).
+    pub fn serve_at(dir: &Path, db: &Path, args: &[&str]) -> Coordinator {
+        let db = db.to_path_buf();
         let addr = format!("127.0.0.1:{}", free_loopback_port());
         let args = args.iter().map(|a| a.to_string()).collect();
         let mut coordinator = Coordinator { child: None, dir: dir.to_path_buf(), db, addr, args, starts: 0 };
@@ -123,6 +128,11 @@ impl Coordinator {
         (status, stderr)
     }
 
+    /// The running process's id.
+    pub fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+
     pub fn kill(&mut self) {
         if let Some(mut child) = self.child.take() {
             signal(child.id(), "KILL");
@@ -132,6 +142,12 @@ impl Coordinator {
 
     pub fn log(&self) -> String {
         std::fs::read_to_string(self.dir.join(format!("coordinator-{}.log", self.starts))).unwrap_or_default()
+    }
+
+    /// The logs of every start so far, in order.
+    pub fn logs(&self) -> String {
+        let start = |n: usize| std::fs::read_to_string(self.dir.join(format!("coordinator-{n}.log")));
+        (1..=self.starts).map(|n| start(n).unwrap_or_default()).collect()
     }
 
     pub fn token_file(&self) -> PathBuf {
@@ -258,6 +274,14 @@ impl Worker {
         let Ok(entries) = std::fs::read_dir(&self.spool) else { return Vec::new() };
         let names = entries.map(|e| e.unwrap().file_name().to_string_lossy().into_owned());
         names.filter(|n| n.ends_with(".json") && !n.starts_with('.')).collect()
+    }
+
+    /// The exit status if the worker has exited, without waiting.
+    pub fn try_exit(&mut self) -> Option<ExitStatus> {
+        if self.exit.is_none() {
+            self.exit = self.child.try_wait().unwrap();
+        }
+        self.exit
     }
 
     /// Waits for the worker to exit; panics with its log after `timeout`.

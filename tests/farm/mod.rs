@@ -15,4 +15,5 @@ mod lockstep_batch;
 mod raw_api;
 mod real_jobs;
 mod recovery;
+mod soak;
 mod teeth;

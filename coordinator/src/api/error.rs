@@ -19,6 +19,9 @@ pub enum ApiError {
     LeaseLost(String),
     WorkerQuarantined(String),
     Conflict(String),
+    /// The database's disk is full (507): logged, and echoed, since the worker's operator needs
+    /// it as much as the coordinator's; the worker keeps its result and retries.
+    InsufficientStorage(String),
     /// Logged, never echoed.
     Internal(String),
 }
@@ -32,6 +35,7 @@ impl ApiError {
             ApiError::PayloadTooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::LeaseLost(_) | ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::WorkerQuarantined(_) => StatusCode::FORBIDDEN,
+            ApiError::InsufficientStorage(_) => StatusCode::INSUFFICIENT_STORAGE,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -45,6 +49,7 @@ impl ApiError {
             ApiError::LeaseLost(_) => "lease_lost",
             ApiError::WorkerQuarantined(_) => "worker_quarantined",
             ApiError::Conflict(_) => "conflict",
+            ApiError::InsufficientStorage(_) => "insufficient_storage",
             ApiError::Internal(_) => "internal",
         }
     }
@@ -58,6 +63,7 @@ impl ApiError {
             | ApiError::PayloadTooLarge(m)
             | ApiError::LeaseLost(m)
             | ApiError::WorkerQuarantined(m)
+            | ApiError::InsufficientStorage(m)
             | ApiError::Conflict(m) => m.clone(),
         }
     }
@@ -71,6 +77,7 @@ impl From<QueueError> for ApiError {
             QueueError::WorkerQuarantined { .. } => ApiError::WorkerQuarantined(e.to_string()),
             QueueError::WrongKind(message) => ApiError::InvalidRequest(message),
             QueueError::Conflict(message) => ApiError::Conflict(message),
+            QueueError::DiskFull { .. } => ApiError::InsufficientStorage(e.to_string()),
             QueueError::Study(_) | QueueError::Database(_) | QueueError::Corrupt(_) => {
                 ApiError::Internal(e.to_string())
             }
@@ -80,8 +87,10 @@ impl From<QueueError> for ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        if let ApiError::Internal(details) = &self {
-            crate::log(&format!("internal error: {details}"));
+        match &self {
+            ApiError::Internal(details) => crate::log(&format!("internal error: {details}")),
+            ApiError::InsufficientStorage(details) => crate::log(details),
+            _ => {}
         }
         let body = ApiErrorBody { code: self.code().into(), message: self.message() };
         let mut response = (self.status(), Json(body)).into_response();

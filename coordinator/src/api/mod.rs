@@ -58,7 +58,7 @@ impl AppState {
         Fut: std::future::Future<Output = Result<T, crate::queue::QueueError>> + Send + 'static,
         T: Send + 'static,
     {
-        to_completion(work(self.store.clone(), self.clock.clone())).await
+        to_completion(work(self.store.clone(), self.clock.clone())).await.map_err(|e| self.store.name_full_disk(e))
     }
 
     pub fn new(store: Store, token: String, clock: Arc<dyn Clock>) -> AppState {

@@ -46,6 +46,49 @@ struct AttemptRow {
     released: bool,
 }
 
+/// What the checker read: the jobs, and every lease ever granted by its outcome (a lease given
+/// back counted apart). The soak reports it, to show its faults reached the history.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct History {
+    pub jobs: u64,
+    pub attempts: u64,
+    /// Leases by outcome (`succeeded`, `expired`, `duplicate`, …), in name order.
+    pub outcomes: Vec<(String, u64)>,
+    /// Leases given back by a draining worker without using an attempt.
+    pub released: u64,
+}
+
+impl std::fmt::Display for History {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let outcomes: Vec<String> = self.outcomes.iter().map(|(outcome, n)| format!("{outcome} {n}")).collect();
+        write!(
+            f,
+            "{} jobs, {} leases (outcomes: {}; given back {})",
+            self.jobs,
+            self.attempts,
+            if outcomes.is_empty() { "none".to_string() } else { outcomes.join(", ") },
+            self.released
+        )
+    }
+}
+
+/// The history the checker reads, summed.
+pub async fn history(store: &Store) -> Result<History, QueueError> {
+    let jobs: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs").fetch_one(&store.reader).await?;
+    let outcomes: Vec<(String, i64)> =
+        sqlx::query_as("SELECT outcome, COUNT(*) FROM attempts GROUP BY outcome ORDER BY outcome")
+            .fetch_all(&store.reader)
+            .await?;
+    let released: i64 =
+        sqlx::query_scalar("SELECT COUNT(*) FROM attempts WHERE released = 1").fetch_one(&store.reader).await?;
+    Ok(History {
+        jobs: jobs as u64,
+        attempts: outcomes.iter().map(|(_, n)| *n as u64).sum(),
+        outcomes: outcomes.into_iter().map(|(outcome, n)| (outcome, n as u64)).collect(),
+        released: released as u64,
+    })
+}
+
 /// Every violation in the database; `finished` also demands that nothing is queued or leased.
 pub async fn check_invariants(store: &Store, finished: bool) -> Result<Vec<Violation>, QueueError> {
     let jobs: Vec<JobRow> = sqlx::query_as(

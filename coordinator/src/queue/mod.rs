@@ -30,7 +30,7 @@ pub mod waveform_codec;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 pub use cancel::cancel;
-pub use check::{check_invariants, Violation};
+pub use check::{check_invariants, history, History, Violation};
 pub use complete::{complete, PreparedResult};
 pub use fail::fail;
 pub use fit::{
@@ -150,6 +150,12 @@ pub enum QueueError {
     Study(String),
     /// The database failed.
     Database(sqlx::Error),
+    /// The database's disk is full (SQLITE_FULL, or ENOSPC): the write was rolled back, and the
+    /// same request succeeds once space is freed.
+    DiskFull {
+        database: std::path::PathBuf,
+        detail: String,
+    },
     /// Stored data that does not read back (a bug or a damaged database).
     Corrupt(String),
 }
@@ -166,6 +172,11 @@ impl std::fmt::Display for QueueError {
                 write!(f, "{message}")
             }
             QueueError::Database(e) => write!(f, "the database: {e}"),
+            QueueError::DiskFull { database, detail } => write!(
+                f,
+                "the disk of the database {} is full ({detail}): nothing was written, and the request succeeds once space is freed",
+                database.display()
+            ),
             QueueError::Corrupt(message) => write!(f, "stored data does not read back: {message}"),
         }
     }

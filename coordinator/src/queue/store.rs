@@ -71,6 +71,20 @@ async fn migrate(path: &Path) -> Result<(), QueueError> {
     Ok(())
 }
 
+/// Whether the writer connection may be handed out: not inside a transaction. A transaction
+/// whose COMMIT failed on a full disk (SQLITE_FULL, SQLITE_IOERR) has been rolled back by
+/// SQLite itself; sqlx's ROLLBACK on dropping it then fails, and the connection goes on counting
+/// an open transaction, refusing every later BEGIN ("non-zero transaction depth"). Such a
+/// connection is closed (the pool opens a fresh one), so that the queue writes again once space
+/// is freed. A rollback still queued on the connection is waited for first (one round trip),
+/// only when the count is not zero.
+async fn outside_any_transaction(connection: &mut sqlx::SqliteConnection) -> Result<bool, sqlx::Error> {
+    if connection.is_in_transaction() {
+        connection.ping().await?;
+    }
+    Ok(!connection.is_in_transaction())
+}
+
 impl Store {
     /// Opens (creating if needed) the database at `path` and applies the migrations.
     pub async fn open(path: &Path, settings: QueueSettings) -> Result<Store, QueueError> {
@@ -79,6 +93,7 @@ impl Store {
         let writer = SqlitePoolOptions::new()
             .max_connections(1)
             .acquire_timeout(Duration::from_secs(60))
+            .before_acquire(|connection, _| Box::pin(outside_any_transaction(connection)))
             .connect_with(options(path)?)
             .await?;
         let reader = SqlitePoolOptions::new()
@@ -108,6 +123,23 @@ impl Store {
 
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// `error` as [`QueueError::DiskFull`], naming this database, where it is SQLite's
+    /// SQLITE_FULL (13) or an I/O error ENOSPC; any other error unchanged.
+    pub fn name_full_disk(&self, error: QueueError) -> QueueError {
+        let full = match &error {
+            QueueError::Database(sqlx::Error::Database(e)) => {
+                e.code().is_some_and(|code| code.parse::<i32>().is_ok_and(|c| c & 0xff == 13))
+            }
+            QueueError::Database(sqlx::Error::Io(e)) => e.raw_os_error() == Some(28),
+            _ => false,
+        };
+        if full {
+            QueueError::DiskFull { database: self.path.clone(), detail: error.to_string() }
+        } else {
+            error
+        }
     }
 
     /// A write transaction holding SQLite's write lock from its first statement.

@@ -14,6 +14,8 @@ use super::{Clock, Millis, QueueError, Store};
 pub struct TestStudy {
     pub jobs: u64,
     pub payload_bytes: u64,
+    /// Milliseconds each job's worker spends on it (0: instant).
+    pub work_ms: u64,
     pub max_attempts: u32,
     /// Subject indices whose noop job misbehaves, and how.
     pub failures: Vec<(u64, NoopFailure)>,
@@ -39,7 +41,7 @@ fn test_study_json(study: &TestStudy) -> Value {
     let failures: Vec<Value> =
         study.failures.iter().map(|(index, failure)| json!({"subject": index, "fail": failure.as_str()})).collect();
     json!({"name": "test-jobs", "jobs": study.jobs, "payload_bytes": study.payload_bytes,
-           "max_attempts": study.max_attempts, "failures": failures})
+           "work_ms": study.work_ms, "max_attempts": study.max_attempts, "failures": failures})
 }
 
 fn hash(text: &str) -> String {
@@ -192,7 +194,7 @@ pub async fn create_test_study(store: &Store, study: &TestStudy, clock: &dyn Clo
         if kind != "noop" {
             return Err(QueueError::Study("the database holds a simulate study, not a noop test study".into()));
         }
-        let differing: Vec<&str> = ["jobs", "payload_bytes", "max_attempts", "failures"]
+        let differing: Vec<&str> = ["jobs", "payload_bytes", "work_ms", "max_attempts", "failures"]
             .into_iter()
             .filter(|key| stored.get(*key) != config.get(*key))
             .collect();
@@ -206,7 +208,7 @@ pub async fn create_test_study(store: &Store, study: &TestStudy, clock: &dyn Clo
     insert_study(&mut tx, "test-jobs", "noop", &config.to_string(), now).await?;
     for index in 0..study.jobs {
         let fail = study.failures.iter().find(|(i, _)| *i == index).map(|(_, f)| *f);
-        let spec = JobSpec::Noop(NoopSpec { payload_bytes: study.payload_bytes, fail });
+        let spec = JobSpec::Noop(NoopSpec { payload_bytes: study.payload_bytes, fail, work_ms: study.work_ms });
         let job = NewJob { index, split: Some(Split::Train), kind: "noop", spec: &spec, variables: json!({}) };
         insert_job(&mut tx, &job, study.max_attempts, now).await?;
     }
@@ -259,6 +261,7 @@ fn parse_study(kind: &str, config: &str) -> Result<StudyKind, QueueError> {
     Ok(StudyKind::Noop(TestStudy {
         jobs: number("jobs"),
         payload_bytes: number("payload_bytes"),
+        work_ms: number("work_ms"),
         max_attempts: number("max_attempts") as u32,
         failures,
     }))

@@ -15,7 +15,7 @@ pub(crate) struct TestQueue {
 pub(crate) async fn noop_queue(jobs: u64, settings: QueueSettings, failures: Vec<(u64, NoopFailure)>) -> TestQueue {
     let dir = tempfile::tempdir().unwrap();
     let store = Store::open(&dir.path().join("farm.sqlite"), settings).await.unwrap();
-    let study = TestStudy { jobs, payload_bytes: 4, max_attempts: 3, failures };
+    let study = TestStudy { jobs, payload_bytes: 4, work_ms: 0, max_attempts: 3, failures };
     assert_eq!(create_test_study(&store, &study, &Millis(0)).await.unwrap(), Created::New { jobs });
     TestQueue { store, _dir: dir }
 }
@@ -237,7 +237,7 @@ async fn the_checker_catches_an_unfenced_heartbeat() {
 #[tokio::test]
 async fn creating_the_test_study_again_is_idempotent_and_a_different_one_refused() {
     let q = noop_queue(3, QueueSettings::default(), vec![]).await;
-    let same = TestStudy { jobs: 3, payload_bytes: 4, max_attempts: 3, failures: vec![] };
+    let same = TestStudy { jobs: 3, payload_bytes: 4, work_ms: 0, max_attempts: 3, failures: vec![] };
     assert_eq!(create_test_study(&q.store, &same, &Millis(1)).await.unwrap(), Created::AlreadyThere);
     let other = TestStudy { jobs: 4, ..same };
     let Err(QueueError::Study(message)) = create_test_study(&q.store, &other, &Millis(1)).await else { panic!() };
@@ -536,4 +536,41 @@ fn every_field_of_the_population_spec_can_be_overridden_from_a_study_file_and_a_
     let Err(QueueError::Study(message)) = population_spec(&study) else { panic!("accepted") };
     assert!(message.contains("population.k2: expected { mean = …, percent = … } (a relative normal)"), "{message}");
     assert!(message.contains("population.k3: not a field of population::PopulationSpec"), "{message}");
+}
+
+/// A full disk (here SQLite's page limit, `max_page_count`, which fails writes with SQLITE_FULL
+/// as ENOSPC does) refuses the write as `DiskFull`, naming the database; once space is back the
+/// same writer takes the next write. (The soak found the writer connection stuck after a failed
+/// commit: SQLite had rolled the transaction back itself, sqlx's ROLLBACK then failed and left
+/// the connection counting an open transaction, so every later BEGIN was refused.)
+#[tokio::test]
+async fn a_full_disk_refuses_writes_by_name_and_the_writer_recovers_when_space_is_back() {
+    let q = noop_queue(400, QueueSettings::default(), vec![]).await;
+    let pages: i64 = sqlx::query_scalar("PRAGMA page_count").fetch_one(&q.store.writer).await.unwrap();
+    sqlx::query(&format!("PRAGMA max_page_count = {pages}")).execute(&q.store.writer).await.unwrap();
+    let mut big = noop_result("w1");
+    if let JobResult::Noop(noop) = &mut big {
+        noop.payload = "x".repeat(20_000);
+    }
+    let big = PreparedResult::new(&big);
+    let mut refused = None;
+    for i in 0..400 {
+        let (job, token, _) = lease_one(&q.store, "w1", 1000 + i).await;
+        let error = match complete(&q.store, job, &token, &big, &Millis(1000 + i)).await {
+            Ok(_) => continue,
+            Err(e) => q.store.name_full_disk(e),
+        };
+        refused = Some((job, token, error));
+        break;
+    }
+    let (job, token, error) = refused.expect("the page limit refused a result");
+    let message = error.to_string();
+    assert!(matches!(error, QueueError::DiskFull { .. }), "{message}");
+    assert!(message.contains(&q.store.path().display().to_string()), "{message}");
+    // Space is back (the limit lifted); the refused result and the next lease go through.
+    sqlx::query("PRAGMA max_page_count = 1073741823").execute(&q.store.writer).await.unwrap();
+    assert_eq!(complete(&q.store, job, &token, &big, &Millis(5000)).await.unwrap(), CompleteOutcome::Recorded);
+    let (job, token, _) = lease_one(&q.store, "w1", 6000).await;
+    assert_eq!(complete(&q.store, job, &token, &big, &Millis(6000)).await.unwrap(), CompleteOutcome::Recorded);
+    assert!(violations(&q.store, false).await.is_empty());
 }

@@ -134,6 +134,14 @@ pub struct NoopSpec {
     /// The length of the text the worker sends back.
     pub payload_bytes: u64,
     pub fail: Option<NoopFailure>,
+    /// Milliseconds the worker spends on the job before answering, heartbeating as for a real
+    /// job, so that a soak's faults find leases in flight. Absent (0) for an instant job.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub work_ms: u64,
+}
+
+fn is_zero(value: &u64) -> bool {
+    *value == 0
 }
 
 /// How a noop job misbehaves, on purpose.

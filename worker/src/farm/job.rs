@@ -16,7 +16,7 @@ use super::fit::{self, DatasetUnavailable};
 use super::log::JobLog;
 use super::session::{reached, sleep_unless, ExitReason, JobContext, Stop};
 use super::spool::SpooledResult;
-use super::work::{noop_result, simulate_job, WorkOutcome};
+use super::work::{noop_result, noop_work, simulate_job, WorkOutcome};
 
 pub use protocol::farm::Lease;
 
@@ -45,7 +45,11 @@ pub async fn run_lease(farm: Arc<JobContext>, lease: Lease, slot: OwnedSemaphore
             Some(NoopFailure::Permanent) => {
                 WorkOutcome::Failed { permanent: true, error: "noop job told to fail (permanent)".into() }
             }
-            None => noop_result(spec, &farm.identity),
+            None if spec.work_ms == 0 => noop_result(spec, &farm.identity),
+            None => match compute_with_heartbeats(&farm, &lease, &log).await {
+                Some(outcome) => outcome,
+                None => return,
+            },
         },
         JobSpec::Simulate(_) | JobSpec::Fit(_) => match compute_with_heartbeats(&farm, &lease, &log).await {
             Some(outcome) => outcome,
@@ -126,7 +130,10 @@ pub async fn compute_with_heartbeats(farm: &Arc<JobContext>, lease: &Lease, log:
             let id = lease.job_id;
             farm.pool.submit(move || fit::fit_job(id, &spec, &dataset, &identity, &task_log, &task_cancel))
         }
-        JobSpec::Noop(_) => return None,
+        JobSpec::Noop(spec) => farm.pool.submit(move || {
+            noop_work(spec.work_ms, &task_cancel);
+            noop_result(&spec, &identity)
+        }),
     };
     match keep_alive(farm, lease, log, (&cancel, &beat), &mut heartbeat, &mut answer).await {
         Some(Ok(TaskEnd::Finished(outcome))) => Some(outcome),

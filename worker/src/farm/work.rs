@@ -2,7 +2,7 @@
 //! turned into the `JobResult` the coordinator stores, or into a failure that says whether
 //! retrying could help.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use protocol::farm::{
     JobResult, NoopResult, NoopSpec, Provenance, SimulateResult, SimulateSpec, SiteWaveform, Waveforms, MAX_BODY_BYTES,
@@ -213,6 +213,20 @@ pub fn resample(values: &[f64], from_s: f64, to_s: f64) -> Vec<f64> {
         .collect()
 }
 
+/// The noop kind's work: `work_ms` of waiting on the pool, in steps of at most 20 ms, leaving
+/// at once when the job is stopped (as a simulation leaves at its next progress report).
+pub fn noop_work(work_ms: u64, cancel: &CancelFlag) {
+    let end = Instant::now() + Duration::from_millis(work_ms);
+    loop {
+        cancel.stop_if_cancelled();
+        let left = end.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return;
+        }
+        std::thread::sleep(left.min(Duration::from_millis(20)));
+    }
+}
+
 /// The noop kind's answer: text of the requested length, no physics.
 pub fn noop_result(spec: &NoopSpec, identity: &Identity) -> WorkOutcome {
     // Four times the body limit is enough to test the coordinator's 413 and small enough that a
@@ -349,13 +363,15 @@ mod tests {
     #[test]
     fn a_noop_job_answers_with_its_payload_and_a_provenance() {
         let identity = Identity { worker_id: "w-1".into(), host: "h".into(), code_version: "0.1.0".into() };
-        let WorkOutcome::Finished(result) = noop_result(&NoopSpec { payload_bytes: 5, fail: None }, &identity) else {
+        let WorkOutcome::Finished(result) =
+            noop_result(&NoopSpec { payload_bytes: 5, fail: None, work_ms: 0 }, &identity)
+        else {
             panic!("a noop job finishes")
         };
         let JobResult::Noop(noop) = *result else { panic!("a noop result") };
         assert_eq!(noop.payload, "xxxxx");
         assert_eq!(noop.provenance.worker_id, "w-1");
-        let huge = NoopSpec { payload_bytes: u64::MAX, fail: None };
+        let huge = NoopSpec { payload_bytes: u64::MAX, fail: None, work_ms: 0 };
         assert!(matches!(noop_result(&huge, &identity), WorkOutcome::Failed { permanent: true, .. }));
     }
 }

@@ -86,7 +86,7 @@ fn round_trip<T: serde::Serialize + serde::de::DeserializeOwned + PartialEq + st
 
 #[test]
 fn lifecycle_messages_round_trip_in_the_documented_shapes() {
-    let spec = JobSpec::Noop(NoopSpec { payload_bytes: 10, fail: Some(NoopFailure::Crash) });
+    let spec = JobSpec::Noop(NoopSpec { payload_bytes: 10, fail: Some(NoopFailure::Crash), work_ms: 0 });
     let leased = LeaseResponse::Leased(Lease {
         job_id: 17,
         lease_token: "0123456789abcdef0123456789abcdef".into(),
