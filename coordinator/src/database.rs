@@ -64,16 +64,20 @@ pub struct Manifest {
 /// A dataset file's text, decompressed when it is gzip (by its first two bytes, whatever its name).
 pub fn read_dataset_text(path: &Path) -> Result<String, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    dataset_text(bytes).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// A dataset file's bytes as text: gunzipped when they begin as gzip does, then UTF-8.
+pub fn dataset_text(bytes: Vec<u8>) -> Result<String, String> {
     let bytes = if bytes.starts_with(&[0x1f, 0x8b]) {
         let mut text = Vec::new();
         std::io::Read::read_to_end(&mut flate2::read::MultiGzDecoder::new(bytes.as_slice()), &mut text)
-            .map_err(|e| format!("{}: not a readable gzip file: {e}", path.display()))?;
+            .map_err(|e| format!("not a readable gzip file: {e}"))?;
         text
     } else {
         bytes
     };
-    String::from_utf8(bytes)
-        .map_err(|e| format!("{}: not UTF-8 text (at byte {})", path.display(), e.utf8_error().valid_up_to()))
+    String::from_utf8(bytes).map_err(|e| format!("not UTF-8 text (at byte {})", e.utf8_error().valid_up_to()))
 }
 
 /// Reads a dataset file (plain or gzip CSV in the export layout).
@@ -227,15 +231,41 @@ pub fn write_manifest(dir: &Path) -> Result<Manifest, String> {
     Ok(manifest)
 }
 
+/// A manifest's text read and checked on its own: its JSON, its format, and every file path
+/// inside the database's folder (relative, with no `..`, no root and no empty part), so that a
+/// damaged or hostile manifest cannot make the check read `/dev/zero` or a file outside.
+pub fn parse_manifest(text: &str) -> Result<Manifest, Vec<String>> {
+    let manifest: Manifest = serde_json::from_str(text).map_err(|e| vec![e.to_string()])?;
+    if manifest.format != MANIFEST_FORMAT {
+        return Err(vec![format!("format {:?}, expected {MANIFEST_FORMAT:?}", manifest.format)]);
+    }
+    let outside: Vec<String> = manifest
+        .files
+        .iter()
+        .filter(|file| !inside_the_folder(&file.path))
+        .map(|file| format!("the file path {:?} is not inside the database's folder", file.path))
+        .collect();
+    if outside.is_empty() {
+        Ok(manifest)
+    } else {
+        Err(outside)
+    }
+}
+
+fn inside_the_folder(path: &str) -> bool {
+    !path.is_empty()
+        && !path.contains('\\')
+        && path.split('/').all(|part| !part.is_empty() && part != "." && part != ".." && !part.contains('\0'))
+}
+
 /// Checks the files of `dir` against its `manifest.json`: every listed file present with its
 /// size and SHA-256, and no chunk file left unlisted. Every problem, each naming its file.
 pub fn check_manifest(dir: &Path) -> Result<Manifest, Vec<String>> {
     let path = dir.join("manifest.json");
     let text = std::fs::read_to_string(&path).map_err(|e| vec![format!("{}: {e}", path.display())])?;
-    let manifest: Manifest = serde_json::from_str(&text).map_err(|e| vec![format!("{}: {e}", path.display())])?;
-    if manifest.format != MANIFEST_FORMAT {
-        return Err(vec![format!("{}: format {:?}, expected {MANIFEST_FORMAT:?}", path.display(), manifest.format)]);
-    }
+    let manifest = parse_manifest(&text).map_err(|problems| {
+        problems.into_iter().map(|problem| format!("{}: {problem}", path.display())).collect::<Vec<_>>()
+    })?;
     let mut problems = Vec::new();
     for file in &manifest.files {
         let on_disk = dir.join(&file.path);

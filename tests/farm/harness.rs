@@ -3,6 +3,7 @@
 //! sleeps for a fixed time to wait for something to happen).
 
 use std::fs::File;
+use std::io::Write;
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -322,6 +323,71 @@ impl Drop for Worker {
         if self.exit.is_none() {
             let _ = self.child.kill();
             let _ = self.child.wait();
+        }
+    }
+}
+
+/// A tmpfs of its own (the soak's database, a worker's spool), to fill its disk for real;
+/// unmounted (and its mount point removed) on drop. Mounting needs root or `sudo -n`.
+pub struct Tmpfs {
+    pub path: PathBuf,
+    sudo: bool,
+}
+
+impl Tmpfs {
+    pub fn mount(path: &Path, size: &str) -> Result<Tmpfs, String> {
+        std::fs::create_dir_all(path).unwrap();
+        let options = format!("size={size}");
+        let mut tried = Vec::new();
+        for sudo in [false, true] {
+            let mut command = if sudo { Command::new("sudo") } else { Command::new("mount") };
+            if sudo {
+                command.args(["-n", "mount"]);
+            }
+            match command.args(["-t", "tmpfs", "-o", &options, "tmpfs"]).arg(path).output() {
+                Ok(output) if output.status.success() => return Ok(Tmpfs { path: path.to_path_buf(), sudo }),
+                Ok(output) => tried.push(String::from_utf8_lossy(&output.stderr).trim().to_string()),
+                Err(e) => tried.push(e.to_string()),
+            }
+        }
+        Err(tried.join("; "))
+    }
+
+    /// Writes zeros until the disk refuses (ENOSPC); returns the bytes written.
+    pub fn fill(&self) -> u64 {
+        let mut file = File::create(self.filler()).expect("the filler file is created");
+        let mut written = 0;
+        for size in [1 << 20, 4096, 1] {
+            let chunk = vec![0u8; size];
+            loop {
+                match file.write(&chunk) {
+                    Ok(0) => break,
+                    Ok(n) => written += n as u64,
+                    Err(e) if e.raw_os_error() == Some(28) => break,
+                    Err(e) => panic!("filling {}: {e}", self.path.display()),
+                }
+            }
+        }
+        written
+    }
+
+    pub fn free(&self) {
+        std::fs::remove_file(self.filler()).expect("the filler file is removed");
+    }
+
+    fn filler(&self) -> PathBuf {
+        self.path.join("filler")
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let mut command = if self.sudo { Command::new("sudo") } else { Command::new("umount") };
+        if self.sudo {
+            command.args(["-n", "umount"]);
+        }
+        if command.arg(&self.path).status().is_ok_and(|s| s.success()) {
+            let _ = std::fs::remove_dir(&self.path);
         }
     }
 }

@@ -16,4 +16,5 @@ mod raw_api;
 mod real_jobs;
 mod recovery;
 mod soak;
+mod spool_faults;
 mod teeth;

@@ -17,15 +17,11 @@
 //! variables of [`Plan::from_environment`]. The disk fault needs `mount` (root, or `sudo -n`);
 //! where neither is allowed the soak runs without it and says so in its report.
 
-use std::fs::File;
-use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
 
-use super::harness::{count, farm_dir, fast_queue, signal, Coordinator, Worker};
+use super::harness::{count, farm_dir, fast_queue, signal, Coordinator, Tmpfs, Worker};
 use super::http::request;
 
 /// The soak's size and its faults.
@@ -88,70 +84,6 @@ impl Random {
 
     fn below(&mut self, n: usize) -> usize {
         ((self.uniform() * n as f64) as usize).min(n.saturating_sub(1))
-    }
-}
-
-/// A tmpfs mounted for the soak's database, unmounted (and its mount point removed) on drop.
-struct Tmpfs {
-    path: PathBuf,
-    sudo: bool,
-}
-
-impl Tmpfs {
-    fn mount(path: &Path, size: &str) -> Result<Tmpfs, String> {
-        std::fs::create_dir_all(path).unwrap();
-        let options = format!("size={size}");
-        let mut tried = Vec::new();
-        for sudo in [false, true] {
-            let mut command = if sudo { Command::new("sudo") } else { Command::new("mount") };
-            if sudo {
-                command.args(["-n", "mount"]);
-            }
-            match command.args(["-t", "tmpfs", "-o", &options, "tmpfs"]).arg(path).output() {
-                Ok(output) if output.status.success() => return Ok(Tmpfs { path: path.to_path_buf(), sudo }),
-                Ok(output) => tried.push(String::from_utf8_lossy(&output.stderr).trim().to_string()),
-                Err(e) => tried.push(e.to_string()),
-            }
-        }
-        Err(tried.join("; "))
-    }
-
-    /// Writes zeros until the disk refuses (ENOSPC); returns the bytes written.
-    fn fill(&self) -> u64 {
-        let mut file = File::create(self.filler()).expect("the filler file is created");
-        let mut written = 0;
-        for size in [1 << 20, 4096, 1] {
-            let chunk = vec![0u8; size];
-            loop {
-                match file.write(&chunk) {
-                    Ok(0) => break,
-                    Ok(n) => written += n as u64,
-                    Err(e) if e.raw_os_error() == Some(28) => break,
-                    Err(e) => panic!("filling {}: {e}", self.path.display()),
-                }
-            }
-        }
-        written
-    }
-
-    fn free(&self) {
-        std::fs::remove_file(self.filler()).expect("the filler file is removed");
-    }
-
-    fn filler(&self) -> PathBuf {
-        self.path.join("filler")
-    }
-}
-
-impl Drop for Tmpfs {
-    fn drop(&mut self) {
-        let mut command = if self.sudo { Command::new("sudo") } else { Command::new("umount") };
-        if self.sudo {
-            command.args(["-n", "umount"]);
-        }
-        if command.arg(&self.path).status().is_ok_and(|s| s.success()) {
-            let _ = std::fs::remove_dir(&self.path);
-        }
     }
 }
 
@@ -357,7 +289,9 @@ fn a_soak_under_faults_loses_no_job_and_accepts_none_twice() {
         assert!(logs.contains(&db_dir.join("farm.sqlite").display().to_string()), "the refusal names the database");
     }
     let worker_logs: String = workers.iter().map(|slot| slot.worker.log()).collect();
-    let fenced = worker_logs.matches("the lease is lost (409)").count() as u64;
+    // A heartbeat or a result answered 409: the coordinator fenced a lease the worker thought live.
+    let fenced = (worker_logs.matches("lease lost, stopping").count()
+        + worker_logs.matches("the lease is lost (409)").count()) as u64;
     let summary = json!({
         "jobs": plan.jobs,
         "workers": plan.workers,

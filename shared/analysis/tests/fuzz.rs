@@ -9,7 +9,13 @@
 //!   of data/vdb-4242's committed log mutated at the byte level and cut at random points (what a
 //!   killed run leaves).
 //!
-//! The property of both: the reader returns without a panic, and a refusal says what is wrong.
+//! - the timings CSV of `coordinator predict`, `predict::predict_csv`, with a model file of a
+//!   small synthetic fit (PTT_LCA/ff+HR/DBP), mutated at the byte level and at the cell level;
+//!   a refusal names the line and the column of each problem, or the header.
+//!
+//! The property of all: the reader returns without a panic, and a refusal says what is wrong.
+
+mod common;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -169,4 +175,70 @@ fn the_results_log_reader_never_panics_on_damaged_logs() {
     assert!(panics.is_empty(), "{} panics:\n{}", panics.len(), panics.join("\n"));
     assert!(read > 0 && refused > 0, "{read} read, {refused} refused");
     println!("results log: {total} cases, {read} read, {refused} refused, no panic");
+}
+
+/// A model file of one real fit: PTT_LCA/ff+HR/DBP on a small synthetic dataset.
+fn model_file() -> String {
+    use analysis::grid::{grid, Setup};
+    use analysis::runner::{plan, run, EvaluationOptions, JackknifeChoice};
+    let dataset = common::synthetic_dataset(30, 10, 7, 5);
+    let models = plan(&dataset, &grid(&[Setup::TransitTime { site: "LCA" }])).unwrap();
+    let chosen: Vec<_> = models.into_iter().filter(|m| m.key.name() == "PTT_LCA/ff+HR/DBP").collect();
+    assert_eq!(chosen.len(), 1);
+    let options = EvaluationOptions {
+        bootstrap_reps: 0,
+        jackknife: JackknifeChoice::Partial { reps: 0, corrected: true },
+        ..EvaluationOptions::default()
+    };
+    let mut file = None;
+    run(&dataset, &chosen, &options, 1, Vec::new(), &mut |_, _| {}, &mut |done| {
+        file = done.model_file.as_ref().map(|m| serde_json::to_string(m).unwrap());
+        Ok(())
+    })
+    .unwrap();
+    file.expect("the point fit writes its model file")
+}
+
+#[test]
+fn the_predict_timings_reader_never_panics_and_names_where_each_problem_is() {
+    let model = model_file();
+    let valid = "subject,hr_bpm,LCA_ptt_ff_ms,note\na,70,60,x\nb,95.5,110,y\nc,61,85,z\n";
+    let predicted = analysis::predict::predict_csv(&model, valid).expect("the valid timings predict");
+    assert_eq!(predicted.csv.lines().count(), 4);
+    let mut seed = 0x7e57_u64;
+    let mut cases = Cases(Xoshiro256StarStar::from_splitmix_seed(&mut seed));
+    let (mut accepted, mut refused) = (0, 0);
+    for case in 0..cases_of(3000) {
+        let input = if case % 2 == 0 { mutate_bytes(&mut cases, valid) } else { mutate_cell(&mut cases, valid) };
+        match catch_unwind(AssertUnwindSafe(|| analysis::predict::predict_csv(&model, &input))) {
+            Err(_) => panic!("case {case}: a panic on {input:?}"),
+            Ok(Ok(predicted)) => {
+                assert!(predicted.csv.starts_with("prediction,sd,outside_training_range\n"), "case {case}");
+                accepted += 1;
+            }
+            Ok(Err(e)) => {
+                let message = e.to_string();
+                assert!(
+                    message.contains("line")
+                        || message.contains("column")
+                        || message.contains("header")
+                        || message.contains("no rows")
+                        || message.contains("empty"),
+                    "case {case}: {message:?} for {input:?}"
+                );
+                refused += 1;
+            }
+        }
+    }
+    println!("predict timings: {accepted} predicted, {refused} refused");
+    assert!(accepted > 0 && refused > 0);
+    // The model file itself, damaged: refused with a message, never a panic.
+    for case in 0..cases_of(300) {
+        let damaged = mutate_bytes(&mut cases, &model);
+        match catch_unwind(AssertUnwindSafe(|| analysis::predict::predict_csv(&damaged, valid))) {
+            Err(_) => panic!("model case {case}: a panic"),
+            Ok(Err(e)) => assert!(!e.to_string().is_empty(), "model case {case}"),
+            Ok(Ok(_)) => {}
+        }
+    }
 }

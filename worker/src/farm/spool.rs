@@ -90,11 +90,17 @@ impl Spool {
         let temporary = self.dir.join(format!("{TEMPORARY_PREFIX}{}-{nanos}-{name}", std::process::id()));
         let body = json!({ "format": SPOOL_FORMAT, "job_id": job_id, "lease_token": lease_token, "result": result });
         let bytes = serde_json::to_vec(&body).expect("a JSON value serialises");
-        let mut file = File::create(&temporary).map_err(io_error(&temporary, "create"))?;
-        file.write_all(&bytes).map_err(io_error(&temporary, "write"))?;
-        file.sync_all().map_err(io_error(&temporary, "fsync"))?;
-        drop(file);
-        fs::rename(&temporary, &path).map_err(io_error(&path, "rename into place"))?;
+        let written = File::create(&temporary).map_err(io_error(&temporary, "create")).and_then(|mut file| {
+            file.write_all(&bytes).map_err(io_error(&temporary, "write"))?;
+            file.sync_all().map_err(io_error(&temporary, "fsync"))
+        });
+        if let Err(e) =
+            written.and_then(|()| fs::rename(&temporary, &path).map_err(io_error(&path, "rename into place")))
+        {
+            // A full disk: give back what the partial file took, at once.
+            let _ = fs::remove_file(&temporary);
+            return Err(e);
+        }
         // The rename is durable only once the directory entry is.
         File::open(&self.dir).and_then(|d| d.sync_all()).map_err(io_error(&self.dir, "fsync"))?;
         Ok(SpooledResult { job_id, lease_token: lease_token.to_string(), result: result.clone(), path })
