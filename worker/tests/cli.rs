@@ -48,7 +48,8 @@ fn a_spool_that_is_a_file_is_refused_with_exit_78_naming_it() {
         worker(&["--url", NOWHERE, "--token-file", token.to_str().unwrap(), "--spool", spool.to_str().unwrap()]);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(78), "{stderr}");
-    assert!(stderr.contains("spool") && stderr.contains(spool.to_str().unwrap()), "{stderr}");
+    assert!(stderr.contains(&format!("spool: cannot use {}: it is not a directory", spool.display())), "{stderr}");
+    assert!(stderr.contains("ERROR"), "a fatal error at ERROR level: {stderr}");
     assert_eq!(std::fs::read_to_string(&spool).unwrap(), "not a directory", "the file is left as it was");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -16,6 +16,11 @@ pub fn log_line(message: &str) {
     tracing::info!("{message}");
 }
 
+/// An error that ends the worker (a configuration it cannot use), at ERROR level.
+pub fn log_error(message: &str) {
+    tracing::error!("{message}");
+}
+
 /// A job's log: every line is also an event with the job and the worker as fields.
 #[derive(Clone, Debug, Default)]
 pub struct JobLog {

@@ -171,7 +171,7 @@ pub fn run(args: FarmArgs) -> ExitCode {
     let config = match args.check() {
         Ok(config) => config,
         Err(problems) => {
-            log::log_line(&format!("bad configuration:\n  {problems}"));
+            log::log_error(&format!("bad configuration:\n  {problems}"));
             return ExitCode::from(ExitReason::BadConfiguration.code());
         }
     };

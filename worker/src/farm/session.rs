@@ -15,7 +15,7 @@ use super::client::{Coordinator, RequestError};
 use super::compute::ComputePool;
 use super::fit::DatasetCache;
 use super::job::{run_lease, upload_result};
-use super::log::log_line;
+use super::log::{log_error, log_line};
 use super::spool::Spool;
 use super::work::Identity;
 use super::FarmConfig;
@@ -128,14 +128,14 @@ pub async fn run_session(config: FarmConfig) -> ExitReason {
     let spool = match Spool::open(&config.spool) {
         Ok(spool) => spool,
         Err(e) => {
-            log_line(&format!("bad configuration: {e}"));
+            log_error(&format!("bad configuration: {e}"));
             return ExitReason::BadConfiguration;
         }
     };
     let coordinator = match Coordinator::new(&config.url, &config.token) {
         Ok(coordinator) => coordinator,
         Err(e) => {
-            log_line(&format!("bad configuration: {e}"));
+            log_error(&format!("bad configuration: {e}"));
             return ExitReason::BadConfiguration;
         }
     };

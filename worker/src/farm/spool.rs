@@ -67,6 +67,10 @@ pub struct Spool {
 impl Spool {
     /// Opens (creating if needed) the spool directory and clears abandoned temporary files.
     pub fn open(dir: &Path) -> Result<Spool, SpoolError> {
+        if dir.exists() && !dir.is_dir() {
+            let source = io::Error::new(io::ErrorKind::NotADirectory, "it is not a directory");
+            return Err(SpoolError { path: dir.to_path_buf(), action: "use", source });
+        }
         fs::create_dir_all(dir).map_err(io_error(dir, "create"))?;
         let spool = Spool { dir: dir.to_path_buf() };
         for path in spool.entries_named(|name| name.starts_with(TEMPORARY_PREFIX))? {
