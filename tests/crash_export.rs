@@ -36,7 +36,7 @@ impl SplitMix {
 
 /// How long a command takes: the median of five successful runs, so that one slow run (a cold
 /// cache, a crowded machine) does not stretch the kill times past the end of the runs that follow.
-fn median_duration(mut command: impl FnMut() -> Command) -> Duration {
+pub(crate) fn median_duration(mut command: impl FnMut() -> Command) -> Duration {
     let mut durations: Vec<Duration> = (0..5)
         .map(|_| {
             let started = Instant::now();

@@ -1,5 +1,6 @@
 //! System tests: pulsefarm's binaries run as real processes, the way users run them.
 
+mod analyze_faults;
 mod calibrate;
 mod calibration_tools;
 mod crash_export;

@@ -371,6 +371,14 @@ impl Tmpfs {
         written
     }
 
+    /// Fills the disk, then gives back `bytes` of it (rounded to pages by the kernel).
+    pub fn fill_leaving(&self, bytes: u64) -> u64 {
+        let written = self.fill();
+        let file = File::options().write(true).open(self.filler()).expect("the filler file opens");
+        file.set_len(written.saturating_sub(bytes)).expect("the filler file shrinks");
+        written
+    }
+
     pub fn free(&self) {
         std::fs::remove_file(self.filler()).expect("the filler file is removed");
     }

@@ -8,7 +8,7 @@
 //! an unfenced heartbeat) must be caught.
 
 mod fit_jobs;
-mod harness;
+pub(crate) mod harness;
 mod http;
 mod lifecycle;
 mod lockstep_batch;
