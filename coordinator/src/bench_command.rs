@@ -5,8 +5,6 @@ use std::process::ExitCode;
 
 use clap::Args;
 
-use crate::runtime;
-
 #[derive(Args)]
 pub struct BenchArgs {
     /// Noop jobs in the study
@@ -30,7 +28,9 @@ pub fn bench(args: BenchArgs) -> ExitCode {
         payload_bytes: args.payload_bytes,
         db: args.db,
     };
-    match runtime().block_on(coordinator::bench::bench_queue(&options)) {
+    match crate::block_on(coordinator::bench::bench_queue(&options))
+        .and_then(|report| report.map_err(|e| e.to_string()))
+    {
         Ok(report) => {
             println!(
                 "{} noop jobs, {} clients, {} B payloads: {:.2} s, {:.0} jobs/s; {} leases, {} results, {} invariant violations",

@@ -6,8 +6,6 @@ use std::process::ExitCode;
 use clap::Args;
 use coordinator::queue::Store;
 
-use crate::runtime;
-
 #[derive(Args)]
 pub struct CheckArgs {
     /// The SQLite database
@@ -19,11 +17,12 @@ pub struct CheckArgs {
 }
 
 pub fn check(args: CheckArgs) -> ExitCode {
-    let checked = runtime().block_on(async {
+    let checked = crate::block_on(async {
         let store = Store::open_for_reading(&args.db).await?;
         let violations = coordinator::queue::check_invariants(&store, args.finished).await?;
         Ok::<_, coordinator::queue::QueueError>((violations, coordinator::queue::history(&store).await?))
-    });
+    })
+    .and_then(|checked| checked.map_err(|e| e.to_string()));
     match checked {
         Ok((violations, history)) if violations.is_empty() => {
             println!("{}: every invariant holds over {history}", args.db.display());

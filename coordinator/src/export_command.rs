@@ -7,8 +7,6 @@ use std::process::ExitCode;
 use clap::{Args, ValueEnum};
 use coordinator::queue::Store;
 
-use crate::runtime;
-
 #[derive(Clone, Copy, ValueEnum)]
 enum ExportFormat {
     Csv,
@@ -44,10 +42,11 @@ pub fn export(args: ExportArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let exported = runtime().block_on(async {
+    let exported = crate::block_on(async {
         let store = Store::open_for_reading(&args.db).await.map_err(|e| e.to_string())?;
         coordinator::export::export(&store, &args.out, format, !args.no_waveforms).await.map_err(|e| e.to_string())
-    });
+    })
+    .and_then(|exported| exported);
     match exported {
         Ok(done) => {
             println!("{}: {} subjects", done.subjects_file.display(), done.subjects);

@@ -129,6 +129,12 @@ fn main() -> ExitCode {
 
 /// The async runtime of the commands that talk to a database (serve, check, export, migrate,
 /// bench).
-pub(crate) fn runtime() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_multi_thread().enable_all().build().expect("the tokio runtime starts")
+/// Runs `future` to its end on a multi-threaded tokio runtime; an error, not a panic, where the
+/// runtime cannot start (no threads or file descriptors left), naming the cause.
+pub(crate) fn block_on<F: std::future::Future>(future: F) -> Result<F::Output, String> {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| format!("the async runtime cannot start: {e}"))?;
+    Ok(runtime.block_on(future))
 }

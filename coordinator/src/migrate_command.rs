@@ -7,8 +7,6 @@ use std::process::ExitCode;
 use clap::Args;
 use coordinator::queue::{QueueSettings, Store};
 
-use crate::runtime;
-
 #[derive(Args)]
 pub struct MigrateArgs {
     /// The SQLite database
@@ -23,13 +21,14 @@ pub fn migrate(args: MigrateArgs) -> ExitCode {
         eprintln!("coordinator: error: there is no database at {}", args.db.display());
         return ExitCode::from(1);
     }
-    let migrated = runtime().block_on(async {
+    let migrated = crate::block_on(async {
         let _lock = coordinator::serve::lock_database(&args.db).map_err(|e| e.to_string())?;
         let before = Store::applied_migrations(&args.db).await.map_err(|e| e.to_string())?;
         let store = Store::open(&args.db, QueueSettings::default()).await.map_err(|e| e.to_string())?;
         store.close().await;
         Ok::<_, String>(before)
-    });
+    })
+    .and_then(|migrated| migrated);
     match migrated {
         Ok(before) => {
             let expected = coordinator::queue::MIGRATOR.iter().count();

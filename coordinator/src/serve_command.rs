@@ -178,7 +178,14 @@ pub fn serve(args: ServeArgs) -> ExitCode {
     if let Some(fault) = Some(options.settings.fault).filter(|f| *f != Fault::None) {
         coordinator::log(&format!("TEST FAULT ENABLED: {fault:?} — this queue is deliberately broken"));
     }
-    match crate::runtime().block_on(coordinator::serve::serve(options)) {
+    let served = match crate::block_on(coordinator::serve::serve(options)) {
+        Ok(served) => served,
+        Err(e) => {
+            eprintln!("coordinator: error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    match served {
         Ok(()) => ExitCode::SUCCESS,
         Err(e @ ServeError::AlreadyRunning { .. }) => {
             eprintln!("coordinator: error: {e}");
