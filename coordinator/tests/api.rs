@@ -481,15 +481,18 @@ impl Mutations {
 /// complete, fail and release bodies, mutated at the byte level (bytes replaced, inserted,
 /// deleted, the text cut) or at the value level (a field at any depth swapped for another kind:
 /// null, a negative, huge or out-of-range number, an empty, escape-laden or 10 kB string, an
-/// array, an object, a bool), 900 cases against one farm. No answer is a 5xx, every refusal is
+/// array, an object, a bool), 900 cases against one farm of 200 jobs. No answer is a 5xx, every refusal is
 /// the API's error body (a code and a message), and the queue's invariants hold at the end.
 #[tokio::test]
 async fn mutated_worker_bodies_get_a_4xx_or_a_valid_answer_and_the_queue_stays_sound() {
-    let farm = Farm::noop(200).await;
+    // `PULSEFARM_FUZZ_SCALE=K`: K times the cases, against K times the jobs (docs/farm-api.md).
+    let scale = std::env::var("PULSEFARM_FUZZ_SCALE").ok().and_then(|s| s.parse::<u64>().ok()).unwrap_or(1).max(1);
+    let cases = 900 * scale;
+    let farm = Farm::noop(200 * scale).await;
     let mut mutations = Mutations(0x4854_5450);
     let (mut job, mut token, _) = farm.lease("fuzz").await;
     let (mut refused, mut answered) = (0, 0);
-    for case in 0..900 {
+    for case in 0..cases {
         let (uri, body) = match case % 5 {
             0 => {
                 ("/api/v1/lease".to_string(), json!({"worker_id": "fuzz", "host": "h", "version": "0.1.0", "slots": 1}))
@@ -534,8 +537,8 @@ async fn mutated_worker_bodies_get_a_4xx_or_a_valid_answer_and_the_queue_stays_s
             }
         }
     }
-    assert!(refused > 300 && answered > 0, "{refused} refused, {answered} answered");
-    println!("worker bodies: 900 cases, {answered} answered, {refused} refused with a 4xx, no 5xx");
+    assert!(refused > cases / 3 && answered > 0, "{refused} refused, {answered} answered");
+    println!("worker bodies: {cases} cases, {answered} answered, {refused} refused with a 4xx, no 5xx");
     // Every invariant of the history holds but one: "a healthy noop job never fails" is the
     // reliability suite's, whose workers never report a failure; here the fuzz itself sends
     // valid `fail` bodies, so healthy jobs fail on purpose.
