@@ -11,7 +11,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::time::Duration;
 
 use crate::crash_export::median_duration;
 use crate::farm::harness::Tmpfs;
@@ -94,7 +93,7 @@ fn an_analysis_killed_again_and_again_resumes_to_the_uninterrupted_outputs() {
     let mut state = 0xa4a1_u64;
     let mut killed = 0;
     for point in 0..50 {
-        let uniform = (random_streams::splitmix64(&mut state) >> 11) as f64 / (1u64 << 53) as f64;
+        let uniform = crate::uniform(&mut state);
         let mut child = analyze(&out).spawn().unwrap();
         std::thread::sleep(duration.mul_f64(uniform));
         if child.try_wait().unwrap().is_none() {

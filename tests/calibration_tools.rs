@@ -36,7 +36,7 @@ struct Draws(u64);
 
 impl Draws {
     fn uniform(&mut self) -> f64 {
-        (random_streams::splitmix64(&mut self.0) >> 11) as f64 / (1u64 << 53) as f64
+        crate::uniform(&mut self.0)
     }
 
     /// A factor around 1 with the given spread (uniform in ±spread).

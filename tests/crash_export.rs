@@ -25,15 +25,6 @@ fn export(db: &Path, out: &Path) -> Command {
     command
 }
 
-/// The kill times' generator: SplitMix64 (`random_streams`), its top 53 bits as a uniform.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn uniform(&mut self) -> f64 {
-        (random_streams::splitmix64(&mut self.0) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// How long a command takes: the median of five successful runs, so that one slow run (a cold
 /// cache, a crowded machine) does not stretch the kill times past the end of the runs that follow.
 pub(crate) fn median_duration(mut command: impl FnMut() -> Command) -> Duration {
@@ -70,7 +61,7 @@ fn an_export_killed_anywhere_leaves_whole_files_and_its_rerun_completes_it() {
     let expected: Vec<Vec<u8>> = FILES.iter().map(|f| std::fs::read(reference.join(f)).unwrap()).collect();
     assert!(expected[3].len() > 100_000, "the waveforms take a while to write: {} bytes", expected[3].len());
 
-    let mut rng = SplitMix(33);
+    let mut rng = 33;
     let (mut killed, mut with_subjects, mut without_any) = (0, 0, 0);
     for point in 0..60 {
         let out = dir.join(format!("killed-{point}"));
@@ -78,7 +69,7 @@ fn an_export_killed_anywhere_leaves_whole_files_and_its_rerun_completes_it() {
         if point % 2 == 1 {
             assert!(export(&db, &out).status().unwrap().success());
         }
-        let delay = duration.mul_f64(rng.uniform());
+        let delay = duration.mul_f64(crate::uniform(&mut rng));
         let mut child = export(&db, &out).spawn().unwrap();
         std::thread::sleep(delay);
         if child.try_wait().unwrap().is_none() {
@@ -146,14 +137,14 @@ fn a_manifest_killed_anywhere_is_whole_or_absent_and_its_rerun_checks() {
     let duration = median_duration(|| manifest(&[]));
     let path = database.join("manifest.json");
     let expected = std::fs::read(&path).unwrap();
-    let mut rng = SplitMix(34);
+    let mut rng = 34;
     let (mut killed, mut absent) = (0, 0);
     for point in 0..50 {
         // Half the kills over the manifest already there, half with none.
         if point % 2 == 0 {
             std::fs::remove_file(&path).unwrap();
         }
-        let delay = duration.mul_f64(rng.uniform());
+        let delay = duration.mul_f64(crate::uniform(&mut rng));
         let mut child = manifest(&[]).spawn().unwrap();
         std::thread::sleep(delay);
         if child.try_wait().unwrap().is_none() {

@@ -48,6 +48,12 @@ fn workspace_binaries() -> PathBuf {
     .clone()
 }
 
+/// SplitMix64 (`random_streams`) on [0, 1), its top 53 bits: the kill times and fault draws of
+/// the tests that kill processes at random moments.
+fn uniform(state: &mut u64) -> f64 {
+    (random_streams::splitmix64(state) >> 11) as f64 / (1u64 << 53) as f64
+}
+
 fn worker(args: &[&str]) -> Output {
     Command::new(worker_binary()).args(args).output().expect("the worker starts")
 }

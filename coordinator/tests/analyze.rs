@@ -156,13 +156,6 @@ fn chunk(header: &str, rows: &[&str], seed: &str) -> String {
     text
 }
 
-fn gzip(text: &str) -> Vec<u8> {
-    use std::io::Write;
-    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
-    encoder.write_all(text.as_bytes()).unwrap();
-    encoder.finish().unwrap()
-}
-
 /// Chunks of one database (one plain, one gzip) analyse exactly as the whole does; chunks of
 /// another seed, or with a subject twice, are refused naming the files.
 #[test]
@@ -174,7 +167,7 @@ fn analyze_merges_the_chunks_of_one_database_and_refuses_others() {
     let path = |name: &str| dir.path().join(name);
     std::fs::write(path("whole.csv"), chunk(header, rows, "7")).unwrap();
     std::fs::write(path("a.csv"), chunk(header, &rows[..25], "7")).unwrap();
-    std::fs::write(path("b.csv.gz"), gzip(&chunk(header, &rows[25..], "7"))).unwrap();
+    std::fs::write(path("b.csv.gz"), common::gzip(&chunk(header, &rows[25..], "7"))).unwrap();
     std::fs::write(path("other-seed.csv"), chunk(header, &rows[25..], "8")).unwrap();
     let analyze = |datasets: &[&str], out: &str| {
         let mut args = vec!["analyze"];

@@ -10,7 +10,9 @@
 //! The property: no panic, and a refusal says what is wrong; an accepted manifest names only
 //! files inside the database's folder, so that `manifest --check` never reads outside it.
 
-use std::io::{Read, Write};
+use std::io::Read;
+mod common;
+
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
@@ -62,16 +64,10 @@ fn committed_rows(rows: usize) -> String {
     text.lines().take(1 + rows).map(|line| format!("{line}\n")).collect()
 }
 
-fn gzip(text: &str) -> Vec<u8> {
-    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
-    encoder.write_all(text.as_bytes()).unwrap();
-    encoder.finish().unwrap()
-}
-
 #[test]
 fn a_mutated_gzip_dataset_is_read_or_refused_never_a_panic() {
     let text = committed_rows(12);
-    let valid = gzip(&text);
+    let valid = common::gzip(&text);
     assert_eq!(Dataset::from_csv(&dataset_text(valid.clone()).unwrap()).unwrap().rows(), 12);
     let mut cases = Cases(Xoshiro256StarStar::from_splitmix_seed(&mut 0x9219));
     let (mut read, mut refused, mut unreadable) = (0, 0, 0);
@@ -80,12 +76,12 @@ fn a_mutated_gzip_dataset_is_read_or_refused_never_a_panic() {
             // The compressed bytes damaged: mostly caught by the stream or its CRC.
             0 => mutate_bytes(&mut cases, &valid),
             // A damaged text, compressed whole: the CSV reader's turn.
-            1 => gzip(&String::from_utf8_lossy(&mutate_bytes(&mut cases, text.as_bytes()))),
+            1 => common::gzip(&String::from_utf8_lossy(&mutate_bytes(&mut cases, text.as_bytes()))),
             // A second gzip member after the first (what `cat a.gz b.gz` makes), or trailing bytes.
             _ => {
                 let mut bytes = valid.clone();
                 let tail = text.lines().nth(1 + cases.below(12)).unwrap_or_default().to_string() + "\n";
-                let member = gzip(&tail);
+                let member = common::gzip(&tail);
                 bytes.extend(if cases.below(2) == 0 { member } else { mutate_bytes(&mut cases, &member) });
                 bytes
             }

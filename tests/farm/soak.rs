@@ -79,7 +79,7 @@ struct Random(u64);
 
 impl Random {
     fn uniform(&mut self) -> f64 {
-        (random_streams::splitmix64(&mut self.0) >> 11) as f64 / (1u64 << 53) as f64
+        crate::uniform(&mut self.0)
     }
 
     fn below(&mut self, n: usize) -> usize {

@@ -29,7 +29,7 @@ fn a_worker_killed_anywhere_around_its_spool_loses_no_result_and_records_none_tw
     let mut temporaries_seen = 0;
     while kills < 60 {
         let mut worker = Worker::start(&coordinator, "killed", &["--slots", "1"]);
-        let uniform = (random_streams::splitmix64(&mut state) >> 11) as f64 / (1u64 << 53) as f64;
+        let uniform = crate::uniform(&mut state);
         std::thread::sleep(Duration::from_secs_f64(0.02 + 0.2 * uniform));
         if worker.try_exit().is_some() {
             break; // the study is done

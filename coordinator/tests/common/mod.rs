@@ -37,13 +37,17 @@ pub fn simulate_result(samples: usize, site_lengths: [usize; 2]) -> Value {
            "waveforms": {"sample_interval_s": 0.001, "samples": samples, "sites": sites}})
 }
 
-/// SplitMix64 on [0, 1): portable test data.
+/// `text` as one gzip member.
+pub fn gzip(text: &str) -> Vec<u8> {
+    use std::io::Write;
+    let mut encoder = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    encoder.write_all(text.as_bytes()).unwrap();
+    encoder.finish().unwrap()
+}
+
+/// SplitMix64 (`random_streams`) on [0, 1), its top 53 bits: portable test data.
 pub fn uniform(state: &mut u64) -> f64 {
-    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    (random_streams::splitmix64(state) >> 11) as f64 / (1u64 << 53) as f64
 }
 
 /// A dataset with the LCA columns only: aPWV follows the foot PTT, SV and DBP follow HR.

@@ -37,6 +37,10 @@ fn cases_of(default: usize) -> usize {
 struct Cases(Xoshiro256StarStar);
 
 impl Cases {
+    fn new(mut seed: u64) -> Cases {
+        Cases(Xoshiro256StarStar::from_splitmix_seed(&mut seed))
+    }
+
     fn below(&mut self, n: usize) -> usize {
         (self.0.next_u64() % n.max(1) as u64) as usize
     }
@@ -107,10 +111,7 @@ fn mutate_cell(cases: &mut Cases, input: &str) -> String {
 
 #[test]
 fn the_dataset_reader_never_panics_and_names_where_each_problem_is() {
-    let mut cases = {
-        let mut seed = 0x4441_5441;
-        Cases(Xoshiro256StarStar::from_splitmix_seed(&mut seed))
-    };
+    let mut cases = Cases::new(0x4441_5441);
     let (mut accepted, mut refused, mut panics) = (0, 0, Vec::new());
     let total = cases_of(1500);
     for number in 0..total {
@@ -146,10 +147,7 @@ fn the_results_log_reader_never_panics_on_damaged_logs() {
     let log: String = text.split_inclusive('\n').take(9).collect();
     let header: LogHeader = serde_json::from_str(log.lines().next().unwrap()).unwrap();
     assert_eq!(read_log(&log, &header).unwrap().len(), 8, "the seed input reads whole");
-    let mut cases = {
-        let mut seed = 0x4c4f_47;
-        Cases(Xoshiro256StarStar::from_splitmix_seed(&mut seed))
-    };
+    let mut cases = Cases::new(0x4c4f_47);
     let (mut read, mut refused, mut panics) = (0, 0, Vec::new());
     let total = cases_of(600);
     for number in 0..total {
@@ -205,8 +203,7 @@ fn the_predict_timings_reader_never_panics_and_names_where_each_problem_is() {
     let valid = "subject,hr_bpm,LCA_ptt_ff_ms,note\na,70,60,x\nb,95.5,110,y\nc,61,85,z\n";
     let predicted = analysis::predict::predict_csv(&model, valid).expect("the valid timings predict");
     assert_eq!(predicted.csv.lines().count(), 4);
-    let mut seed = 0x7e57_u64;
-    let mut cases = Cases(Xoshiro256StarStar::from_splitmix_seed(&mut seed));
+    let mut cases = Cases::new(0x7e57);
     let (mut accepted, mut refused) = (0, 0);
     for case in 0..cases_of(3000) {
         let input = if case % 2 == 0 { mutate_bytes(&mut cases, valid) } else { mutate_cell(&mut cases, valid) };
